@@ -1,0 +1,77 @@
+"""The ``withme`` command line: thin commands over the public functions.
+
+Each sub-command lives in its own module of this package, with ``add_parser(subparsers)``
+and ``run(args) -> int``. Every :class:`~withme.errors.WithmeError` becomes
+``error: <message>`` on stderr and exit status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+from collections.abc import Sequence
+
+from withme import __version__
+from withme.errors import WithmeError, WithmeWarning
+
+#: Sub-command name -> module (imported only when that command runs).
+COMMANDS: dict[str, str] = {
+    "analyze": "withme.cli.analyze",
+    "demo": "withme.cli.demo",
+    "pose": "withme.cli.pose",
+    "track": "withme.cli.track",
+}
+
+
+def _format_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    line: str | None = None,
+) -> str:
+    if issubclass(category, WithmeWarning):
+        return f"warning: {message}\n"
+    return f"warning: {category.__name__}: {message}\n"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="withme",
+        description="Focus of attention and with-me-ness for human-robot interaction.",
+    )
+    parser.add_argument("--version", action="version", version=f"withme {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module_name in COMMANDS.items():
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name == module_name:
+                continue  # command not part of this build
+            raise
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``withme`` command."""
+    warnings.formatwarning = _format_warning
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args))
+    except WithmeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

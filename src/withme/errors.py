@@ -1,0 +1,45 @@
+"""Exceptions and warnings of withme.
+
+Every problem with user input is a :class:`WithmeError` (a ``ValueError``), whose message
+names the parameter or file, what was expected, what came, and where (``file:line`` or a
+time). The command line turns it into ``error: ...`` and a non-zero exit, without a traceback.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+
+class WithmeError(ValueError):
+    """Invalid input: a bad parameter, a malformed file, an inconsistent session."""
+
+
+class WithmeWarning(UserWarning):
+    """Something worth knowing that does not stop the computation (e.g. unknown labels)."""
+
+
+def where(path: str | Path, line: int | None = None) -> str:
+    """Format a location as ``path`` or ``path:line`` (lines count from 1)."""
+    return f"{path}:{line}" if line is not None else str(path)
+
+
+def collect(problems: Sequence[str], context: str, limit: int = 20) -> WithmeError:
+    """One error that lists every problem found in ``context`` (at most ``limit`` shown)."""
+    shown = list(problems[:limit])
+    more = len(problems) - len(shown)
+    lines = "\n  ".join(shown)
+    tail = f"\n  ... and {more} more" if more > 0 else ""
+    noun = "problem" if len(problems) == 1 else "problems"
+    return WithmeError(f"{context}: {len(problems)} {noun}:\n  {lines}{tail}")
+
+
+def require_module(module: str, extra: str) -> None:
+    """Raise a clear error if an optional dependency is missing."""
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        raise WithmeError(
+            f"This feature needs the Python module '{module}', which is not installed. "
+            f"Install it with: pip install 'withme[{extra}]'"
+        )

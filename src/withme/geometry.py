@@ -1,0 +1,119 @@
+"""Rigid transforms and the frame conventions of withme, in one place.
+
+Conventions (ROS REP-103 / REP-155):
+
+* A face frame ``face_<id>`` has its origin at the sellion (the deepest point of the nose
+  bridge), **x forward** out of the face, **y to the face's left**, **z up**.
+* A camera's optical frame has **z forward**, **x right**, **y down** (OpenCV's frame).
+* A world or robot frame is x forward, y left, z up.
+
+A :class:`Transform` ``T_a_b`` maps coordinates expressed in frame ``b`` into frame ``a``:
+``p_a = T_a_b.apply(p_b)``; ``T_a_c = T_a_b @ T_b_c``. Lengths are in metres unless said.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from withme.errors import WithmeError
+
+FloatArray = NDArray[np.float64]
+
+#: Rotation taking vectors from a REP-103 body frame (x fwd, y left, z up) into the camera
+#: optical frame (x right, y down, z fwd): body x -> optical z, body y -> optical -x,
+#: body z -> optical -y. Its columns are the body axes expressed in the optical frame.
+R_OPTICAL_FROM_BODY: FloatArray = np.array(
+    [[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]], dtype=np.float64
+)
+
+
+def _as_rotation_matrix(rotation: ArrayLike) -> FloatArray:
+    r = np.asarray(rotation, dtype=np.float64)
+    if r.shape != (3, 3):
+        raise WithmeError(f"Expected a 3x3 rotation matrix, but got shape {r.shape}.")
+    if not np.allclose(r @ r.T, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:
+        raise WithmeError("Expected a proper rotation matrix (orthonormal, det = +1).")
+    return r
+
+
+@dataclass(frozen=True)
+class Transform:
+    """A rigid transform: ``p_parent = rotation @ p_child + translation`` (metres)."""
+
+    rotation: FloatArray = field(default_factory=lambda: np.eye(3))
+    translation: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rotation", _as_rotation_matrix(self.rotation))
+        t = np.asarray(self.translation, dtype=np.float64).reshape(-1)
+        if t.shape != (3,) or not np.all(np.isfinite(t)):
+            raise WithmeError(f"Expected a finite 3-vector translation, but got {t!r}.")
+        object.__setattr__(self, "translation", t)
+
+    @classmethod
+    def identity(cls) -> Transform:
+        return cls()
+
+    @classmethod
+    def from_rvec_tvec(cls, rvec: ArrayLike, tvec: ArrayLike) -> Transform:
+        """From an OpenCV rotation vector (axis * angle, radians) and translation."""
+        r = Rotation.from_rotvec(np.asarray(rvec, dtype=np.float64).reshape(3)).as_matrix()
+        return cls(r, np.asarray(tvec, dtype=np.float64).reshape(3))
+
+    @classmethod
+    def from_quaternion(cls, xyzw: ArrayLike, translation: ArrayLike = (0, 0, 0)) -> Transform:
+        """From a unit quaternion in ROS order (x, y, z, w)."""
+        q = np.asarray(xyzw, dtype=np.float64).reshape(-1)
+        if q.shape != (4,) or not np.isfinite(q).all() or np.linalg.norm(q) < 1e-9:
+            raise WithmeError(f"Expected a non-zero quaternion (x, y, z, w), but got {q!r}.")
+        return cls(Rotation.from_quat(q / np.linalg.norm(q)).as_matrix(), translation)
+
+    @classmethod
+    def from_rpy(
+        cls, roll: float, pitch: float, yaw: float, translation: ArrayLike = (0, 0, 0)
+    ) -> Transform:
+        """From fixed-axis roll (x), pitch (y), yaw (z) in radians, as in ROS/URDF."""
+        r = Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()
+        return cls(r, translation)
+
+    @property
+    def matrix(self) -> FloatArray:
+        """The 4x4 homogeneous matrix."""
+        m = np.eye(4)
+        m[:3, :3] = self.rotation
+        m[:3, 3] = self.translation
+        return m
+
+    def rvec_tvec(self) -> tuple[FloatArray, FloatArray]:
+        """As an OpenCV rotation vector and translation."""
+        return Rotation.from_matrix(self.rotation).as_rotvec(), self.translation.copy()
+
+    def quaternion(self) -> FloatArray:
+        """Rotation as a unit quaternion in ROS order (x, y, z, w)."""
+        return np.asarray(Rotation.from_matrix(self.rotation).as_quat(), dtype=np.float64)
+
+    def inverse(self) -> Transform:
+        rt = self.rotation.T
+        return Transform(rt, -rt @ self.translation)
+
+    def __matmul__(self, other: Transform) -> Transform:
+        return Transform(
+            self.rotation @ other.rotation, self.rotation @ other.translation + self.translation
+        )
+
+    def apply(self, points: ArrayLike) -> FloatArray:
+        """Map points (shape (3,) or (n, 3)) from the child frame into the parent frame."""
+        p = np.asarray(points, dtype=np.float64)
+        return np.asarray(p @ self.rotation.T + self.translation, dtype=np.float64)
+
+    def apply_vector(self, vectors: ArrayLike) -> FloatArray:
+        """Rotate directions (no translation) from the child frame into the parent frame."""
+        return np.asarray(np.asarray(vectors, dtype=np.float64) @ self.rotation.T)
+
+
+#: ``T_optical_body``: a body-convention frame at the same origin as an optical frame.
+OPTICAL_FROM_BODY = Transform(R_OPTICAL_FROM_BODY)
