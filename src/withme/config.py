@@ -1,0 +1,246 @@
+"""Study configuration: targets and their labels, phases and their expected targets.
+
+A configuration is a TOML file (see ``presets/hri2016.toml`` for a commented example) or
+a built-in preset name. Its sections::
+
+    name = "my-study"
+    tick = 0.1                      # s
+    [gaze_shift] threshold = 0.5    # s;  rule = "other" | "any"
+    [sliding]    window = 30.0      # s;  step = 1.0 (s)
+    [tiers]      focus = "...";  phases = "..."       # ELAN tier names
+    [files]      robot_log = "capturedFoA.csv";  elan = "*.eaf"   # globs in a session
+                 robot_log_stamp = "start" | "end"   # see withme.io.robotlog
+    [labels]     other = ["other"];  unknown = ["lost_track"]
+    [targets]    Robot = ["robot", "nao"]              # target = its labels
+    [phases]     "Story telling" = ["Robot"]           # phase = expected targets
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+from withme.errors import WithmeError, collect
+from withme.timeline import GazeShiftRule, check_targets
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Resolved meaning of a label: a tuple of target names (``()`` = other) or ``None`` (unknown).
+Meaning = tuple[str, ...] | None
+
+PRESETS: tuple[str, ...] = ("hri2016",)
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Everything the analysis needs to know about a study. Durations in seconds."""
+
+    name: str
+    targets: tuple[str, ...]
+    aliases: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    other_labels: tuple[str, ...] = ("other",)
+    unknown_labels: tuple[str, ...] = ()
+    phases: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    tick: float = 0.1
+    gaze_shift_threshold: float = 0.5
+    gaze_shift_rule: GazeShiftRule = "other"
+    window: float = 30.0
+    step: float = 1.0
+    focus_tier: str = "Attention focus"
+    phase_tier: str = "Robot state"
+    robot_log: str = "capturedFoA.csv"
+    robot_log_stamp: Literal["start", "end"] = "start"
+    elan: str = "*.eaf"
+    source: str = "<built-in>"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "targets", check_targets(self.targets))
+        problems = _check_numbers(self)
+        for phase, expected in self.phases.items():
+            for target in expected:
+                if target not in self.targets:
+                    problems.append(
+                        f"phase {phase!r} expects unknown target {target!r} "
+                        f"(targets: {', '.join(self.targets)})"
+                    )
+        for target in self.aliases:
+            if target not in self.targets:
+                problems.append(f"labels given for unknown target {target!r}")
+        if problems:
+            raise collect(problems, f"Invalid study configuration {self.source}")
+        object.__setattr__(self, "_table", self._label_table())
+
+    def _label_table(self) -> dict[str, Meaning]:
+        table: dict[str, Meaning] = {}
+        owners: dict[str, str] = {}
+        problems: list[str] = []
+
+        def add(label: str, meaning: Meaning, owner: str) -> None:
+            key = label.strip().casefold()
+            if key in table and table[key] != meaning:
+                problems.append(f"label {label!r} means both {owners[key]} and {owner}")
+            table[key], owners[key] = meaning, owner
+
+        for target in self.targets:
+            add(target, (target,), f"target {target!r}")
+            for label in self.aliases.get(target, ()):
+                add(label, (target,), f"target {target!r}")
+        for label in self.other_labels:
+            add(label, (), "other")
+        for label in self.unknown_labels:
+            add(label, None, "unknown")
+        if problems:
+            raise collect(problems, f"Invalid study configuration {self.source}")
+        return table
+
+    def resolve(self, label: str) -> Meaning:
+        """What a label means: target names, ``()`` for other, ``None`` for unknown.
+
+        Raises ``KeyError`` for a label the configuration does not know.
+        """
+        table: dict[str, Meaning] = self.__dict__["_table"]
+        return table[label.strip().casefold()]
+
+    def knows(self, label: str) -> bool:
+        return label.strip().casefold() in self.__dict__["_table"]
+
+    def expected(self) -> dict[str, tuple[str, ...]]:
+        """Phase -> expected targets (phases expecting nothing included, as ``()``)."""
+        return dict(self.phases)
+
+
+def _check_numbers(cfg: StudyConfig) -> list[str]:
+    problems = []
+    for name, value, low in (
+        ("tick", cfg.tick, 0.0),
+        ("window", cfg.window, 0.0),
+        ("step", cfg.step, 0.0),
+    ):
+        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= low:
+            problems.append(f"'{name}' must be a positive number of seconds, got {value!r}")
+    thr = cfg.gaze_shift_threshold
+    if not isinstance(thr, (int, float)) or not math.isfinite(thr) or thr < 0:
+        problems.append(f"'gaze_shift.threshold' must be >= 0 seconds, got {thr!r}")
+    if cfg.robot_log_stamp not in ("start", "end"):
+        problems.append(
+            f"'files.robot_log_stamp' must be 'start' or 'end', got {cfg.robot_log_stamp!r}"
+        )
+    if cfg.gaze_shift_rule not in ("other", "any"):
+        problems.append(f"'gaze_shift.rule' must be 'other' or 'any', got {cfg.gaze_shift_rule!r}")
+    return problems
+
+
+_SECTIONS = {"name", "tick", "gaze_shift", "sliding", "tiers", "files", "labels", "targets",
+             "phases"}
+
+
+def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> StudyConfig:
+    """Build and validate a configuration from parsed TOML (see the module docstring)."""
+    problems: list[str] = []
+    unknown = sorted(set(data) - _SECTIONS)
+    if unknown:
+        problems.append(f"unknown keys {unknown}; expected some of {sorted(_SECTIONS)}")
+
+    def section(key: str) -> Mapping[str, Any]:
+        value = data.get(key, {})
+        if not isinstance(value, Mapping):
+            problems.append(f"[{key}] must be a table, got {type(value).__name__}")
+            return {}
+        return value
+
+    def strings(value: Any, where: str) -> tuple[str, ...]:
+        if isinstance(value, str):
+            value = [value]
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            problems.append(f"{where} must be a list of strings, got {value!r}")
+            return ()
+        return tuple(value)
+
+    targets_sec = section("targets")
+    phases_sec = section("phases")
+    labels = section("labels")
+    gaze = section("gaze_shift")
+    sliding = section("sliding")
+    tiers = section("tiers")
+    files = section("files")
+    if not targets_sec:
+        problems.append("[targets] must name at least one target")
+    aliases = {t: strings(v, f"targets.{t!r}") for t, v in targets_sec.items()}
+    phases = {p: strings(v, f"phases.{p!r}") for p, v in phases_sec.items()}
+    if problems:
+        raise collect(problems, f"Invalid study configuration {source}")
+    defaults = StudyConfig.__dataclass_fields__
+    try:
+        return StudyConfig(
+            name=str(data.get("name", Path(source).stem)),
+            targets=tuple(targets_sec),
+            aliases=aliases,
+            other_labels=strings(labels.get("other", ["other"]), "labels.other"),
+            unknown_labels=strings(labels.get("unknown", []), "labels.unknown"),
+            phases=phases,
+            tick=data.get("tick", defaults["tick"].default),
+            gaze_shift_threshold=gaze.get("threshold", defaults["gaze_shift_threshold"].default),
+            gaze_shift_rule=gaze.get("rule", "other"),
+            window=sliding.get("window", defaults["window"].default),
+            step=sliding.get("step", defaults["step"].default),
+            focus_tier=str(tiers.get("focus", defaults["focus_tier"].default)),
+            phase_tier=str(tiers.get("phases", defaults["phase_tier"].default)),
+            robot_log=str(files.get("robot_log", defaults["robot_log"].default)),
+            robot_log_stamp=files.get("robot_log_stamp", "start"),
+            elan=str(files.get("elan", defaults["elan"].default)),
+            source=source,
+        )
+    except WithmeError as exc:
+        if problems:
+            raise collect([*problems, str(exc)], f"Invalid study configuration {source}") from exc
+        raise
+
+
+def read_config(path: str | Path) -> StudyConfig:
+    """Read a study configuration from a TOML file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise WithmeError(f"Configuration file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WithmeError(f"Cannot read configuration file {p}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise WithmeError(f"Invalid TOML in {p}: {exc}") from None
+    return config_from_dict(data, source=str(p))
+
+
+def load_preset(name: str) -> StudyConfig:
+    """A built-in configuration by name (see :data:`PRESETS`)."""
+    if name not in PRESETS:
+        raise WithmeError(f"Unknown preset {name!r}; built-in presets: {', '.join(PRESETS)}.")
+    text = resources.files("withme.presets").joinpath(f"{name}.toml").read_text("utf-8")
+    return config_from_dict(tomllib.loads(text), source=f"preset {name!r}")
+
+
+def check_config(config: StudyConfig | str | Path) -> StudyConfig:
+    """A configuration from an object, a preset name or a TOML path."""
+    if isinstance(config, StudyConfig):
+        return config
+    if isinstance(config, str) and config in PRESETS:
+        return load_preset(config)
+    return read_config(config)
+
+
+def unknown_label_counts(labels: Iterable[str], config: StudyConfig) -> dict[str, int]:
+    """Counts of the labels the configuration does not know."""
+    counts: dict[str, int] = {}
+    for label in labels:
+        if not config.knows(label):
+            counts[label] = counts.get(label, 0) + 1
+    return counts

@@ -1,0 +1,99 @@
+"""Comparing an estimate of the focus with a reference (e.g. a manual video coding).
+
+All measures work per tick on two :class:`~withme.timeline.FocusTimeline` of one grid, over
+the ticks where both are known. Two ticks agree when they hold exactly the same set of
+targets (*other* = the empty set). Statistics come from scikit-learn and SciPy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from withme.errors import WithmeError
+from withme.timeline import FocusTimeline
+
+
+def _check_same_grid(a: FocusTimeline, b: FocusTimeline) -> None:
+    if len(a) != len(b) or abs(a.dt - b.dt) > 1e-12 or abs(a.start - b.start) > 1e-9:
+        raise WithmeError(
+            f"Timelines must share one grid, but got {len(a)} ticks of {a.dt} s from {a.start} s "
+            f"and {len(b)} ticks of {b.dt} s from {b.start} s."
+        )
+    if a.targets != b.targets:
+        raise WithmeError(f"Timelines must share targets: {a.targets} vs {b.targets}.")
+
+
+def tracking_rate(focus: FocusTimeline) -> float:
+    """Fraction of ticks with an estimate (not unknown); NaN for an empty timeline."""
+    return float(np.mean(focus.known)) if len(focus) else math.nan
+
+
+def compared_ticks(estimate: FocusTimeline, reference: FocusTimeline) -> np.ndarray:
+    """Boolean mask of the ticks where both timelines are known."""
+    _check_same_grid(estimate, reference)
+    return np.asarray(estimate.known & reference.known)
+
+
+def agreement(estimate: FocusTimeline, reference: FocusTimeline) -> float:
+    """Fraction of the compared ticks where both hold the same targets (NaN if none)."""
+    both = compared_ticks(estimate, reference)
+    if not both.any():
+        return math.nan
+    return float(np.mean(estimate.codes[both] == reference.codes[both]))
+
+
+def cohen_kappa(estimate: FocusTimeline, reference: FocusTimeline) -> float:
+    """Cohen's kappa between the two codings over the compared ticks (scikit-learn)."""
+    from sklearn.metrics import cohen_kappa_score
+
+    both = compared_ticks(estimate, reference)
+    a, b = estimate.codes[both], reference.codes[both]
+    if a.size == 0:
+        return math.nan
+    if np.unique(np.concatenate([a, b])).size == 1:
+        return 1.0  # one category only, always agreed: kappa is 1 by convention
+    return float(cohen_kappa_score(a, b))
+
+
+@dataclass(frozen=True)
+class Correlation:
+    """Pearson's r with its degrees of freedom (n - 2) and two-sided p-value."""
+
+    r: float
+    df: int
+    p: float
+
+    def __str__(self) -> str:
+        if math.isnan(self.r):
+            return f"r({self.df}) = n/a"
+        p = "p < .001" if self.p < 0.001 else f"p = {self.p:.3f}"
+        return f"r({self.df}) = {self.r:.2f}, {p}"
+
+
+def pearson(x: ArrayLike, y: ArrayLike) -> Correlation:
+    """Pearson correlation over the pairs where both values are finite (SciPy)."""
+    from scipy import stats
+
+    a = np.asarray(x, dtype=np.float64)
+    b = np.asarray(y, dtype=np.float64)
+    if a.shape != b.shape:
+        raise WithmeError(f"Expected two series of one length, but got {a.size} and {b.size}.")
+    ok = np.isfinite(a) & np.isfinite(b)
+    n = int(ok.sum())
+    if n < 3 or np.ptp(a[ok]) == 0 or np.ptp(b[ok]) == 0:
+        return Correlation(math.nan, max(n - 2, 0), math.nan)
+    res = stats.pearsonr(a[ok], b[ok])
+    return Correlation(float(res.statistic), n - 2, float(res.pvalue))
+
+
+def mean_sd(values: ArrayLike) -> tuple[float, float]:
+    """Mean and sample standard deviation (ddof = 1) of the finite values."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return math.nan, math.nan
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else math.nan

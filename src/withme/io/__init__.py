@@ -1,0 +1,1 @@
+"""Adapters at the edge: readers and writers of file formats, imported lazily."""

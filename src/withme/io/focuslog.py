@@ -1,0 +1,176 @@
+"""withme's own focus log: CSV with the header ``t,targets``.
+
+``t`` is in seconds; ``targets`` lists the targets in focus separated by ``|``; an empty
+field means *other* (an estimate, no target) and ``?`` means *unknown* (no estimate).
+This is what ``withme track`` writes, one row per frame, and ``withme analyze`` reads.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import IO
+
+import numpy as np
+
+from withme.config import StudyConfig
+from withme.errors import WithmeError, collect
+from withme.io.robotlog import report_unknown_labels
+from withme.timeline import UNKNOWN, FocusTimeline, mask_from_names
+
+HEADER = ("t", "targets")
+UNKNOWN_TEXT = "?"
+SEPARATOR = "|"
+
+
+def format_targets(targets: Iterable[str] | None) -> str:
+    """The ``targets`` field for a set of names (``None`` = unknown)."""
+    if targets is None:
+        return UNKNOWN_TEXT
+    return SEPARATOR.join(targets)
+
+
+def read_focus_log(
+    path: str | Path,
+    config: StudyConfig,
+    max_hold: float = 0.5,
+    strict: bool = False,
+) -> FocusTimeline:
+    """Read a focus log onto the grid of ``config.tick`` s from 0 to the last sample.
+
+    Samples are held (see :meth:`FocusTimeline.from_samples`) for at most ``max_hold``
+    seconds. Names are target names or labels of the configuration. A row that is not
+    ``t,targets`` with a finite ``t``, or a time going back, is an error (``file:line``);
+    unknown names warn (counted as unknown) or, with ``strict``, are errors.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise WithmeError(f"Focus log not found: {p}")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WithmeError(f"Cannot read focus log {p}: {exc}") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise WithmeError(f"{p}: the focus log is empty.")
+    if tuple(c.strip() for c in rows[0][:2]) != HEADER:
+        raise WithmeError(f"{p}:1: expected the header 't,targets', got {','.join(rows[0])!r}.")
+    index = {name: k for k, name in enumerate(config.targets)}
+    times: list[float] = []
+    codes: list[int] = []
+    problems: list[str] = []
+    unknown: dict[str, int] = {}
+    first_line: dict[str, int] = {}
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not row or (len(row) == 1 and not row[0].strip()):
+            continue
+        try:
+            t = float(row[0])
+        except ValueError:
+            t = math.nan
+        if len(row) != 2 or not math.isfinite(t):
+            problems.append(f"{p}:{lineno}: expected 't,targets' with t in seconds, got {row!r}")
+            continue
+        if times and t < times[-1]:
+            problems.append(f"{p}:{lineno}: time {t} s comes after {times[-1]} s")
+            continue
+        field = row[1].strip()
+        code = 0
+        if field == UNKNOWN_TEXT:
+            code = UNKNOWN
+        elif field:
+            for name in (s.strip() for s in field.split(SEPARATOR)):
+                if config.knows(name):
+                    meaning = config.resolve(name)
+                    if meaning is None:
+                        code = UNKNOWN
+                        break
+                    code |= mask_from_names(meaning, index)
+                else:
+                    unknown[name] = unknown.get(name, 0) + 1
+                    first_line.setdefault(name, lineno)
+        times.append(t)
+        codes.append(code)
+    if problems:
+        raise collect(problems, f"Malformed focus log {p}")
+    if not times:
+        raise WithmeError(f"{p}: the focus log has a header but no samples.")
+    if unknown:
+        report_unknown_labels(unknown, str(p), strict, first_line)
+    dt = config.tick
+    n = math.floor(times[-1] / dt + 1e-6) + 1
+    if n <= 0:
+        raise WithmeError(f"{p}: every sample is before time 0 (last at {times[-1]} s).")
+    return FocusTimeline.from_samples(
+        np.asarray(times), np.asarray(codes), config.targets, n, dt, 0.0, max_hold
+    )
+
+
+class FocusLogWriter:
+    """Append ``t,targets`` rows to a focus log, flushed to the OS at every row.
+
+    A killed process therefore loses nothing that was written. Use as a context manager.
+    """
+
+    def __init__(self, path: str | Path, flush_every: float = 0.0) -> None:
+        self.path = Path(path)
+        self.flush_every = float(flush_every)
+        self._file: IO[str] = self.path.open("w", encoding="utf-8", newline="")
+        self._writer = csv.writer(self._file, lineterminator="\n")
+        self._writer.writerow(HEADER)
+        self._file.flush()
+        self._last_flush = time.monotonic()
+
+    def write(self, t: float, targets: Iterable[str] | None) -> None:
+        """One sample: time in seconds, target names in focus (``None`` = unknown)."""
+        self._writer.writerow((f"{t:.4f}", format_targets(targets)))
+        now = time.monotonic()
+        if now - self._last_flush >= self.flush_every:
+            self._file.flush()
+            self._last_flush = now
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.flush()
+            self._file.close()
+
+    def __enter__(self) -> FocusLogWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def write_focus_log(path: str | Path, focus: FocusTimeline) -> Path:
+    """Write a timeline as a focus log, one row per change of focus (and the last tick)."""
+    with FocusLogWriter(path) as writer:
+        times = focus.times
+        prev = None
+        for i, code in enumerate(focus.codes):
+            c = int(code)
+            if c != prev or i == len(focus) - 1:
+                writer.write(float(times[i]), focus.names(c))
+                prev = c
+    return Path(path)
+
+
+def write_tick_table(path: str | Path, columns: Sequence[tuple[str, Sequence[object]]]) -> Path:
+    """A CSV with the given named columns (all of one length)."""
+    p = Path(path)
+    lengths = {len(values) for _, values in columns}
+    if len(lengths) > 1:
+        raise WithmeError(f"Columns of {p} have different lengths: {sorted(lengths)}.")
+    with p.open("w", encoding="utf-8", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow([name for name, _ in columns])
+        w.writerows(zip(*(values for _, values in columns), strict=True))
+    return p

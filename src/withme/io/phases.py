@@ -1,0 +1,64 @@
+"""Task phases as CSV: header ``start,end,phase``, times in seconds, half-open ``[start, end)``."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from withme.errors import WithmeError, collect
+
+HEADER = ("start", "end", "phase")
+
+
+def read_phases_csv(path: str | Path) -> list[tuple[float, float, str]]:
+    """Phase intervals, sorted; malformed rows and overlaps are errors (``file:line``)."""
+    p = Path(path)
+    if not p.is_file():
+        raise WithmeError(f"Phase file not found: {p}")
+    try:
+        rows = list(csv.reader(p.read_text(encoding="utf-8").splitlines()))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WithmeError(f"Cannot read phase file {p}: {exc}") from None
+    if not rows:
+        raise WithmeError(f"{p}: the phase file is empty.")
+    if tuple(c.strip() for c in rows[0]) != HEADER:
+        raise WithmeError(f"{p}:1: expected the header 'start,end,phase', got {rows[0]!r}.")
+    problems: list[str] = []
+    out: list[tuple[float, float, str, int]] = []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not row or (len(row) == 1 and not row[0].strip()):
+            continue
+        try:
+            start, end = float(row[0]), float(row[1])
+        except (ValueError, IndexError):
+            start = end = math.nan
+        if len(row) != 3 or not (math.isfinite(start) and math.isfinite(end)) or not row[2].strip():
+            problems.append(f"{p}:{lineno}: expected 'start,end,phase' in seconds, got {row!r}")
+            continue
+        if end <= start:
+            problems.append(f"{p}:{lineno}: phase {row[2]!r} ends ({end} s) before it starts")
+            continue
+        out.append((start, end, row[2].strip(), lineno))
+    out.sort()
+    for a, b in itertools.pairwise(out):
+        if b[0] < a[1]:
+            problems.append(
+                f"{p}:{b[3]}: phase {b[2]!r} starting at {b[0]} s overlaps {a[2]!r} "
+                f"(line {a[3]}, until {a[1]} s)"
+            )
+    if problems:
+        raise collect(problems, f"Invalid phase file {p}")
+    return [(s, e, ph) for s, e, ph, _ in out]
+
+
+def write_phases_csv(path: str | Path, phases: Sequence[tuple[float, float, str]]) -> Path:
+    p = Path(path)
+    with p.open("w", encoding="utf-8", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(HEADER)
+        for start, end, phase in phases:
+            w.writerow((f"{start:.4f}", f"{end:.4f}", phase))
+    return p

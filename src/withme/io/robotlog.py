@@ -1,0 +1,159 @@
+"""The robot focus log of the HRI 2016 study: one ``TICK:LABEL`` line per tick.
+
+Ticks are 0.1 s by default and tick 0 is time 0 of the annotation file. A tick missing
+from the file is a tick where the robot found no target in its field of attention: it
+counts as *other*.
+
+When a line is stamped (``config.robot_log_stamp``): ``"start"`` means line ``k`` is the
+focus on grid tick ``k``, the interval ``[k dt, (k+1) dt)``; ``"end"`` means the robot
+published at the end of tick ``k`` what it measured during it, so the estimate holds from
+time ``(k+1) dt`` and lands on grid tick ``k + 1`` (the HRI 2016 logs; tick 0 is then
+*other* like any tick the log does not cover). Labels are resolved with the study
+configuration (``lost_track`` means no estimate in the ``hri2016`` preset).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from withme.config import StudyConfig
+from withme.errors import WithmeError, WithmeWarning, collect
+from withme.timeline import OTHER, UNKNOWN, FocusTimeline, mask_from_names
+
+
+def _read_lines(path: Path) -> list[str]:
+    if not path.is_file():
+        raise WithmeError(f"Robot focus log not found: {path}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WithmeError(f"Cannot read robot focus log {path}: {exc}") from None
+    lines = text.splitlines()
+    if not any(line.strip() for line in lines):
+        raise WithmeError(f"{path}: the robot focus log is empty.")
+    return lines
+
+
+def read_robot_log(path: str | Path, config: StudyConfig, strict: bool = False) -> FocusTimeline:
+    """Read a ``TICK:LABEL`` log onto the grid from 0 to its last tick (``config.tick`` s).
+
+    Malformed lines, and ticks that go back or repeat with another label, are errors
+    (``file:line``); a line repeated verbatim is read once. Unknown
+    labels warn with their counts and count as unknown focus, or are errors when
+    ``strict``.
+    """
+    p = Path(path)
+    lines = _read_lines(p)
+    ticks: list[int] = []
+    labels: list[str] = []
+    linenos: list[int] = []
+    problems: list[str] = []
+    for lineno, line in enumerate(lines, start=1):
+        text = line.strip()
+        if not text:
+            continue
+        tick_text, sep, label = text.partition(":")
+        try:
+            tick = int(tick_text)
+        except ValueError:
+            tick = -1
+        if not sep or tick < 0 or not label.strip():
+            problems.append(f"{p}:{lineno}: expected 'TICK:LABEL' with TICK >= 0, got {text!r}")
+            continue
+        if ticks and tick <= ticks[-1]:
+            if tick == ticks[-1] and label.strip() == labels[-1]:
+                continue  # the study's logs repeat some lines: the same tick, the same label
+            problems.append(
+                f"{p}:{lineno}: tick {tick} does not come after tick {ticks[-1]} (line "
+                f"{linenos[-1]}, {labels[-1]!r})"
+            )
+            continue
+        ticks.append(tick)
+        labels.append(label.strip())
+        linenos.append(lineno)
+    if problems:
+        raise collect(problems, f"Malformed robot focus log {p}")
+    index = {name: k for k, name in enumerate(config.targets)}
+    codes_of: dict[str, int] = {}
+    unknown: dict[str, int] = {}
+    first_line: dict[str, int] = {}
+    for label, lineno in zip(labels, linenos, strict=True):
+        if label in codes_of:
+            continue
+        if not config.knows(label):
+            unknown[label] = 0
+            first_line[label] = lineno
+            codes_of[label] = UNKNOWN
+            continue
+        meaning = config.resolve(label)
+        codes_of[label] = UNKNOWN if meaning is None else mask_from_names(meaning, index)
+    if unknown:
+        for label in labels:
+            if label in unknown:
+                unknown[label] += 1
+        report_unknown_labels(unknown, f"{p}", strict, first_line)
+    offset = 1 if config.robot_log_stamp == "end" else 0
+    n = ticks[-1] + 1 + offset
+    codes = np.full(n, OTHER, dtype=np.int64)
+    codes[np.asarray(ticks) + offset] = [codes_of[label] for label in labels]
+    return FocusTimeline(config.targets, codes, config.tick, 0.0)
+
+
+def report_unknown_labels(
+    counts: dict[str, int], where: str, strict: bool, first_line: dict[str, int] | None = None
+) -> None:
+    """Warn (or, if ``strict``, raise) about labels the configuration does not know."""
+    def one(label: str) -> str:
+        at = f", first at line {first_line[label]}" if first_line and label in first_line else ""
+        return f"{label!r} x{counts[label]}{at}"
+
+    items = ", ".join(one(label) for label in sorted(counts))
+    message = f"{where}: unknown labels (counted as unknown focus): {items}"
+    if strict:
+        raise WithmeError(message.replace(" (counted as unknown focus)", ""))
+    warnings.warn(message, WithmeWarning, stacklevel=3)
+
+
+def write_robot_log(
+    path: str | Path, focus: FocusTimeline, labels: dict[int, str] | None = None
+) -> Path:
+    """Write a timeline as a ``TICK:LABEL`` log (ticks of ``focus.dt`` from ``focus.start``).
+
+    Ticks of *other* are left out, as the robot did. ``labels`` maps codes to labels;
+    by default a target's own name, and ``lost_track`` for unknown. Each tick must hold
+    at most one target.
+    """
+    table = dict(labels or {})
+    table.setdefault(UNKNOWN, "lost_track")
+    lines = []
+    for i, code in enumerate(focus.codes):
+        c = int(code)
+        if c == OTHER:
+            continue
+        if c not in table:
+            names = focus.names(c) or ()
+            if len(names) != 1:
+                raise WithmeError(
+                    f"Tick {i}: the robot log holds one target per tick, but got {names}."
+                )
+            table[c] = names[0]
+        lines.append(f"{i}:{table[c]}\n")
+    p = Path(path)
+    p.write_text("".join(lines), encoding="utf-8")
+    return p
+
+
+def codes_from_labels(labels: Iterable[str], config: StudyConfig) -> list[int]:
+    """Codes of labels under ``config`` (unknown labels are an error)."""
+    index = {name: k for k, name in enumerate(config.targets)}
+    out = []
+    for label in labels:
+        if not config.knows(label):
+            raise WithmeError(f"Unknown label {label!r}.")
+        meaning = config.resolve(label)
+        out.append(UNKNOWN if meaning is None else mask_from_names(meaning, index))
+    return out

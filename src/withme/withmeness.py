@@ -1,0 +1,292 @@
+"""With-me-ness: how much of the time the focus is where the task expects it.
+
+The paper's Algorithm 1, per tick of the grid:
+
+* the tick counts in ``d_e`` when a non-empty set of targets is expected (a mapped phase is
+  active) and the focus is known (not ``UNKNOWN``); with ``ignore_other`` ticks whose focus
+  is ``OTHER`` are left out of ``d_e`` too (the paper's "ignoring Other" variant);
+* it counts in ``d_w`` when, in addition, a target in focus is one of the expected targets
+  (with several targets in focus, one expected target is enough).
+
+``W = d_w / d_e`` over any window; ``NaN`` when ``d_e`` is zero (nothing to judge).
+With the per-tick indicators, a window is two sums and a sliding series two cumulative
+sums, so every series below is O(n). :class:`OnlineWithmeness` gives the same numbers one
+sample at a time, in constant time per tick, for a robot controller.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from withme.errors import WithmeError
+from withme.timeline import (
+    OTHER,
+    UNKNOWN,
+    FocusTimeline,
+    IntArray,
+    check_dt,
+    check_targets,
+    mask_from_names,
+    tick_of,
+)
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Withmeness:
+    """With-me-ness over one window: ``w = d_w / d_e`` (``NaN`` if ``d_e == 0``).
+
+    ``d_w`` and ``d_e`` are durations in seconds.
+    """
+
+    w: float
+    d_w: float
+    d_e: float
+
+    @property
+    def percent(self) -> float:
+        return 100.0 * self.w
+
+
+@dataclass(frozen=True)
+class SlidingWithmeness:
+    """W over windows ``[t, t + window)``: ``t`` (window starts, s) and ``w`` (NaN = undefined)."""
+
+    t: FloatArray
+    w: FloatArray
+    window: float
+    step: float
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
+def tick_indicators(
+    focus: ArrayLike, expected: ArrayLike, ignore_other: bool = False
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Per-tick ``(counted, with_me)`` of Algorithm 1 from focus codes and expected masks."""
+    f = np.asarray(focus, dtype=np.int64)
+    e = np.asarray(expected, dtype=np.int64)
+    if f.shape != e.shape:
+        raise WithmeError(
+            f"Focus and expected targets must cover the same ticks, but got {f.size} and {e.size}."
+        )
+    counted = (e > 0) & (f != UNKNOWN)
+    if ignore_other:
+        counted &= f != OTHER
+    with_me = counted & (f > 0) & ((f & e) != 0)
+    return counted, with_me
+
+
+def _as_codes(focus: FocusTimeline | ArrayLike) -> IntArray:
+    if isinstance(focus, FocusTimeline):
+        return focus.codes
+    return np.asarray(focus, dtype=np.int64)
+
+
+def compute_withmeness(
+    focus: FocusTimeline,
+    expected: ArrayLike,
+    t0: float | None = None,
+    t1: float | None = None,
+    ignore_other: bool = False,
+) -> Withmeness:
+    """With-me-ness over ``[t0, t1)`` (seconds; default: the whole timeline).
+
+    ``expected`` holds the expected-target mask of every tick of ``focus`` (see
+    :meth:`withme.timeline.PhaseTimeline.expected`).
+    """
+    counted, with_me = tick_indicators(focus.codes, expected, ignore_other)
+    if t0 is not None and t1 is not None and t1 < t0:
+        raise WithmeError(f"Expected t0 <= t1, but got [{t0}, {t1}).")
+    i0, i1 = focus.ticks(t0, t1)
+    d_e = float(np.count_nonzero(counted[i0:i1])) * focus.dt
+    d_w = float(np.count_nonzero(with_me[i0:i1])) * focus.dt
+    return Withmeness(d_w / d_e if d_e > 0 else math.nan, d_w, d_e)
+
+
+def _window_ticks(value: float, dt: float, name: str) -> int:
+    ticks = value / dt
+    k = round(ticks)
+    if value <= 0 or k < 1 or abs(ticks - k) > 1e-6:
+        raise WithmeError(
+            f"Expected '{name}' to be a positive multiple of the tick ({dt} s), but got {value}."
+        )
+    return int(k)
+
+
+def sliding_withmeness(
+    focus: FocusTimeline,
+    expected: ArrayLike,
+    window: float = 30.0,
+    step: float = 1.0,
+    ignore_other: bool = False,
+) -> SlidingWithmeness:
+    """W over the windows ``[start + k*step, start + k*step + window)`` that fit the timeline.
+
+    The series has ``floor((duration - window) / step) + 1`` values (none if the session is
+    shorter than one window); ``NaN`` where ``d_e`` is zero. O(n) via cumulative sums.
+    """
+    counted, with_me = tick_indicators(focus.codes, expected, ignore_other)
+    wt = _window_ticks(window, focus.dt, "window")
+    st = _window_ticks(step, focus.dt, "step")
+    n = len(focus)
+    if n < wt:
+        empty = np.zeros(0, dtype=np.float64)
+        return SlidingWithmeness(empty, empty.copy(), window, step)
+    c_e = np.concatenate(([0], np.cumsum(counted, dtype=np.int64)))
+    c_w = np.concatenate(([0], np.cumsum(with_me, dtype=np.int64)))
+    first = np.arange(0, n - wt + 1, st, dtype=np.int64)
+    d_e = c_e[first + wt] - c_e[first]
+    d_w = c_w[first + wt] - c_w[first]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.where(d_e > 0, d_w / np.maximum(d_e, 1), np.nan)
+    t = np.asarray(focus.start + first * focus.dt, dtype=np.float64)
+    return SlidingWithmeness(t, w.astype(np.float64), window, step)
+
+
+def trailing_withmeness(
+    focus: FocusTimeline | ArrayLike,
+    expected: ArrayLike,
+    window_ticks: int,
+    ignore_other: bool = False,
+) -> FloatArray:
+    """W at every tick ``i`` over the last ``window_ticks`` ticks ``(i - window_ticks, i]``.
+
+    At the start of a session the window holds the ticks seen so far. This is what
+    :class:`OnlineWithmeness` reports, computed offline in O(n).
+    """
+    counted, with_me = tick_indicators(_as_codes(focus), expected, ignore_other)
+    if window_ticks < 1:
+        raise WithmeError(f"Expected a window of at least 1 tick, but got {window_ticks}.")
+    c_e = np.concatenate(([0], np.cumsum(counted, dtype=np.int64)))
+    c_w = np.concatenate(([0], np.cumsum(with_me, dtype=np.int64)))
+    hi = np.arange(1, counted.size + 1)
+    lo = np.maximum(hi - window_ticks, 0)
+    d_e = c_e[hi] - c_e[lo]
+    d_w = c_w[hi] - c_w[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(d_e > 0, d_w / np.maximum(d_e, 1), np.nan).astype(np.float64)
+
+
+@dataclass(frozen=True)
+class OnlineUpdate:
+    """What :meth:`OnlineWithmeness.update` reports: W over the trailing window at ``t``."""
+
+    t: float
+    tick: int
+    phase: str | None
+    w: float
+    d_w: float
+    d_e: float
+
+
+class OnlineWithmeness:
+    """With-me-ness in the moment, over a trailing window, one sample at a time.
+
+    Feed timestamped focus samples (:meth:`update`) and phase changes (:meth:`set_phase`)
+    in time order, from any source. Samples are put on the tick grid ``start + i * dt``
+    by sample-and-hold: a tick takes the latest sample at or before its time, for at most
+    ``max_hold`` seconds (after that the focus is unknown). A phase holds from the time it
+    is set. Each tick then counts exactly as in the offline Algorithm 1, and W over the
+    last ``window`` seconds is kept with running sums: constant time per tick.
+
+    On the same data the result equals :func:`trailing_withmeness` tick for tick.
+    """
+
+    def __init__(
+        self,
+        targets: Sequence[str],
+        expected: Mapping[str, Iterable[str]],
+        window: float = 30.0,
+        dt: float = 0.1,
+        start: float = 0.0,
+        max_hold: float = 1.0,
+        ignore_other: bool = False,
+    ) -> None:
+        self.targets = check_targets(targets)
+        self.dt = check_dt(dt)
+        self.start = float(start)
+        self.window_ticks = _window_ticks(window, self.dt, "window")
+        index = {name: k for k, name in enumerate(self.targets)}
+        self._expected = {p: mask_from_names(ts, index) for p, ts in expected.items()}
+        self._index = index
+        self.max_hold = float(max_hold)
+        self.ignore_other = ignore_other
+        self._next_tick = 0  # first tick not yet final
+        self._last_t = -math.inf
+        self._sample_t = -math.inf
+        self._sample_code = UNKNOWN
+        self._phase: str | None = None
+        self._phase_changes: deque[tuple[int, str | None]] = deque()
+        self._tick_phase: str | None = None
+        self._buffer: deque[tuple[bool, bool]] = deque()
+        self._d_e = 0
+        self._d_w = 0
+
+    def _check_time(self, t: float) -> float:
+        t = float(t)
+        if not math.isfinite(t):
+            raise WithmeError(f"Expected a finite time, but got {t!r}.")
+        if t < self._last_t:
+            raise WithmeError(
+                f"Samples must come in time order, but got t={t} after t={self._last_t}."
+            )
+        self._last_t = t
+        return t
+
+    def code(self, targets: Iterable[str] | None) -> int:
+        """Focus code of a set of target names (``None`` = unknown)."""
+        return UNKNOWN if targets is None else mask_from_names(targets, self._index)
+
+    def set_phase(self, t: float, phase: str | None) -> None:
+        """The task phase from time ``t`` on (``None``: no phase)."""
+        t = self._check_time(t)
+        self._phase_changes.append((int(tick_of(t, self.start, self.dt)), phase))
+
+    def _advance(self, until: int) -> None:
+        """Finalise ticks ``[next_tick, until)`` with the current sample."""
+        for i in range(self._next_tick, until):
+            while self._phase_changes and self._phase_changes[0][0] <= i:
+                self._tick_phase = self._phase_changes.popleft()[1]
+            t_i = self.start + i * self.dt
+            held = self._sample_t <= t_i + 1e-9 and t_i - self._sample_t <= self.max_hold + 1e-9
+            f = self._sample_code if held else UNKNOWN
+            e = self._expected.get(self._tick_phase, 0) if self._tick_phase is not None else 0
+            counted = e > 0 and f != UNKNOWN and not (self.ignore_other and f == OTHER)
+            with_me = counted and f > 0 and (f & e) != 0
+            self._buffer.append((counted, with_me))
+            self._d_e += counted
+            self._d_w += with_me
+            if len(self._buffer) > self.window_ticks:
+                old_e, old_w = self._buffer.popleft()
+                self._d_e -= old_e
+                self._d_w -= old_w
+        self._next_tick = max(self._next_tick, until)
+
+    def update(self, t: float, targets: Iterable[str] | int | None) -> OnlineUpdate:
+        """Add the focus at time ``t`` (names, a code, or ``None`` = unknown); W now."""
+        t = self._check_time(t)
+        code = targets if isinstance(targets, int) else self.code(targets)
+        # ticks strictly before t take the previous sample; then this sample takes over
+        self._advance(int(tick_of(t, self.start, self.dt)))
+        self._sample_t, self._sample_code = t, int(code)
+        # ticks at or before t are final once this sample is in
+        last = int(np.floor((t - self.start) / self.dt + 1e-6))
+        self._advance(last + 1)
+        return self.current(t)
+
+    def current(self, t: float | None = None) -> OnlineUpdate:
+        """W over the trailing window of the ticks made final so far."""
+        d_e = self._d_e * self.dt
+        d_w = self._d_w * self.dt
+        w = d_w / d_e if self._d_e else math.nan
+        when = self._last_t if t is None else t
+        return OnlineUpdate(when, self._next_tick - 1, self._tick_phase, w, d_w, d_e)
