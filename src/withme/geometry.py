@@ -117,3 +117,54 @@ class Transform:
 
 #: ``T_optical_body``: a body-convention frame at the same origin as an optical frame.
 OPTICAL_FROM_BODY = Transform(R_OPTICAL_FROM_BODY)
+
+
+# --- Head-pose angles in the AFLW2000-3D ``Pose_Para`` convention -------------------------
+#
+# AFLW2000-3D labels a head with (pitch, yaw, roll) of its 3DMM fit. Their signs, checked on
+# the images themselves: +yaw = the nose turns toward the image's left, +pitch = the face looks
+# up, +roll = the top of the head tips toward the image's right. We compute them from the
+# rotation of the face relative to a face that looks straight into the camera, expressed in a
+# viewer frame C (x = image right, y = image up, z = toward the camera; the 3DMM's own frame),
+# decomposed as ``M = Rx(alpha) @ Ry(beta) @ Rz(gamma)`` (the order of 3DDFA's
+# ``angle2matrix``, which produced the labels); then pitch = -alpha, yaw = -beta,
+# roll = -gamma (a positive alpha about image-right turns the nose down, a positive beta about
+# image-up turns it toward the image's right, a positive gamma about the viewing axis tips the
+# top of the head toward the image's left: hence the minus signs).
+
+#: ``T_camera_face`` rotation of a face looking straight into the camera (zero pose): face x
+#: (forward) -> optical -z, face y (the face's left, the image's right) -> optical +x, face z
+#: (up) -> optical -y.
+R_CAMERA_FROM_FRONTAL_FACE: FloatArray = np.array(
+    [[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]], dtype=np.float64
+)
+
+# Face frame (x fwd, y left, z up) of the frontal face -> viewer frame C (right, up, toward):
+# C.x = face y, C.y = face z, C.z = face x.
+_P_VIEWER_FROM_FACE: FloatArray = np.array(
+    [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]], dtype=np.float64
+)
+
+
+def aflw_angles_from_rotation(rotation: ArrayLike) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) in degrees, AFLW2000-3D ``Pose_Para`` signs, of a ``T_camera_face``.
+
+    ``rotation`` maps face-frame vectors (x forward, y left, z up) into the camera optical
+    frame. The angles are those of the head relative to a face looking into the camera
+    along the optical axis (not relative to the line of sight to the face).
+    """
+    r = _as_rotation_matrix(rotation)
+    m_face = R_CAMERA_FROM_FRONTAL_FACE.T @ r  # head rotation, in the frontal face's frame
+    m = _P_VIEWER_FROM_FACE @ m_face @ _P_VIEWER_FROM_FACE.T
+    alpha, beta, gamma = Rotation.from_matrix(m).as_euler("XYZ", degrees=True)
+    return float(-beta), float(-alpha), float(-gamma)
+
+
+def rotation_from_aflw_angles(yaw: float, pitch: float, roll: float) -> FloatArray:
+    """The ``T_camera_face`` rotation of (yaw, pitch, roll) degrees in AFLW2000-3D signs.
+
+    Inverse of :func:`aflw_angles_from_rotation` (for |yaw| < 90 degrees).
+    """
+    m = Rotation.from_euler("XYZ", [-pitch, -yaw, -roll], degrees=True).as_matrix()
+    m_face = _P_VIEWER_FROM_FACE.T @ m @ _P_VIEWER_FROM_FACE
+    return np.asarray(R_CAMERA_FROM_FRONTAL_FACE @ m_face, dtype=np.float64)

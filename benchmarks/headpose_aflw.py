@@ -1,0 +1,130 @@
+"""Head-pose accuracy on an AFLW2000-3D-format folder (``images/*.jpg``, ``labels/*.mat``).
+
+Usage: python benchmarks/headpose_aflw.py DIR [--methods paper,mesh] [--csv OUT]
+
+Protocol: intrinsics of focal length 500 px, principal point at the image centre, no
+distortion; images with any ``Pose_Para`` angle beyond 99 degrees are dropped; one face per
+image (the detection nearest the image centre). Prints, for each method, the detection rate
+and the mean absolute error of yaw, pitch, roll and their mean, over the images that the
+``paper`` method detects and over all that each method detects.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import sys
+from pathlib import Path
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+
+FOCAL_PX = 500.0
+LIMIT_DEG = 99.0
+
+
+def load_labels(label: Path) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) degrees from an AFLW2000-3D ``.mat`` (``Pose_Para``)."""
+    import scipy.io
+
+    pose = scipy.io.loadmat(str(label))["Pose_Para"].reshape(-1)
+    pitch, yaw, roll = (math.degrees(float(v)) for v in pose[:3])
+    return yaw, pitch, roll
+
+
+def evaluate(folder: Path, methods: list[str]) -> dict[str, dict[str, tuple[float, float, float]]]:
+    import cv2
+
+    from withme.camera import CameraIntrinsics
+    from withme.pose import create_estimator
+
+    cv2.setNumThreads(1)
+    images = sorted((folder / "images").glob("*.jpg"))
+    if not images:
+        sys.exit(f"error: no images/*.jpg in {folder}")
+    estimators = {m: create_estimator(m) for m in methods}
+    results: dict[str, dict[str, tuple[float, float, float]]] = {m: {} for m in methods}
+    kept = 0
+    for img_path in images:
+        label = folder / "labels" / (img_path.stem + ".mat")
+        truth = load_labels(label)
+        if max(abs(a) for a in truth) > LIMIT_DEG:
+            continue
+        kept += 1
+        img = cv2.imread(str(img_path))
+        h, w = img.shape[:2]
+        camera = CameraIntrinsics.from_focal(FOCAL_PX, w, h)
+        for m, est in estimators.items():
+            est.camera = camera
+            poses = est.estimate(img)
+            if not poses:
+                continue
+            centre = np.array([w / 2, h / 2])
+            best = min(
+                poses,
+                key=lambda p: float(
+                    np.linalg.norm(np.array(p.box[:2]) + np.array(p.box[2:]) / 2 - centre)
+                ),
+            )
+            results[m][img_path.name] = best.angles
+    results["_truth"] = {}
+    for img_path in images:
+        truth = load_labels(folder / "labels" / (img_path.stem + ".mat"))
+        if max(abs(a) for a in truth) <= LIMIT_DEG:
+            results["_truth"][img_path.name] = truth
+    return results
+
+
+def mae(
+    est: dict[str, tuple[float, float, float]],
+    truth: dict[str, tuple[float, float, float]],
+    names: set[str],
+) -> tuple[float, float, float, float]:
+    if not names:
+        return (math.nan,) * 4
+    err = np.array([np.abs(np.subtract(est[n], truth[n])) for n in sorted(names)])
+    yaw, pitch, roll = err.mean(axis=0)
+    return float(pitch), float(yaw), float(roll), float(err.mean())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folder", type=Path)
+    parser.add_argument("--methods", default="paper,mesh")
+    parser.add_argument("--csv", type=Path, help="write per-image angles here")
+    args = parser.parse_args(argv)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    if "paper" not in methods:
+        methods.insert(0, "paper")
+    res = evaluate(args.folder, methods)
+    truth = res.pop("_truth")
+    n = len(truth)
+    paper_names = set(res["paper"])
+    print(f"{n} images within {LIMIT_DEG:g} degrees; focal {FOCAL_PX:g} px")
+    print(f"{'method':8} {'subset':14} {'n':>3} {'pitch':>6} {'yaw':>6} {'roll':>6} {'mean':>6}")
+    for m in methods:
+        names = set(res[m])
+        print(f"{m:8} detected {len(names)}/{n} = {100 * len(names) / n:.1f}%")
+        for subset, sel in (("paper-detected", names & paper_names), ("all-detected", names)):
+            p, y, r, mean = mae(res[m], truth, sel)
+            print(f"{m:8} {subset:14} {len(sel):3d} {p:6.2f} {y:6.2f} {r:6.2f} {mean:6.2f}")
+    if args.csv:
+        with args.csv.open("w", newline="") as f:
+            wr = csv.writer(f)
+            wr.writerow(
+                ["image", "method", "yaw", "pitch", "roll", "true_yaw", "true_pitch", "true_roll"]
+            )
+            for m in methods:
+                for name, a in sorted(res[m].items()):
+                    wr.writerow(
+                        [name, m, *(f"{v:.3f}" for v in a), *(f"{v:.3f}" for v in truth[name])]
+                    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

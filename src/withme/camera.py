@@ -1,0 +1,216 @@
+"""Camera intrinsics: from the image size, an OpenCV calibration file or a ROS camera_info.
+
+Pixels follow OpenCV: u to the right, v down, origin at the centre of the top-left pixel;
+the camera's optical frame is z forward, x right, y down. Focal lengths and the principal
+point are in pixels; ``dist`` holds OpenCV distortion coefficients (k1, k2, p1, p2[, k3...]).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from withme.errors import WithmeError
+
+FloatArray = NDArray[np.float64]
+
+#: Horizontal field of view assumed for an uncalibrated camera, degrees (a typical webcam).
+DEFAULT_HFOV_DEG = 60.0
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics (pixels) and OpenCV distortion coefficients of one camera."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    dist: FloatArray = field(default_factory=lambda: np.zeros(5))
+    width: int = 0
+    height: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("fx", "fy"):
+            value = float(getattr(self, name))
+            if not np.isfinite(value) or value <= 0:
+                raise WithmeError(f"Expected a positive focal length '{name}', but got {value}.")
+        for name in ("cx", "cy"):
+            if not np.isfinite(float(getattr(self, name))):
+                raise WithmeError(f"Expected a finite principal point '{name}'.")
+        d = np.asarray(self.dist, dtype=np.float64).reshape(-1)
+        if d.size not in (0, 4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
+            raise WithmeError(
+                f"Expected 4, 5, 8, 12 or 14 finite distortion coefficients, but got {d.size}."
+            )
+        object.__setattr__(self, "dist", d)
+
+    @classmethod
+    def from_image_size(
+        cls, width: int, height: int, hfov_deg: float = DEFAULT_HFOV_DEG
+    ) -> CameraIntrinsics:
+        """Default for an uncalibrated camera: principal point at the image centre, square
+        pixels, focal length giving ``hfov_deg`` horizontally (60 degrees, a typical webcam;
+        ``fx = width / 2 / tan(hfov / 2)``), no distortion."""
+        if width <= 0 or height <= 0:
+            raise WithmeError(f"Expected a positive image size, but got {width}x{height}.")
+        if not 0.0 < hfov_deg < 180.0:
+            raise WithmeError(f"Expected 'hfov_deg' between 0 and 180 degrees, but got {hfov_deg}.")
+        f = width / 2.0 / float(np.tan(np.radians(hfov_deg) / 2.0))
+        return cls(f, f, width / 2.0, height / 2.0, np.zeros(5), int(width), int(height))
+
+    @classmethod
+    def from_focal(cls, focal: float, width: int, height: int) -> CameraIntrinsics:
+        """Square pixels of focal length ``focal`` (pixels), principal point at the centre."""
+        return cls(focal, focal, width / 2.0, height / 2.0, np.zeros(5), int(width), int(height))
+
+    @property
+    def matrix(self) -> FloatArray:
+        """The 3x3 camera matrix K."""
+        return np.array(
+            [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]], dtype=np.float64
+        )
+
+    def scaled_to(self, width: int, height: int) -> CameraIntrinsics:
+        """The same camera at another resolution (e.g. a calibration at 1280x720 used on a
+        640x360 stream). Returns ``self`` when the size is unknown or equal."""
+        if self.width <= 0 or self.height <= 0 or (width, height) == (self.width, self.height):
+            return self
+        sx, sy = width / self.width, height / self.height
+        return CameraIntrinsics(
+            self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy, self.dist, width, height
+        )
+
+
+def _read_matrix(fs: object, name: str) -> FloatArray | None:
+    node = fs.getNode(name)  # type: ignore[attr-defined]
+    if node.empty():
+        return None
+    if node.isMap() and not node.getNode("data").empty() and node.mat() is None:
+        return np.asarray(node.getNode("data").mat(), dtype=np.float64)
+    if node.isSeq():
+        return np.array([node.at(i).real() for i in range(node.size())], dtype=np.float64)
+    m = node.mat()
+    return None if m is None else np.asarray(m, dtype=np.float64)
+
+
+def _read_opencv(path: Path) -> CameraIntrinsics:
+    from withme.errors import require_module
+
+    require_module("cv2", "pose")
+    import cv2
+
+    try:
+        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    except cv2.error as exc:
+        raise WithmeError(f"{path}: not a readable OpenCV calibration file ({exc.msg}).") from None
+    if not fs.isOpened():
+        raise WithmeError(f"{path}: not a readable OpenCV calibration file.")
+    try:
+        k = _read_matrix(fs, "camera_matrix")
+        if k is None:
+            k = _read_matrix(fs, "cameraMatrix")
+        d = _read_matrix(fs, "distortion_coefficients")
+        if d is None:
+            d = _read_matrix(fs, "dist_coeffs")
+        if d is None:
+            d = _read_matrix(fs, "distCoeffs")
+        w = fs.getNode("image_width")
+        h = fs.getNode("image_height")
+        width = int(w.real()) if not w.empty() else 0
+        height = int(h.real()) if not h.empty() else 0
+    finally:
+        fs.release()
+    if k is None or k.size != 9:
+        raise WithmeError(f"{path}: expected a 3x3 'camera_matrix', but found none.")
+    k = k.reshape(3, 3)
+    dist = np.zeros(5) if d is None else d.reshape(-1)
+    return _checked(path, k, dist, width, height)
+
+
+def _checked(
+    path: Path, k: FloatArray, dist: FloatArray, width: int, height: int
+) -> CameraIntrinsics:
+    try:
+        return CameraIntrinsics(
+            float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]), dist, width, height
+        )
+    except WithmeError as exc:
+        raise WithmeError(f"{path}: {exc}") from None
+
+
+def _read_ros(path: Path, data: dict[str, object]) -> CameraIntrinsics:
+    def matrix(key: str, size: int | None) -> FloatArray:
+        node = data.get(key)
+        values = node.get("data") if isinstance(node, dict) else node
+        if not isinstance(values, list) or (size is not None and len(values) != size):
+            want = f"{size} numbers" if size else "a list of numbers"
+            raise WithmeError(f"{path}: expected '{key}' with {want} (ROS camera_info).")
+        try:
+            return np.asarray([float(v) for v in values], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise WithmeError(f"{path}: '{key}' holds values that are not numbers.") from None
+
+    k = matrix("camera_matrix" if "camera_matrix" in data else "K", 9).reshape(3, 3)
+    dkey = "distortion_coefficients" if "distortion_coefficients" in data else "D"
+    dist = matrix(dkey, None) if dkey in data else np.zeros(5)
+    width = int(data.get("image_width", data.get("width", 0)) or 0)  # type: ignore[call-overload]
+    height = int(data.get("image_height", data.get("height", 0)) or 0)  # type: ignore[call-overload]
+    return _checked(path, k, dist, width, height)
+
+
+def read_camera_info(path: str | Path) -> CameraIntrinsics:
+    """Read intrinsics from an OpenCV calibration file (YAML or XML written by
+    ``cv::FileStorage``: ``camera_matrix``, ``distortion_coefficients``, ``image_width``,
+    ``image_height``) or a ROS ``camera_info`` YAML (``camera_matrix``/``K``,
+    ``distortion_coefficients``/``D``)."""
+    p = Path(path)
+    if not p.is_file():
+        raise WithmeError(f"{p}: camera file not found.")
+    try:
+        text = p.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise WithmeError(f"{p}: cannot read the camera file ({exc.strerror}).") from None
+    if text.lstrip().startswith("%YAML") or p.suffix.lower() == ".xml" or "opencv-matrix" in text:
+        return _read_opencv(p)
+    data = _parse_yaml_with_opencv(p, text)
+    if "camera_matrix" not in data and "K" not in data:
+        raise WithmeError(
+            f"{p}: expected an OpenCV calibration or a ROS camera_info with 'camera_matrix', "
+            "but found neither."
+        )
+    return _read_ros(p, data)
+
+
+def _parse_yaml_with_opencv(path: Path, text: str) -> dict[str, object]:
+    """The YAML subset of ROS camera_info files, parsed by OpenCV's FileStorage."""
+    from withme.errors import require_module
+
+    require_module("cv2", "pose")
+    import cv2
+
+    try:
+        fs = cv2.FileStorage("%YAML:1.0\n" + text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
+    except cv2.error:
+        raise WithmeError(f"{path}: invalid YAML.") from None
+    out: dict[str, object] = {}
+    try:
+        root = fs.root()
+        for key in root.keys():
+            node = root.getNode(key)
+            if node.isMap():
+                data = node.getNode("data")
+                if not data.empty() and data.isSeq():
+                    out[key] = {"data": [data.at(i).real() for i in range(data.size())]}
+            elif node.isSeq():
+                out[key] = [node.at(i).real() for i in range(node.size())]
+            elif node.isInt() or node.isReal():
+                out[key] = node.real()
+            elif node.isString():
+                out[key] = node.string()
+    finally:
+        fs.release()
+    return out

@@ -1,0 +1,381 @@
+"""Head-pose estimators: the paper's (dlib HOG + 68 landmarks + 8-point PnP) and FaceMesh.
+
+Frames are numpy ``uint8`` arrays of shape (h, w, 3) in **BGR** order (OpenCV's); a (h, w)
+array is taken as grey. ``estimate(frame, t)`` with ``t=None`` treats the frame as an
+independent still image; with ``t`` (seconds, increasing) it is the next frame of a video:
+faces are tracked, keep their ids, and their poses are smoothed (one-euro filter).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from withme.camera import CameraIntrinsics
+from withme.errors import WithmeError
+from withme.pose.headmodel import (
+    HEAD_MODEL_MM,
+    MESH_TO_68,
+    model_points_from_68,
+    model_points_from_mesh,
+)
+from withme.pose.models import load_hog_detector, load_shape_predictor, require_mediapipe
+from withme.pose.solve import Fit, align_rotation, ray_rotation, solve_pnp, solve_translation
+from withme.pose.tracking import Box, IdAssigner, Track, iou
+from withme.pose.types import HeadPose
+
+FloatArray = NDArray[np.float64]
+
+
+def _check_frame(frame: Any) -> NDArray[np.uint8]:
+    a = np.asarray(frame)
+    if a.dtype != np.uint8 or a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] not in (3, 4)):
+        raise WithmeError(
+            "Expected a frame as a uint8 array of shape (h, w, 3) in BGR order, "
+            f"but got dtype {a.dtype} and shape {a.shape}."
+        )
+    if a.shape[0] < 8 or a.shape[1] < 8:
+        raise WithmeError(f"Expected a frame of at least 8x8 pixels, but got {a.shape[:2]}.")
+    return a
+
+
+def _to_rgb(frame: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    import cv2
+
+    if frame.ndim == 2:
+        return np.asarray(cv2.cvtColor(frame, cv2.COLOR_GRAY2RGB))
+    if frame.shape[2] == 4:
+        return np.asarray(cv2.cvtColor(frame, cv2.COLOR_BGRA2RGB))
+    return np.asarray(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
+
+
+@dataclass
+class StageTimes:
+    """Milliseconds spent in each stage by the last ``estimate`` call."""
+
+    detect: float = 0.0
+    landmarks: float = 0.0
+    pnp: float = 0.0
+
+
+@dataclass
+class _Candidate:
+    box: Box
+    landmarks: FloatArray
+    fit: Fit
+    extra: Any = None
+
+
+class _Estimator:
+    """Shared camera handling, tracking, smoothing and plausibility checks."""
+
+    name = ""
+
+    def __init__(
+        self,
+        camera: CameraIntrinsics | None = None,
+        max_faces: int = 4,
+        smoothing: bool = True,
+    ) -> None:
+        if max_faces < 1:
+            raise WithmeError(f"Expected 'max_faces' of at least 1, but got {max_faces}.")
+        self.camera = camera
+        self.max_faces = int(max_faces)
+        self.smoothing = bool(smoothing)
+        self.ids = IdAssigner()
+        self.times = StageTimes()
+        self._last_t: float | None = None
+
+    def reset(self) -> None:
+        """Forget tracks, ids and filter states (e.g. at a scene cut or a new video)."""
+        self.ids.reset()
+        self._last_t = None
+
+    def camera_for(self, frame: NDArray[np.uint8]) -> CameraIntrinsics:
+        h, w = frame.shape[:2]
+        if self.camera is None:
+            return CameraIntrinsics.from_image_size(w, h)
+        return self.camera.scaled_to(w, h)
+
+    def _candidates(
+        self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
+    ) -> list[_Candidate]:
+        raise NotImplementedError
+
+    def estimate(self, frame_bgr: NDArray[np.uint8], t: float | None = None) -> list[HeadPose]:
+        """Head poses of the faces in ``frame_bgr`` (BGR uint8); ``t`` in seconds for video."""
+        frame = _check_frame(frame_bgr)
+        camera = self.camera_for(frame)
+        self.times = StageTimes()
+        video = t is not None
+        if video and self._last_t is not None and t is not None and t <= self._last_t:
+            self.reset()
+        cands = [c for c in self._candidates(frame, camera, video) if c.fit.plausible()]
+        cands = cands[: self.max_faces]
+        if not video:
+            return [self._pose(i, c) for i, c in enumerate(cands)]
+        assert t is not None
+        self._last_t = t
+        tracks = self.ids.assign([c.box for c in cands])
+        return [self._smoothed(tr, c, t) for tr, c in zip(tracks, cands, strict=True)]
+
+    @staticmethod
+    def _pose(face_id: int, c: _Candidate) -> HeadPose:
+        tf = c.fit.transform
+        return HeadPose(face_id, tf.rotation, tf.translation, c.box, c.landmarks, c.fit.quality)
+
+    def _smoothed(self, track: Track, c: _Candidate, t: float) -> HeadPose:
+        tf = c.fit.transform
+        r, p = tf.rotation, tf.translation
+        if self.smoothing:
+            r, p = track.filter(r, p, t)
+        return HeadPose(track.face_id, r, p, c.box, c.landmarks, c.fit.quality)
+
+
+def _box_of(points: FloatArray) -> Box:
+    x0, y0 = points.min(axis=0)
+    x1, y1 = points.max(axis=0)
+    return (float(x0), float(y0), float(x1 - x0), float(y1 - y0))
+
+
+class PaperEstimator(_Estimator):
+    """The paper's method (gazr): dlib's HOG frontal face detector, dlib's 68-point
+    regression-tree landmarks, 8 of them matched to the anthropometric head model, OpenCV's
+    iterative PnP from the paper's initial guess in front of the camera.
+
+    On still images the detector runs on the full-resolution image without upsampling, as in
+    the paper. On video, it runs on a copy downscaled to at most ``detect_width`` pixels wide,
+    every ``redetect_every`` frames or when a track is lost; in between, each face's landmarks
+    are fitted at full resolution in a box placed from its previous landmarks.
+    """
+
+    name = "paper"
+
+    def __init__(
+        self,
+        camera: CameraIntrinsics | None = None,
+        max_faces: int = 4,
+        smoothing: bool = True,
+        upsample: int = 0,
+        detect_width: int = 320,
+        redetect_every: int = 10,
+        predictor: str | None = None,
+    ) -> None:
+        super().__init__(camera, max_faces, smoothing)
+        self.upsample = int(upsample)
+        self.detect_width = int(detect_width)
+        self.redetect_every = max(1, int(redetect_every))
+        self._detector = load_hog_detector()
+        self._predictor = load_shape_predictor(predictor)
+        self._frames_since_detect = 0
+        # tracked faces: last landmarks and the detector box relative to them
+        self._tracked: list[tuple[FloatArray, tuple[float, float, float, float]]] = []
+
+    def reset(self) -> None:
+        super().reset()
+        self._frames_since_detect = 0
+        self._tracked = []
+
+    def _detect(self, rgb: NDArray[np.uint8], video: bool) -> list[Box]:
+        import cv2
+
+        scale = 1.0
+        img: NDArray[np.uint8] = rgb
+        if video and rgb.shape[1] > self.detect_width:
+            scale = self.detect_width / rgb.shape[1]
+            img = np.asarray(
+                cv2.resize(rgb, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+            )
+        rects = self._detector(img, self.upsample)
+        boxes = []
+        for r in rects:
+            boxes.append((r.left() / scale, r.top() / scale, r.width() / scale, r.height() / scale))
+        return boxes
+
+    def _landmarks(self, rgb: NDArray[np.uint8], box: Box) -> FloatArray:
+        import dlib
+
+        x, y, w, h = box
+        rect = dlib.rectangle(round(x), round(y), round(x + w) - 1, round(y + h) - 1)
+        shape = self._predictor(rgb, rect)
+        return np.array([[p.x, p.y] for p in shape.parts()], dtype=np.float64)
+
+    def _candidates(
+        self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
+    ) -> list[_Candidate]:
+        t0 = time.perf_counter()
+        rgb = _to_rgb(frame)
+        boxes: list[Box]
+        redetect = not self._tracked or self._frames_since_detect + 1 >= self.redetect_every
+        if not video or redetect:
+            boxes = self._detect(rgb, video)
+            self._frames_since_detect = 0
+            rel: list[tuple[float, float, float, float] | None] = [None] * len(boxes)
+            if video:  # keep tracked faces the detector missed this time (re-checked below)
+                for lm, r in self._tracked:
+                    box = _box_from_landmarks(lm, r)
+                    if all(iou(box, b) < 0.3 for b in boxes):
+                        boxes.append(box)
+                        rel.append(r)
+        else:
+            boxes = [_box_from_landmarks(lm, r) for lm, r in self._tracked]
+            rel = [r for _, r in self._tracked]
+            self._frames_since_detect += 1
+        t1 = time.perf_counter()
+        shapes = [self._landmarks(rgb, box) for box in boxes[: self.max_faces]]
+        t2 = time.perf_counter()
+        out = [
+            _Candidate(box, lm, solve_pnp(model_points_from_68(lm), camera))
+            for box, lm in zip(boxes, shapes, strict=False)
+        ]
+        t3 = time.perf_counter()
+        if video:
+            self._tracked = [
+                (c.landmarks, r if r is not None else _relative_box(c.landmarks, c.box))
+                for c, r in zip(out, rel, strict=False)
+                if c.fit.plausible() and _inside(c.landmarks, frame.shape[1], frame.shape[0])
+            ]
+        self.times = StageTimes((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3)
+        return out
+
+
+def _inside(landmarks: FloatArray, width: int, height: int) -> bool:
+    """Whether most landmarks lie in the image (a face leaving the frame is lost)."""
+    x, y = landmarks[:, 0], landmarks[:, 1]
+    return float(np.mean((x >= 0) & (x < width) & (y >= 0) & (y < height))) > 0.8
+
+
+def _relative_box(landmarks: FloatArray, box: Box) -> tuple[float, float, float, float]:
+    """The detector's box relative to the landmarks' bounding box (offsets and sizes as
+    fractions of the landmarks' box), to place the next frame's box from landmarks."""
+    lx, ly, lw, lh = _box_of(landmarks)
+    lw, lh = max(lw, 1.0), max(lh, 1.0)
+    return ((box[0] - lx) / lw, (box[1] - ly) / lh, box[2] / lw, box[3] / lh)
+
+
+def _box_from_landmarks(landmarks: FloatArray, rel: tuple[float, float, float, float]) -> Box:
+    lx, ly, lw, lh = _box_of(landmarks)
+    return (lx + rel[0] * lw, ly + rel[1] * lh, rel[2] * lw, rel[3] * lh)
+
+
+class MeshEstimator(_Estimator):
+    """FaceMesh landmarks (MediaPipe, 468 vertices with depth), aligned in 3D to the paper's
+    head model.
+
+    MediaPipe's BlazeFace detector runs on a 128x128 copy of the frame; on video the mesh of
+    the previous frame gives the next region of interest (tracking), and the detector runs
+    again when a face is lost. The landmark network runs on a 192x192 crop of the
+    full-resolution frame. Its vertices (x, y in pixels, z in the same scale) are a weak-
+    perspective 3D view of the face, so the rotation comes from a 3D-3D least-squares
+    alignment (Kabsch) of the 8 model points, which stays well conditioned at large yaw
+    where 2D PnP on 8 points does not; it is then turned from the line of sight to the face
+    into the camera frame. The translation reprojects the model onto the 8 image points.
+    The zero pose is the paper's model's (see :mod:`withme.pose.headmodel`), not a fit to any
+    labelled data.
+
+    Thresholds: the face detector keeps faces scored >= ``min_detection_confidence`` (0.5,
+    MediaPipe's default). On video, a tracked mesh is kept while its landmark-presence score
+    is >= ``min_tracking_confidence`` (0.5, the default). On a still image (``t=None``) the
+    graph runs in static mode, where the presence score is checked against
+    ``min_presence_still`` (0.1): the detector has already accepted the face, and a strong
+    profile often scores low presence although its mesh is usable; such fits are still
+    screened by the plausibility checks.
+    """
+
+    name = "mesh"
+
+    def __init__(
+        self,
+        camera: CameraIntrinsics | None = None,
+        max_faces: int = 4,
+        smoothing: bool = True,
+        min_detection_confidence: float = 0.5,
+        min_tracking_confidence: float = 0.5,
+        min_presence_still: float = 0.1,
+    ) -> None:
+        super().__init__(camera, max_faces, smoothing)
+        for name, v in (
+            ("min_detection_confidence", min_detection_confidence),
+            ("min_tracking_confidence", min_tracking_confidence),
+            ("min_presence_still", min_presence_still),
+        ):
+            if not 0.0 <= v <= 1.0:
+                raise WithmeError(f"Expected '{name}' between 0 and 1, but got {v}.")
+        self._mp = require_mediapipe()
+        self._conf = (float(min_detection_confidence), float(min_tracking_confidence))
+        self._still_presence = float(min_presence_still)
+        self._graphs: dict[bool, Any] = {}
+
+    def _graph(self, video: bool) -> Any:
+        g = self._graphs.get(video)
+        if g is None:
+            g = self._mp.solutions.face_mesh.FaceMesh(
+                static_image_mode=not video,
+                max_num_faces=self.max_faces,
+                refine_landmarks=False,
+                min_detection_confidence=self._conf[0],
+                min_tracking_confidence=self._conf[1] if video else self._still_presence,
+            )
+            self._graphs[video] = g
+        return g
+
+    def reset(self) -> None:
+        super().reset()
+        g = self._graphs.pop(True, None)
+        if g is not None:
+            g.close()
+
+    def close(self) -> None:
+        for g in self._graphs.values():
+            g.close()
+        self._graphs.clear()
+
+    def _candidates(
+        self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
+    ) -> list[_Candidate]:
+        t0 = time.perf_counter()
+        rgb = _to_rgb(frame)
+        result = self._graph(video).process(rgb)
+        t1 = time.perf_counter()
+        h, w = frame.shape[:2]
+        out: list[_Candidate] = []
+        for face in result.multi_face_landmarks or []:
+            mesh = np.array([(p.x * w, p.y * h, p.z * w) for p in face.landmark])
+            out.append(self.fit_mesh(mesh, camera))
+        t2 = time.perf_counter()
+        self.times = StageTimes((t1 - t0) * 1e3, 0.0, (t2 - t1) * 1e3)
+        return out
+
+    @staticmethod
+    def fit_mesh(mesh: FloatArray, camera: CameraIntrinsics) -> _Candidate:
+        """Pose from FaceMesh vertices (n, 3): x, y pixels, z depth in the same scale."""
+        pts = model_points_from_mesh(mesh)
+        r_ortho = align_rotation(HEAD_MODEL_MM, pts)
+        rotation = ray_rotation(camera, pts[0, :2]) @ r_ortho
+        fit = solve_translation(pts[:, :2], rotation, camera)
+        landmarks = mesh[list(MESH_TO_68), :2].copy()
+        return _Candidate(_box_of(mesh[:, :2]), landmarks, fit, mesh)
+
+
+#: Estimator names -> classes. ``mesh`` is the default.
+METHODS: dict[str, type[_Estimator]] = {"mesh": MeshEstimator, "paper": PaperEstimator}
+DEFAULT_METHOD = "mesh"
+
+
+def create_estimator(
+    method: str = DEFAULT_METHOD, camera: CameraIntrinsics | None = None, **options: Any
+) -> _Estimator:
+    """A head-pose estimator by name (see :data:`METHODS`); ``options`` go to its class."""
+    cls = METHODS.get(method)
+    if cls is None:
+        raise WithmeError(
+            f"Expected a method among {', '.join(sorted(METHODS))}, but got {method!r}."
+        )
+    try:
+        return cls(camera=camera, **options)
+    except TypeError as exc:
+        raise WithmeError(f"Invalid option for method {method!r}: {exc}.") from None

@@ -1,0 +1,57 @@
+"""The head pose of one face in one frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from withme.geometry import Transform, aflw_angles_from_rotation
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class HeadPose:
+    """One face's pose in one frame.
+
+    ``rotation`` and ``translation`` form ``T_camera_face``: they map points of the face frame
+    (origin at the sellion; x forward out of the face, y to the face's left, z up; metres) into
+    the camera's optical frame (z forward, x right, y down). ``translation`` is the sellion in
+    the optical frame, metres. ``box`` is (x, y, w, h) in pixels, ``landmarks`` the 68 points of
+    the iBUG/dlib scheme in pixels, ``quality`` a score in [0, 1] (1 = landmarks fit the head
+    model perfectly).
+    """
+
+    face_id: int
+    rotation: FloatArray
+    translation: FloatArray
+    box: tuple[float, float, float, float]
+    landmarks: FloatArray
+    quality: float
+
+    @property
+    def transform(self) -> Transform:
+        """``T_camera_face`` (face frame -> camera optical frame, metres)."""
+        return Transform(self.rotation, self.translation)
+
+    @property
+    def angles(self) -> tuple[float, float, float]:
+        """(yaw, pitch, roll), degrees, AFLW2000-3D ``Pose_Para`` convention."""
+        return aflw_angles_from_rotation(self.rotation)
+
+    @property
+    def yaw(self) -> float:
+        """Degrees; + = the nose turns toward the image's left."""
+        return self.angles[0]
+
+    @property
+    def pitch(self) -> float:
+        """Degrees; + = the face looks up."""
+        return self.angles[1]
+
+    @property
+    def roll(self) -> float:
+        """Degrees; + = the top of the head tips toward the image's right."""
+        return self.angles[2]
