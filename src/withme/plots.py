@@ -1,0 +1,311 @@
+"""The paper's session figures (HRI 2016, Fig. 7 and Fig. 8), drawn with matplotlib.
+
+Figures are built on :class:`matplotlib.figure.Figure` directly, so no pyplot state and no
+display are needed. Every function returns ``(fig, axes)`` (a list of Axes) and accepts
+``axes=`` to draw into existing Axes instead. Time is in seconds in the data (the x values
+of every artist); the tick labels show ``min:s``.
+
+Bars are drawn from run-length encodings (:func:`withme.timeline.runs`) with
+``broken_barh``: one collection per row, not one patch per tick.
+
+Rows of the focus panel, top to bottom: one per target, then *Other* (an estimate with no
+target) and *Unknown* (no estimate: lost track, or not coded). In each row the upper thin
+bar is the robot's estimate (after the gaze-shift filter), the lower one the manual coding.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+from matplotlib.ticker import FuncFormatter, MultipleLocator
+from numpy.typing import ArrayLike
+
+from withme.analysis import SessionResult
+from withme.timeline import OTHER, UNKNOWN, FocusTimeline, runs
+
+ROBOT_COLOR = "#1f77b4"
+CODING_COLOR = "#ff7f0e"
+AGREE_COLOR = "#2ca02c"
+DISAGREE_COLOR = "#d62728"
+NOT_COMPARED_COLOR = "#c7c7c7"
+EXPECTED_COLOR = "#fde9a9"
+#: Agreement strip states, per tick.
+AGREE, DISAGREE, NOT_COMPARED = 1, 0, -1
+_STRIP_COLORS = {AGREE: AGREE_COLOR, DISAGREE: DISAGREE_COLOR, NOT_COMPARED: NOT_COMPARED_COLOR}
+OTHER_ROW = "Other"
+UNKNOWN_ROW = "Unknown"
+FIGSIZE = (12.0, 5.0)
+DPI = 100
+
+
+# -- helpers ------------------------------------------------------------------------------
+def spans(mask: ArrayLike, start: float, dt: float) -> list[tuple[float, float]]:
+    """``(x, width)`` in seconds of the runs of True in a per-tick boolean mask."""
+    m = np.asarray(mask, dtype=bool)
+    a, b, v = runs(m)
+    keep = v.astype(bool)
+    return [(start + int(i) * dt, (int(j) - int(i)) * dt) for i, j in zip(a[keep], b[keep],
+                                                                          strict=True)]
+
+
+def focus_rows(focus: FocusTimeline) -> list[tuple[str, np.ndarray]]:
+    """Row name and per-tick mask: each target, then Other and Unknown."""
+    rows = [(t, focus.in_focus(t)) for t in focus.targets]
+    rows.append((OTHER_ROW, np.asarray(focus.codes == OTHER)))
+    rows.append((UNKNOWN_ROW, np.asarray(focus.codes == UNKNOWN)))
+    return rows
+
+
+def agreement_states(robot: FocusTimeline, coding: FocusTimeline) -> np.ndarray:
+    """Per tick: ``AGREE`` (1), ``DISAGREE`` (0) or ``NOT_COMPARED`` (-1, either unknown).
+
+    The same rule as :func:`withme.evaluation.agreement`: compared where both are known,
+    agreed where both hold the same set of targets.
+    """
+    both = robot.known & coding.known
+    out = np.full(len(robot), NOT_COMPARED, dtype=np.int64)
+    out[both] = np.where(robot.codes[both] == coding.codes[both], AGREE, DISAGREE)
+    return out
+
+
+def _format_time(x: float, _pos: object = None) -> str:
+    sign = "-" if x < 0 else ""
+    total = round(abs(float(x)))
+    return f"{sign}{total // 60}:{total % 60:02d}"
+
+
+def time_step(duration: float, max_ticks: int = 12) -> float:
+    """A round tick spacing (s): the smallest of 1 s ... 1 h giving at most ``max_ticks``."""
+    for step in (1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 900, 1200, 1800, 3600):
+        if duration / step <= max_ticks:
+            return float(step)
+    return float(3600 * math.ceil(duration / 3600 / max_ticks))
+
+
+def _time_axis(ax: Axes, t0: float, t1: float, label: str = "time (min:s)") -> None:
+    ax.set_xlim(t0, t1)
+    ax.xaxis.set_major_locator(MultipleLocator(time_step(t1 - t0)))
+    ax.xaxis.set_major_formatter(FuncFormatter(_format_time))
+    ax.set_xlabel(label)
+
+
+def _new_axes(n: int, ratios: Sequence[float], figsize: tuple[float, float]) -> list[Axes]:
+    fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
+    grid = fig.add_gridspec(n, 1, height_ratios=list(ratios))
+    first = fig.add_subplot(grid[0])
+    axes = [first] + [fig.add_subplot(grid[k], sharex=first) for k in range(1, n)]
+    return axes
+
+
+def _figure_of(axes: Sequence[Axes]) -> Figure:
+    fig = axes[0].get_figure()
+    assert isinstance(fig, Figure)
+    return fig
+
+
+def _check_axes(axes: Sequence[Axes] | None, n: int, ratios: Sequence[float],
+                figsize: tuple[float, float]) -> list[Axes]:
+    if axes is None:
+        return _new_axes(n, ratios, figsize)
+    axes = list(axes)
+    if len(axes) != n:
+        raise ValueError(f"Expected {n} Axes for this figure, but got {len(axes)}.")
+    return axes
+
+
+def draw_focus_rows(
+    ax: Axes,
+    robot: FocusTimeline,
+    coding: FocusTimeline | None = None,
+    expected: ArrayLike | None = None,
+) -> list[str]:
+    """Draw the focus rows into ``ax`` (first row on top); returns the row names.
+
+    With ``coding`` each row holds two thin bars (robot above, coding below); without, one
+    robot bar. With ``expected`` (bitmask per tick), a target's row is shaded while the
+    target is expected.
+    """
+    rows = focus_rows(robot)
+    coded = focus_rows(coding) if coding is not None else None
+    start, dt = robot.start, robot.dt
+    if expected is not None:
+        e = np.asarray(expected, dtype=np.int64)
+        for k, _target in enumerate(robot.targets):
+            ranges = spans((e & (1 << k)) != 0, start, dt)
+            if ranges:
+                ax.broken_barh(ranges, (k - 0.48, 0.96), facecolors=EXPECTED_COLOR,
+                               edgecolors="none", zorder=0, label="_expected")
+    for k, (_name, mask) in enumerate(rows):
+        if coded is None:
+            ax.broken_barh(spans(mask, start, dt), (k - 0.3, 0.6), facecolors=ROBOT_COLOR,
+                           edgecolors="none", zorder=2, label="_robot")
+        else:
+            ax.broken_barh(spans(mask, start, dt), (k - 0.38, 0.34), facecolors=ROBOT_COLOR,
+                           edgecolors="none", zorder=2, label="_robot")
+            ax.broken_barh(spans(coded[k][1], start, dt), (k + 0.04, 0.34),
+                           facecolors=CODING_COLOR, edgecolors="none", zorder=2,
+                           label="_coding")
+    names = [name for name, _ in rows]
+    ax.set_yticks(range(len(names)), names)
+    ax.set_ylim(len(names) - 0.5, -0.5)  # first row on top
+    for k in range(len(names) - 1):
+        ax.axhline(k + 0.5, color="#e0e0e0", linewidth=0.6, zorder=1)
+    ax.tick_params(axis="y", length=0)
+    handles = [Patch(color=ROBOT_COLOR, label="robot (filtered)")]
+    if coded is not None:
+        handles.append(Patch(color=CODING_COLOR, label="coding"))
+    if expected is not None:
+        handles.append(Patch(color=EXPECTED_COLOR, label="expected"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=9,
+              frameon=False)
+    return names
+
+
+def draw_agreement_strip(ax: Axes, robot: FocusTimeline, coding: FocusTimeline) -> np.ndarray:
+    """Per-tick agreement strip (green agree, red disagree, grey not compared)."""
+    states = agreement_states(robot, coding)
+    a, b, v = runs(states)
+    for state, color in _STRIP_COLORS.items():
+        keep = v == state
+        ranges = [(robot.start + int(i) * robot.dt, (int(j) - int(i)) * robot.dt)
+                  for i, j in zip(a[keep], b[keep], strict=True)]
+        ax.broken_barh(ranges, (0.0, 1.0), facecolors=color, edgecolors="none",
+                       label=f"_state{state}")
+    ax.set_ylim(0, 1)
+    ax.set_yticks([0.5], ["agreement"])
+    ax.tick_params(axis="y", length=0)
+    handles = [
+        Patch(color=AGREE_COLOR, label="agree"),
+        Patch(color=DISAGREE_COLOR, label="disagree"),
+        Patch(color=NOT_COMPARED_COLOR, label="not compared"),
+    ]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.3), fontsize=8,
+              frameon=False)
+    return states
+
+
+def draw_phase_strip(ax: Axes, result: SessionResult) -> list[str]:
+    """The task phases as a coloured strip (no phase left blank); returns phase names shown."""
+    cmap = ["#8dd3c7", "#bebada", "#fb8072", "#80b1d3", "#fdb462", "#b3de69", "#fccde5",
+            "#d9d9d9", "#bc80bd", "#ccebc5", "#ffed6f", "#a6cee3"]
+    phases = result.phases
+    a, b, v = runs(phases.codes)
+    shown: list[str] = []
+    handles = []
+    for k, name in enumerate(phases.phases):
+        keep = v == k
+        if not keep.any():
+            continue
+        color = cmap[k % len(cmap)]
+        ranges = [(phases.start + int(i) * phases.dt, (int(j) - int(i)) * phases.dt)
+                  for i, j in zip(a[keep], b[keep], strict=True)]
+        ax.broken_barh(ranges, (0.0, 1.0), facecolors=color, edgecolors="none",
+                       label=f"_phase{k}")
+        shown.append(name)
+        nothing = not np.any(result.expected[phases.codes == k])
+        label = f"{name} (nothing expected)" if nothing else name
+        handles.append(Patch(color=color, label=label))
+    ax.set_ylim(0, 1)
+    ax.set_yticks([0.5], ["phase"])
+    ax.tick_params(axis="y", length=0)
+    ax.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=8,
+              ncol=min(len(handles), 4) or 1, frameon=False, borderaxespad=0.2)
+    return shown
+
+
+def _hide_x(ax: Axes) -> None:
+    ax.tick_params(axis="x", labelbottom=False)
+    ax.set_xlabel("")
+
+
+def _pct(value: float) -> str:
+    return "n/a" if math.isnan(value) else f"{100 * value:.1f} %"
+
+
+# -- figures ------------------------------------------------------------------------------
+def plot_focus_comparison(
+    result: SessionResult,
+    axes: Sequence[Axes] | None = None,
+    figsize: tuple[float, float] = FIGSIZE,
+) -> tuple[Figure, list[Axes]]:
+    """The paper's Fig. 7: robot-estimated vs coded focus over time, and their agreement.
+
+    ``axes`` (returned and accepted): ``[focus rows, agreement strip]``; without a coding,
+    only ``[focus rows]`` with the robot's bars.
+    """
+    robot, coding = result.robot, result.coding
+    n = 1 if coding is None else 2
+    axes = _check_axes(axes, n, [len(robot.targets) + 2, 0.7][:n], figsize)
+    fig = _figure_of(axes)
+    draw_focus_rows(axes[0], robot, coding)
+    t0, t1 = robot.start, robot.end
+    if coding is None:
+        _time_axis(axes[0], t0, t1)
+        title = f"{result.name}: focus of attention estimated by the robot (no coding)"
+    else:
+        draw_agreement_strip(axes[1], robot, coding)
+        _hide_x(axes[0])
+        _time_axis(axes[1], t0, t1)
+        title = (f"{result.name}: robot-estimated vs coded focus of attention "
+                 f"(agreement {_pct(result.agreement)}, κ = {result.kappa:.2f})")
+    fig.suptitle(title, fontsize=11)
+    return fig, axes
+
+
+def plot_withmeness_timeline(
+    result: SessionResult,
+    axes: Sequence[Axes] | None = None,
+    figsize: tuple[float, float] = FIGSIZE,
+) -> tuple[Figure, list[Axes]]:
+    """The paper's Fig. 8: focus rows with the expected targets shaded, and sliding W.
+
+    ``axes``: ``[phase strip, focus rows, sliding with-me-ness]``. The sliding series are
+    plotted at the centre of each window, in percent; the legend holds the session's
+    overall W, the title the Pearson r between the two series. Without a coding, only the
+    robot's bars and the robot's W.
+    """
+    robot, coding = result.robot, result.coding
+    axes = _check_axes(axes, 3, [0.45, len(robot.targets) + 2, 3.2], figsize)
+    fig = _figure_of(axes)
+    ax_phase, ax_focus, ax_w = axes
+    draw_phase_strip(ax_phase, result)
+    draw_focus_rows(ax_focus, robot, coding, expected=result.expected)
+    half = result.sliding_robot.window / 2
+    if result.sliding_truth is not None:
+        s = result.sliding_truth
+        ax_w.plot(s.t + half, 100 * s.w, color=CODING_COLOR, linewidth=1.3,
+                  label=f"coding (W = {_pct(result.withmeness_truth)})")
+    s = result.sliding_robot
+    ax_w.plot(s.t + half, 100 * s.w, color=ROBOT_COLOR, linewidth=1.3,
+              label=f"robot (W = {_pct(result.withmeness_robot)})")
+    ax_w.set_ylim(-3, 103)
+    ax_w.set_yticks([0, 25, 50, 75, 100])
+    ax_w.set_ylabel(f"W, {s.window:g} s window (%)", fontsize=9)
+    ax_w.grid(True, axis="y", color="#e8e8e8", linewidth=0.6)
+    ax_w.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False)
+    _hide_x(ax_phase)
+    _hide_x(ax_focus)
+    _time_axis(ax_w, robot.start, robot.end, label="time (min:s); W at the window centre")
+    if coding is None:
+        title = f"{result.name}: with-me-ness from the robot (no coding)"
+    else:
+        title = f"{result.name}: with-me-ness, coding vs robot; sliding {result.sliding_r}"
+    fig.suptitle(title, fontsize=11)
+    return fig, axes
+
+
+def save_figure(fig: Figure, path: str | Path, dpi: int = DPI) -> tuple[Path, Path]:
+    """Write ``path.png`` and ``path.svg`` (``path`` without suffix); returns both paths."""
+    base = Path(path)
+    base.parent.mkdir(parents=True, exist_ok=True)
+    png = base.with_name(base.name + ".png")
+    svg = base.with_name(base.name + ".svg")
+    fig.savefig(png, format="png", dpi=dpi)
+    fig.savefig(svg, format="svg")
+    return png, svg
