@@ -1,0 +1,273 @@
+"""Scene files (TOML) and target trajectories (CSV).
+
+A scene file::
+
+    name = "my-setup"        # optional (default: the file's stem)
+    root = "world"           # optional: the root frame (x forward, y left, z up; metres)
+
+    [camera]                 # required: the camera's body frame (x = optical axis, z up)
+    parent = "world"         # optional, default: the root
+    position = [0.3, 0.0, 0.05]            # metres, in the parent frame
+    look_at = [-0.1, 0.0, 0.35]            # orientation: look_at (x axis towards a point of
+    # rpy = [0, 10, 180]                   #   the parent frame, z up), or rpy (degrees,
+    # quaternion = [0, 0, 1, 0]            #   fixed axes x, y, z as in URDF), or a quaternion
+                                           #   (x, y, z, w); default: the parent's axes
+    [frames.table]           # helper frames (not targets): same keys as [camera]
+
+    [targets.Robot]          # a target: same keys, plus
+    parent = "table"
+    position = [0.4, 0.0, 0.4]
+    radius = 0.12            # optional size: a sphere of this radius (m), or
+    # box = [0.2, 0.3, 0.5]  #   a box of these full sizes along the target's axes (m)
+    label = "robot"          # optional: the label reported (a target or label of the study)
+    trajectory = "robot.csv" # optional: CSV t,x,y,z[,qx,qy,qz,qw] (s, m, relative to the
+                             #   parent), path relative to the scene file; interpolated
+
+Built-in scenes (:data:`BUILTIN_SCENES`) are package data in ``withme/scenes/``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from withme.errors import WithmeError, collect
+from withme.geometry import Transform
+from withme.scene import CAMERA, Box, Frame, Scene, Shape, Sphere, Trajectory, look_at_rotation
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Names of the scenes shipped with withme.
+BUILTIN_SCENES: tuple[str, ...] = ("hri2016",)
+
+_TOP = {"name", "root", "camera", "frames", "targets"}
+_FRAME_KEYS = {"parent", "position", "look_at", "rpy", "quaternion", "trajectory"}
+_TARGET_KEYS = _FRAME_KEYS | {"radius", "box", "label"}
+
+
+def _vector(value: Any, n: int, key: str, problems: list[str]) -> list[float] | None:
+    ok = isinstance(value, list) and len(value) == n
+    ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    if not ok or not all(math.isfinite(float(v)) for v in value):
+        problems.append(f"{key}: expected {n} numbers, but got {value!r}")
+        return None
+    return [float(v) for v in value]
+
+
+def read_trajectory(path: str | Path) -> Trajectory:
+    """A trajectory CSV: header ``t,x,y,z`` or ``t,x,y,z,qx,qy,qz,qw`` (s, m, quaternion)."""
+    p = Path(path)
+    if not p.is_file():
+        raise WithmeError(f"Trajectory file not found: {p}")
+    try:
+        rows = list(csv.reader(p.read_text(encoding="utf-8").splitlines()))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WithmeError(f"Cannot read trajectory file {p}: {exc}") from None
+    header = tuple(c.strip() for c in rows[0]) if rows else ()
+    long = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
+    if header not in (long[:4], long):
+        raise WithmeError(
+            f"{p}:1: expected the header 't,x,y,z' or 't,x,y,z,qx,qy,qz,qw', got {header!r}."
+        )
+    problems: list[str] = []
+    values: list[list[float]] = []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not row or (len(row) == 1 and not row[0].strip()):
+            continue
+        try:
+            v = [float(c) for c in row]
+        except ValueError:
+            v = []
+        if len(v) != len(header) or not all(math.isfinite(x) for x in v):
+            problems.append(f"{p}:{lineno}: expected {len(header)} finite numbers, got {row!r}")
+        elif values and v[0] <= values[-1][0]:
+            problems.append(f"{p}:{lineno}: time {v[0]} s does not come after {values[-1][0]} s")
+        elif len(v) == 8 and math.hypot(*v[4:]) < 1e-9:
+            problems.append(f"{p}:{lineno}: the quaternion is zero")
+        else:
+            values.append(v)
+    if not problems and not values:
+        problems.append(f"{p}: no samples")
+    if problems:
+        raise collect(problems, f"Invalid trajectory file {p}")
+    a = np.asarray(values, dtype=np.float64)
+    return Trajectory(a[:, 0], a[:, 1:4], a[:, 4:8] if a.shape[1] == 8 else None)
+
+
+def _frame(
+    name: str,
+    data: Any,
+    key: str,
+    root: str,
+    base: Path | None,
+    is_target: bool,
+    problems: list[str],
+) -> Frame | None:
+    if not isinstance(data, Mapping):
+        problems.append(f"[{key}]: expected a table, but got {type(data).__name__}")
+        return None
+    allowed = _TARGET_KEYS if is_target else _FRAME_KEYS
+    for k in sorted(set(data) - allowed):
+        problems.append(f"{key}.{k}: unknown key; expected some of {sorted(allowed)}")
+    n0 = len(problems)
+    parent = data.get("parent", root)
+    if not isinstance(parent, str) or not parent:
+        problems.append(f"{key}.parent: expected a frame name, but got {parent!r}")
+    pos = _vector(data.get("position", [0, 0, 0]), 3, f"{key}.position", problems)
+    if "position" in data and "trajectory" in data:
+        problems.append(f"{key}: give either position or trajectory (which sets the position)")
+    orient = [k for k in ("look_at", "rpy", "quaternion") if k in data]
+    if len(orient) > 1:
+        problems.append(f"{key}: give at most one of look_at, rpy, quaternion; got {orient}")
+    rotation = np.eye(3)
+    if "look_at" in data:
+        point = _vector(data["look_at"], 3, f"{key}.look_at", problems)
+        if point is not None and pos is not None:
+            if np.allclose(point, pos):
+                problems.append(f"{key}.look_at: the point is the frame's own position")
+            else:
+                rotation = look_at_rotation(pos, point)
+    elif "rpy" in data:
+        rpy = _vector(data["rpy"], 3, f"{key}.rpy", problems)
+        if rpy is not None:
+            rotation = Transform.from_rpy(*np.radians(rpy)).rotation
+    elif "quaternion" in data:
+        q = _vector(data["quaternion"], 4, f"{key}.quaternion", problems)
+        if q is not None:
+            if math.hypot(*q) < 1e-9:
+                problems.append(f"{key}.quaternion: expected a non-zero quaternion (x, y, z, w)")
+            else:
+                rotation = Transform.from_quaternion(q).rotation
+    shape: Shape | None = None
+    if "radius" in data and "box" in data:
+        problems.append(f"{key}: give either radius or box, not both")
+    elif "radius" in data:
+        r = data["radius"]
+        if isinstance(r, bool) or not isinstance(r, (int, float)) or not (0 < r < math.inf):
+            problems.append(f"{key}.radius: expected a positive number of metres, but got {r!r}")
+        else:
+            shape = Sphere(float(r))
+    elif "box" in data:
+        size = _vector(data["box"], 3, f"{key}.box", problems)
+        if size is not None:
+            if min(size) <= 0:
+                problems.append(f"{key}.box: expected three positive sizes (m), but got {size}")
+            else:
+                shape = Box((size[0], size[1], size[2]))
+    label = data.get("label")
+    if label is not None and (not isinstance(label, str) or not label.strip()):
+        problems.append(f"{key}.label: expected a non-empty string, but got {label!r}")
+    trajectory = None
+    if "trajectory" in data:
+        tr = data["trajectory"]
+        if not isinstance(tr, str) or not tr:
+            problems.append(f"{key}.trajectory: expected a CSV file name, but got {tr!r}")
+        else:
+            path = Path(tr) if base is None or Path(tr).is_absolute() else base / tr
+            try:
+                trajectory = read_trajectory(path)
+            except WithmeError as exc:
+                problems.append(f"{key}.trajectory: {exc}")
+    if len(problems) > n0 or pos is None:
+        return None
+    return Frame(
+        name,
+        str(parent),
+        Transform(rotation, np.asarray(pos, dtype=np.float64)),
+        trajectory,
+        is_target,
+        shape,
+        None if label is None else str(label).strip(),
+    )
+
+
+def _key(frame: Frame) -> str:
+    if frame.name == CAMERA:
+        return CAMERA
+    return f"{'targets' if frame.is_target else 'frames'}.{frame.name}"
+
+
+def scene_from_dict(
+    data: Mapping[str, Any], source: str = "<dict>", base: Path | None = None
+) -> Scene:
+    """Build and check a scene from parsed TOML (see the module docstring).
+
+    ``base`` is the folder that relative trajectory paths start from.
+    """
+    problems: list[str] = []
+    for k in sorted(set(data) - _TOP):
+        problems.append(f"{k}: unknown key; expected some of {sorted(_TOP)}")
+    root = data.get("root", "world")
+    if not isinstance(root, str) or not root:
+        problems.append(f"root: expected a frame name, but got {root!r}")
+        root = "world"
+    frames: list[Frame] = []
+    if "camera" not in data:
+        problems.append("[camera]: missing (the camera's pose in the scene)")
+    else:
+        cam = _frame(CAMERA, data["camera"], "camera", root, base, False, problems)
+        if cam is not None:
+            frames.append(cam)
+    for section, is_target in (("frames", False), ("targets", True)):
+        table = data.get(section, {})
+        if not isinstance(table, Mapping):
+            problems.append(f"[{section}]: expected a table, but got {type(table).__name__}")
+            continue
+        for name, body in table.items():
+            if name == CAMERA:
+                problems.append(f"{section}.{name}: '{CAMERA}' is the name of the camera frame")
+                continue
+            frame = _frame(name, body, f"{section}.{name}", root, base, is_target, problems)
+            if frame is not None:
+                frames.append(frame)
+    if not isinstance(data.get("targets"), Mapping) or not data.get("targets"):
+        problems.append("[targets]: expected at least one target")
+    known = {root, *(f.name for f in frames)}
+    for f in frames:
+        if f.parent not in known:
+            problems.append(f"{_key(f)}.parent: unknown frame {f.parent!r}")
+    name = data.get("name", Path(source).stem)
+    if problems:
+        raise collect(problems, f"Invalid scene {source}")
+    return Scene(frames, root=root, name=str(name), source=source)
+
+
+def read_scene(path: str | Path) -> Scene:
+    """Read a scene TOML file (trajectory files are relative to its folder)."""
+    p = Path(path)
+    if not p.is_file():
+        raise WithmeError(
+            f"Scene file not found: {p} (built-in scenes: {', '.join(BUILTIN_SCENES)})"
+        )
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise WithmeError(f"Invalid TOML in scene file {p}: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WithmeError(f"Cannot read scene file {p}: {exc}") from None
+    return scene_from_dict(data, source=str(p), base=p.parent)
+
+
+def builtin_scene(name: str) -> Scene:
+    """A scene shipped with withme (see :data:`BUILTIN_SCENES`)."""
+    if name not in BUILTIN_SCENES:
+        raise WithmeError(f"Unknown scene {name!r}; built-in scenes: {', '.join(BUILTIN_SCENES)}.")
+    text = resources.files("withme.scenes").joinpath(f"{name}.toml").read_text("utf-8")
+    return scene_from_dict(tomllib.loads(text), source=f"built-in scene {name!r}")
+
+
+def load_scene(name_or_path: str | Path) -> Scene:
+    """A built-in scene by name, or a scene file by path."""
+    if isinstance(name_or_path, str) and name_or_path in BUILTIN_SCENES:
+        return builtin_scene(name_or_path)
+    return read_scene(name_or_path)
