@@ -435,9 +435,9 @@ def filter_gaze_shifts(
     (not other, not unknown) takes the value of the run before it.
 
     * ``rule="other"`` (the paper): only runs of ``OTHER`` are filled.
-    * ``rule="any"``: any short run between two targets is filled (other or another
-      target, never unknown), left to right, so a burst of short runs joins the target
-      that preceded it.
+    * ``rule="any"``: any short episode between two targets is filled, where an episode
+      is a maximal sequence of consecutive short runs of targets or other (never unknown):
+      a burst of quick glances between two targets joins the target before it.
 
     "Shorter than" is strict: with 0.1 s ticks and 0.5 s, runs of 1 to 4 ticks are filled.
     """
@@ -450,16 +450,20 @@ def filter_gaze_shifts(
     if max_ticks < 1 or len(focus) < 3:
         return focus
     starts, ends, values = runs(focus.codes)
-    values = values.astype(np.int64).copy()
-    lengths = ends - starts
-    short = lengths <= max_ticks
-    candidate = values == OTHER if rule == "other" else values != UNKNOWN
+    values = values.astype(np.int64)
+    short = (ends - starts) <= max_ticks
+    fillable = short & (values == OTHER if rule == "other" else values != UNKNOWN)
     codes = focus.codes.copy()
-    for k in np.flatnonzero(short & candidate):
-        if k == 0 or k == len(values) - 1:
+    k, n_runs = 0, len(values)
+    while k < n_runs:
+        if not fillable[k]:
+            k += 1
             continue
-        prev, nxt = values[k - 1], values[k + 1]
-        if prev > 0 and nxt > 0:
-            values[k] = prev  # later runs see the filled value (matters for rule "any")
-            codes[starts[k] : ends[k]] = prev
+        last = k
+        if rule == "any":  # the whole burst of short runs
+            while last + 1 < n_runs and fillable[last + 1]:
+                last += 1
+        if 0 < k and last + 1 < n_runs and values[k - 1] > 0 and values[last + 1] > 0:
+            codes[starts[k] : ends[last]] = values[k - 1]
+        k = last + 1
     return focus.with_codes(codes)

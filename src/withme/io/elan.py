@@ -55,8 +55,17 @@ def read_elan(path: str | Path, tiers: Sequence[str]) -> dict[str, list[Annotati
         )
     out: dict[str, list[Annotation]] = {}
     for tier in tiers:
-        raw = sorted(eaf.get_annotation_data_for_tier(tier), key=lambda a: (a[0], a[1]))
         problems = []
+        raw = []
+        for item in eaf.get_annotation_data_for_tier(tier):
+            if item[0] is None or item[1] is None:
+                problems.append(
+                    f"annotation {item[2]!r} is not aligned to a time (a subdivision tier "
+                    "with unaligned time slots: align it in ELAN, or code on a time-aligned tier)"
+                )
+            else:
+                raw.append(item)
+        raw.sort(key=lambda a: (a[0], a[1]))
         annotations: list[Annotation] = []
         for item in raw:
             start_ms, end_ms, value = int(item[0]), int(item[1]), str(item[2])
@@ -98,5 +107,5 @@ def write_elan(
         eaf.remove_tier("default")
     p = Path(path)
     with contextlib.redirect_stdout(io.StringIO()):
-        eaf.to_eaf(str(p), pretty=True)
+        eaf.to_file(str(p), pretty=True)
     return p

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from pathlib import Path
 from types import TracebackType
 from typing import IO
@@ -162,15 +162,3 @@ def write_focus_log(path: str | Path, focus: FocusTimeline) -> Path:
                 prev = c
     return Path(path)
 
-
-def write_tick_table(path: str | Path, columns: Sequence[tuple[str, Sequence[object]]]) -> Path:
-    """A CSV with the given named columns (all of one length)."""
-    p = Path(path)
-    lengths = {len(values) for _, values in columns}
-    if len(lengths) > 1:
-        raise WithmeError(f"Columns of {p} have different lengths: {sorted(lengths)}.")
-    with p.open("w", encoding="utf-8", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow([name for name, _ in columns])
-        w.writerows(zip(*(values for _, values in columns), strict=True))
-    return p

@@ -1,0 +1,115 @@
+"""``withme analyze``: the paper's measures for sessions, as CSV tables and an HTML report."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from withme.errors import WithmeError
+
+if TYPE_CHECKING:
+    from withme.analysis import StudySummary
+    from withme.config import StudyConfig
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "analyze",
+        help="with-me-ness, agreement and kappa for recorded sessions, with a report",
+        description=(
+            "Analyse session folders (each with a robot focus log and an ELAN coding, or "
+            "withme's focus.csv and phases.csv) and write DIR/summary.csv, per-session tick "
+            "tables, figures and DIR/report.html."
+        ),
+    )
+    p.add_argument("sessions", nargs="+", metavar="SESSION_DIR", help="session folders")
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--preset", help="built-in study configuration (e.g. hri2016)")
+    group.add_argument("--config", type=Path, help="study configuration TOML file")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument(
+        "--strict", action="store_true", help="unknown labels are errors, not warnings"
+    )
+    p.add_argument("--no-report", action="store_true", help="write the CSV tables only")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from withme.config import check_config
+
+    config = check_config(args.preset if args.preset else args.config)
+    summary, written = analyze_folders(
+        [Path(s) for s in args.sessions],
+        config,
+        args.out,
+        strict=args.strict,
+        report=not args.no_report,
+        progress=not args.quiet,
+    )
+    if not args.quiet:
+        print(format_table(summary))
+        print(f"\nwith-me-ness, coding vs robot, across sessions: {summary.truth_vs_robot}")
+        print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def analyze_folders(
+    folders: list[Path],
+    config: StudyConfig,
+    out: Path,
+    strict: bool = False,
+    report: bool = True,
+    progress: bool = True,
+) -> tuple[StudySummary, list[Path]]:
+    """Analyse session folders into ``out``; the summary and the main files written."""
+    from tqdm import tqdm
+
+    from withme.analysis import analyze_session, summarize
+    from withme.io.session import load_session
+    from withme.io.tables import write_summary, write_ticks
+
+    names = [f.resolve().name for f in folders]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise WithmeError(f"Several session folders have the same name: {', '.join(dupes)}.")
+    if out.exists() and not out.is_dir():
+        raise WithmeError(f"--out {out} exists and is not a folder.")
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    bar = tqdm(folders, desc="sessions", unit="session", disable=not progress, file=sys.stderr)
+    for folder in bar:
+        bar.set_postfix_str(folder.name)
+        result = analyze_session(load_session(folder, config, strict=strict), config)
+        write_ticks(out / "sessions" / f"{result.name}_ticks.csv", result)
+        results.append(result)
+    summary = summarize(results)
+    written = [write_summary(out / "summary.csv", summary)]
+    if report:
+        from withme.report import write_report
+
+        written.append(
+            write_report(results, summary, out, title="withme analysis", config_name=config.name)
+        )
+    return summary, written
+
+
+def format_table(summary: StudySummary) -> str:
+    """The summary as a plain-text table."""
+    from withme.analysis import SUMMARY_COLUMNS
+
+    rows = [*summary.rows.items(), ("mean", summary.mean), ("sd", summary.sd)]
+    head = ["session", "agree %", "kappa", "W coding %", "W robot %", "W no other %", "sliding r"]
+    lines = [head]
+    for name, row in rows:
+        cells = [name]
+        for col in SUMMARY_COLUMNS[1:]:
+            v = row[col]
+            digits = 2 if col in ("kappa", "sliding_r") else 1
+            cells.append("" if math.isnan(v) else f"{v:.{digits}f}")
+        lines.append(cells)
+    widths = [max(len(r[i]) for r in lines) for i in range(len(head))]
+    return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in lines)

@@ -1,0 +1,37 @@
+"""Shared fixtures: the optional ``../shared/data`` folder and small study configurations."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from withme.config import StudyConfig
+
+SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+
+def shared_path(*parts: str) -> Path:
+    """A path under ``../shared/data``; skips the test with a reason when it is absent."""
+    path = SHARED_DATA.joinpath(*parts)
+    if not path.exists():
+        pytest.skip(f"{path} not found: ../shared/data is only in the developers' workspace")
+    return path
+
+
+@pytest.fixture
+def shared() -> Path:
+    return shared_path()
+
+
+@pytest.fixture
+def abc_config() -> StudyConfig:
+    """Three targets; phase 'p' expects A, phase 'q' expects B or C, 'idle' nothing."""
+    return StudyConfig(
+        name="abc",
+        targets=("A", "B", "C"),
+        aliases={"A": ("a", "alpha"), "B": ("b",), "C": ("c",)},
+        other_labels=("other",),
+        unknown_labels=("lost",),
+        phases={"p": ("A",), "q": ("B", "C"), "idle": ()},
+    )
