@@ -1,0 +1,151 @@
+"""The HTML report: content, formatting, escaping, embedded figures, files written."""
+
+from __future__ import annotations
+
+import base64
+import math
+import re
+import warnings
+from pathlib import Path
+
+import pytest
+
+from test_plots import CONFIG, make_result
+from withme.analysis import SessionResult, summarize
+from withme.report import figure_stem, format_value, write_report
+
+SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def external_references(html: str) -> list[str]:
+    """src/href values that are not inline data, and any script or stylesheet link."""
+    refs = [v for v in re.findall(r'(?:src|href)\s*=\s*"([^"]*)"', html)
+            if not v.startswith("data:") and not v.startswith("#")]
+    refs += re.findall(r"<script|<link|@import|url\(", html)
+    return refs
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[SessionResult]]:
+    results = [make_result("s1"), make_result("<b>&"), make_result("uncoded", coded=False)]
+    out = tmp_path_factory.mktemp("report")
+    seen: list[str] = []
+    path = write_report(results, summarize(results), out, title="Study <i>", config_name="t",
+                        progress=lambda r: seen.append(r.name), config=CONFIG)
+    assert seen == ["s1", "<b>&", "uncoded"]
+    return path, results
+
+
+def test_report_is_one_html_file_in_out_dir(report: tuple[Path, list[SessionResult]]) -> None:
+    path, _ = report
+    assert path.name == "report.html"
+    html = path.read_text(encoding="utf-8")
+    assert html.startswith("<!DOCTYPE html>")
+    assert "<title>Study &lt;i&gt;</title>" in html
+    assert external_references(html) == []
+
+
+def test_report_has_every_session_and_formatted_numbers(
+    report: tuple[Path, list[SessionResult]],
+) -> None:
+    path, _ = report
+    html = path.read_text(encoding="utf-8")
+    table = html[html.index('<table class="summary">') : html.index("</table>")]
+    rows = re.findall(r"<tr[^>]*>(.*?)</tr>", table)
+    cells = [re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", row) for row in rows]
+    assert cells[0][0] == "session" and len(cells[0]) == 7
+    # s1 (hand-computed in test_plots): agreement 75 %, W coding 40 %, W robot 37.5 %,
+    # ignoring Other 30 / 70 ticks
+    assert cells[1][:5] == ["s1", "75.0", cells[1][2], "40.0", "37.5"]
+    assert cells[1][5] == "42.9"
+    assert re.fullmatch(r"-?\d\.\d\d", cells[1][2])  # kappa with two decimals
+    assert cells[2][0] == "&lt;b&gt;&amp;"
+    assert cells[3][:2] == ["uncoded", "n/a"]  # no coding: no agreement
+    assert cells[3][4] == "37.5"
+    assert [c[0] for c in cells[4:]] == ["mean", "SD"]
+    assert cells[4][1] == "75.0" and cells[5][1] == "0.0"  # two equal coded sessions
+    assert cells[4][4] == "37.5"
+
+
+def test_report_has_correlations_tracking_and_conventions(
+    report: tuple[Path, list[SessionResult]],
+) -> None:
+    path, results = report
+    html = path.read_text(encoding="utf-8")
+    # identical W across the sessions: no correlation, said so
+    assert "Study correlations" in html
+    assert "r(0) = n/a" in html
+    assert html.count(str(results[0].sliding_r).replace("<", "&lt;")) >= 2
+    tracking = f"{100 * results[0].tracking:.1f}"
+    assert tracking == "80.0"  # 20 of 100 ticks unknown
+    assert f'<td class="num">{tracking}</td>' in html
+    for phrase in ("0.1 s ticks", "Gaze-shift filter", "shorter than 0.5 s",
+                   "runs of 1 to 4 ticks", "Algorithm 1", "d<sub>e</sub>", "ignoring Other",
+                   "window centre"):
+        assert phrase.lower() in html.lower(), phrase
+
+
+def test_report_embeds_figures_and_writes_png_and_svg(
+    report: tuple[Path, list[SessionResult]],
+) -> None:
+    path, _ = report
+    html = path.read_text(encoding="utf-8")
+    images = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', html)
+    assert len(images) == 6  # two figures for each of three sessions
+    assert all(base64.b64decode(img)[:8] == PNG_SIGNATURE for img in images)
+    figures = path.parent / "figures"
+    stems = ["s1", "b", "uncoded"]
+    for stem in stems:
+        for kind in ("focus", "withmeness"):
+            png = figures / f"{stem}_{kind}.png"
+            svg = figures / f"{stem}_{kind}.svg"
+            assert png.read_bytes()[:8] == PNG_SIGNATURE
+            assert "<svg" in svg.read_text(encoding="utf-8")
+    assert sorted(p.name for p in figures.iterdir()) == sorted(
+        f"{s}_{k}.{e}" for s in stems for k in ("focus", "withmeness") for e in ("png", "svg")
+    )
+
+
+def test_report_escapes_user_strings(report: tuple[Path, list[SessionResult]]) -> None:
+    html = report[0].read_text(encoding="utf-8")
+    assert "<b>&" not in html
+    assert "<h3>&lt;b&gt;&amp;</h3>" in html
+    assert 'alt="&lt;b&gt;&amp;: focus comparison"' in html
+    assert "<i>" not in html.split("<body>")[0]  # title escaped in <head>
+
+
+def test_figure_stems_are_safe_and_unique() -> None:
+    used: set[str] = set()
+    assert figure_stem("subject 1", used) == "subject_1"
+    assert figure_stem("subject/1", used) == "subject_1_2"
+    assert figure_stem("../..", used) == "session"
+    assert figure_stem("ok-1.a") == "ok-1.a"
+
+
+def test_format_value() -> None:
+    assert format_value("agreement_pct", 67.0488) == "67.0"
+    assert format_value("kappa", 0.5627) == "0.56"
+    assert format_value("sliding_r", -0.123) == "-0.12"
+    assert format_value("kappa", math.nan) == "n/a"
+
+
+def test_report_on_the_shared_hri2016_session(tmp_path: Path) -> None:
+    folder = SHARED_DATA / "hri2016" / "subject_2"
+    if not folder.exists():
+        pytest.skip(f"{folder} not found: ../shared/data is only in the developers' workspace")
+    from withme.analysis import analyze_session
+    from withme.config import load_preset
+    from withme.io.session import load_session
+
+    cfg = load_preset("hri2016")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = analyze_session(load_session(folder, cfg), cfg)
+    path = write_report([result], summarize([result]), tmp_path, config_name=cfg.name)
+    html = path.read_text(encoding="utf-8")
+    assert "subject_2" in html
+    assert "r(973) = 0.58, p &lt; .001" in html  # the paper's sliding-window correlation
+    assert "<td class=\"num\">81.6</td>" in html  # W coding, the paper's 81.6 %
+    assert external_references(html) == []
+    assert (tmp_path / "figures" / "subject_2_withmeness.svg").stat().st_size > 0
