@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from withme.camera import CameraIntrinsics
 from withme.errors import WithmeError
+from withme.geometry import Transform
 from withme.pose.headmodel import (
     HEAD_MODEL_MM,
     MESH_TO_68,
@@ -24,7 +25,14 @@ from withme.pose.headmodel import (
     model_points_from_mesh,
 )
 from withme.pose.models import load_hog_detector, load_shape_predictor, require_mediapipe
-from withme.pose.solve import Fit, align_rotation, ray_rotation, solve_pnp, solve_translation
+from withme.pose.solve import (
+    Fit,
+    align_similarity,
+    project,
+    ray_rotation,
+    solve_pnp,
+    solve_translation,
+)
 from withme.pose.tracking import Box, IdAssigner, Track, iou
 from withme.pose.types import HeadPose
 
@@ -89,6 +97,7 @@ class _Estimator:
         self.ids = IdAssigner()
         self.times = StageTimes()
         self._last_t: float | None = None
+        self._camera_cache: tuple[tuple[int, int, int], CameraIntrinsics] | None = None
 
     def reset(self) -> None:
         """Forget tracks, ids and filter states (e.g. at a scene cut or a new video)."""
@@ -96,10 +105,20 @@ class _Estimator:
         self._last_t = None
 
     def camera_for(self, frame: NDArray[np.uint8]) -> CameraIntrinsics:
+        """The intrinsics used for ``frame``: the given camera scaled to the frame size, or
+        the default of :meth:`CameraIntrinsics.from_image_size`."""
         h, w = frame.shape[:2]
-        if self.camera is None:
-            return CameraIntrinsics.from_image_size(w, h)
-        return self.camera.scaled_to(w, h)
+        key = (w, h, id(self.camera))
+        cached = self._camera_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        cam = (
+            CameraIntrinsics.from_image_size(w, h)
+            if self.camera is None
+            else self.camera.scaled_to(w, h)
+        )
+        self._camera_cache = (key, cam)
+        return cam
 
     def _candidates(
         self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
@@ -262,20 +281,41 @@ def _box_from_landmarks(landmarks: FloatArray, rel: tuple[float, float, float, f
     return (lx + rel[0] * lw, ly + rel[1] * lh, rel[2] * lw, rel[3] * lh)
 
 
+#: The 46 of the 68 points followed by optical flow between keyframes: every other jaw
+#: point, brows, nose, eyes, mouth corners and mid-lips (the others add little to the pose).
+FLOW_POINTS = np.array([*range(0, 17, 2), *range(17, 48), 48, 51, 54, 57, 62, 66], dtype=np.intp)
+
+
+@dataclass
+class _MeshTrack:
+    """A face followed between FaceMesh keyframes: its 68 points in the image (pixels) and
+    in its own face frame (mm, from the last keyframe's mesh), and its last pose."""
+
+    points: FloatArray
+    model_mm: FloatArray
+    transform: Transform
+
+
 class MeshEstimator(_Estimator):
     """FaceMesh landmarks (MediaPipe, 468 vertices with depth), aligned in 3D to the paper's
     head model.
 
-    MediaPipe's BlazeFace detector runs on a 128x128 copy of the frame; on video the mesh of
-    the previous frame gives the next region of interest (tracking), and the detector runs
-    again when a face is lost. The landmark network runs on a 192x192 crop of the
-    full-resolution frame. Its vertices (x, y in pixels, z in the same scale) are a weak-
-    perspective 3D view of the face, so the rotation comes from a 3D-3D least-squares
-    alignment (Kabsch) of the 8 model points, which stays well conditioned at large yaw
-    where 2D PnP on 8 points does not; it is then turned from the line of sight to the face
-    into the camera frame. The translation reprojects the model onto the 8 image points.
-    The zero pose is the paper's model's (see :mod:`withme.pose.headmodel`), not a fit to any
-    labelled data.
+    MediaPipe's BlazeFace detector runs on a 128x128 copy of the frame; the landmark network
+    runs on a 192x192 crop of the full-resolution frame. Its vertices (x, y in pixels, z in
+    the same scale) are a weak-perspective 3D view of the face, so the rotation comes from a
+    3D-3D least-squares alignment (Umeyama) of the 8 model points, which stays well
+    conditioned at large yaw where 2D PnP on 8 points does not; it is then turned from the
+    line of sight to the face into the camera frame. The translation reprojects the model
+    onto the 8 image points. The zero pose is the paper's model's (see
+    :mod:`withme.pose.headmodel`), not a fit to any labelled data.
+
+    On video, the network runs on keyframes: at least every ``mesh_every`` frames, and at
+    once when a face is lost or none is tracked (its own tracking gives the region of
+    interest from the previous mesh; BlazeFace runs again when the mesh is lost). In between,
+    each face's 68 mesh points are followed by pyramidal Lucas-Kanade optical flow on the
+    full-resolution grey image (forward-backward checked), and the pose is solved by PnP
+    against that face's own 3D shape taken from its last keyframe mesh. A face whose points
+    are lost triggers a keyframe.
 
     Thresholds: the face detector keeps faces scored >= ``min_detection_confidence`` (0.5,
     MediaPipe's default). On video, a tracked mesh is kept while its landmark-presence score
@@ -296,6 +336,7 @@ class MeshEstimator(_Estimator):
         min_detection_confidence: float = 0.5,
         min_tracking_confidence: float = 0.5,
         min_presence_still: float = 0.1,
+        mesh_every: int = 3,
     ) -> None:
         super().__init__(camera, max_faces, smoothing)
         for name, v in (
@@ -305,10 +346,16 @@ class MeshEstimator(_Estimator):
         ):
             if not 0.0 <= v <= 1.0:
                 raise WithmeError(f"Expected '{name}' between 0 and 1, but got {v}.")
+        if mesh_every < 1:
+            raise WithmeError(f"Expected 'mesh_every' of at least 1, but got {mesh_every}.")
         self._mp = require_mediapipe()
         self._conf = (float(min_detection_confidence), float(min_tracking_confidence))
         self._still_presence = float(min_presence_still)
+        self.mesh_every = int(mesh_every)
         self._graphs: dict[bool, Any] = {}
+        self._tracks: list[_MeshTrack] = []
+        self._prev_gray: NDArray[np.uint8] | None = None
+        self._since_mesh = 0
 
     def _graph(self, video: bool) -> Any:
         g = self._graphs.get(video)
@@ -328,37 +375,119 @@ class MeshEstimator(_Estimator):
         g = self._graphs.pop(True, None)
         if g is not None:
             g.close()
+        self._tracks = []
+        self._prev_gray = None
+        self._since_mesh = 0
 
     def close(self) -> None:
+        """Release the MediaPipe graphs."""
         for g in self._graphs.values():
             g.close()
         self._graphs.clear()
 
-    def _candidates(
+    def _mesh_candidates(
         self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
     ) -> list[_Candidate]:
-        t0 = time.perf_counter()
         rgb = _to_rgb(frame)
         result = self._graph(video).process(rgb)
-        t1 = time.perf_counter()
         h, w = frame.shape[:2]
         out: list[_Candidate] = []
         for face in result.multi_face_landmarks or []:
-            mesh = np.array([(p.x * w, p.y * h, p.z * w) for p in face.landmark])
+            lm = face.landmark
+            mesh = np.array([(lm[i].x * w, lm[i].y * h, lm[i].z * w) for i in MESH_TO_68])
             out.append(self.fit_mesh(mesh, camera))
-        t2 = time.perf_counter()
-        self.times = StageTimes((t1 - t0) * 1e3, 0.0, (t2 - t1) * 1e3)
         return out
+
+    def _flow_candidates(
+        self, gray: NDArray[np.uint8], camera: CameraIntrinsics
+    ) -> list[_Candidate] | None:
+        """Follow each tracked face by optical flow; None when a face is lost."""
+        import cv2
+
+        assert self._prev_gray is not None
+        out: list[_Candidate] = []
+        lk: dict[str, Any] = {
+            "winSize": (11, 11),
+            "maxLevel": 2,
+            "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 10, 0.03),
+        }
+        h, w = gray.shape[:2]
+        for tr in self._tracks:
+            # flow on a crop around the face (pyramids of the whole frame cost ~1 ms each)
+            x0, y0, bw, bh = _box_of(tr.points)
+            m = 0.25 * max(bw, bh) + 16.0
+            cx0, cy0 = max(0, int(x0 - m)), max(0, int(y0 - m))
+            cx1, cy1 = min(w, int(x0 + bw + m) + 1), min(h, int(y0 + bh + m) + 1)
+            if cx1 - cx0 < 16 or cy1 - cy0 < 16:
+                return None
+            a = np.ascontiguousarray(self._prev_gray[cy0:cy1, cx0:cx1])
+            b = np.ascontiguousarray(gray[cy0:cy1, cx0:cx1])
+            off = np.array([cx0, cy0], dtype=np.float32)
+            p0 = (tr.points[FLOW_POINTS].astype(np.float32) - off).reshape(-1, 1, 2)
+            p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, None, **lk)
+            p0b, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1, None, **lk)
+            fb = np.linalg.norm((p0b - p0).reshape(-1, 2), axis=1)
+            good = (st1.reshape(-1) == 1) & (st2.reshape(-1) == 1) & (fb < 1.0)
+            if good.mean() < 0.6:
+                return None
+            p1 = p1.reshape(-1, 2) + off
+            pts = p1.reshape(-1, 2).astype(np.float64)
+            model = tr.model_mm[FLOW_POINTS]
+            fit = solve_pnp(pts[good], camera, model[good], guess=tr.transform, refine_only=True)
+            if not fit.plausible():
+                return None
+            # all 68 landmarks: the face's own shape reprojected with the new pose
+            landmarks = project(tr.model_mm, fit.transform, camera)
+            out.append(_Candidate(_box_of(landmarks), landmarks, fit, tr.model_mm))
+        return out
+
+    def _candidates(
+        self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
+    ) -> list[_Candidate]:
+        import cv2
+
+        t0 = time.perf_counter()
+        if not video:
+            cands = self._mesh_candidates(frame, camera, False)
+            self.times = StageTimes((time.perf_counter() - t0) * 1e3, 0.0, 0.0)
+            return cands
+        gray = np.asarray(
+            frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY), np.uint8
+        )
+        flow: list[_Candidate] | None = None
+        if self._tracks and self._prev_gray is not None and self._since_mesh + 1 < self.mesh_every:
+            if self._prev_gray.shape == gray.shape:
+                flow = self._flow_candidates(gray, camera)
+        t1 = time.perf_counter()
+        if flow is not None:
+            cands = flow
+            self._since_mesh += 1
+            self.times = StageTimes(0.0, (t1 - t0) * 1e3, 0.0)
+        else:
+            cands = self._mesh_candidates(frame, camera, True)
+            self._since_mesh = 0
+            # the graph runs detector and landmark network together: reported as 'detect'
+            self.times = StageTimes((time.perf_counter() - t1) * 1e3, (t1 - t0) * 1e3, 0.0)
+        self._tracks = [
+            _MeshTrack(c.landmarks, c.extra, c.fit.transform)
+            for c in cands[: self.max_faces]
+            if c.fit.plausible()
+        ]
+        self._prev_gray = gray
+        return cands
 
     @staticmethod
     def fit_mesh(mesh: FloatArray, camera: CameraIntrinsics) -> _Candidate:
-        """Pose from FaceMesh vertices (n, 3): x, y pixels, z depth in the same scale."""
-        pts = model_points_from_mesh(mesh)
-        r_ortho = align_rotation(HEAD_MODEL_MM, pts)
+        """Pose from FaceMesh vertices, (468, 3) or the (68, 3) of :data:`MESH_TO_68`: x, y
+        in pixels, z depth in the same scale. The candidate's ``extra`` is the 68 points in
+        the face frame (mm), the face's own shape for tracking."""
+        m68 = mesh if len(mesh) == 68 else mesh[list(MESH_TO_68)]
+        pts = model_points_from_mesh(m68)
+        r_ortho, scale, shift = align_similarity(HEAD_MODEL_MM, pts)
         rotation = ray_rotation(camera, pts[0, :2]) @ r_ortho
         fit = solve_translation(pts[:, :2], rotation, camera)
-        landmarks = mesh[list(MESH_TO_68), :2].copy()
-        return _Candidate(_box_of(mesh[:, :2]), landmarks, fit, mesh)
+        shape_mm = ((m68 - shift) @ r_ortho) / max(scale, 1e-9)
+        return _Candidate(_box_of(m68[:, :2]), m68[:, :2].copy(), fit, shape_mm)
 
 
 #: Estimator names -> classes. ``mesh`` is the default.

@@ -62,6 +62,9 @@ MESH_TO_68 = (
 #: frontmost point; 4 matches iBUG 30), stommion = midpoint of 13 and 14.
 MESH_MODEL_INDICES = (168, 33, 263, 234, 454, 152, 4)
 MESH_STOMMION = (13, 14)
+#: The same 8 points as indices into the 68 mesh vertices picked by :data:`MESH_TO_68`.
+MESH68_MODEL_INDICES = (27, 36, 45, 1, 15, 8, 30)
+MESH68_STOMMION = (62, 66)
 
 
 def model_points_from_68(landmarks: FloatArray) -> FloatArray:
@@ -74,9 +77,15 @@ def model_points_from_68(landmarks: FloatArray) -> FloatArray:
 
 
 def model_points_from_mesh(mesh: FloatArray) -> FloatArray:
-    """The 8 model points from FaceMesh vertices (any number of columns)."""
+    """The 8 model points from the 468 FaceMesh vertices, or from the 68 of them picked by
+    :data:`MESH_TO_68` (any number of columns)."""
     pts = np.asarray(mesh, dtype=np.float64)
+    idx, st = (
+        (MESH68_MODEL_INDICES, MESH68_STOMMION)
+        if len(pts) == 68
+        else (MESH_MODEL_INDICES, MESH_STOMMION)
+    )
     out = np.empty((8, pts.shape[1]), dtype=np.float64)
-    out[:7] = pts[list(MESH_MODEL_INDICES)]
-    out[7] = 0.5 * (pts[MESH_STOMMION[0]] + pts[MESH_STOMMION[1]])
+    out[:7] = pts[list(idx)]
+    out[7] = 0.5 * (pts[st[0]] + pts[st[1]])
     return out

@@ -58,7 +58,7 @@ def project(model_mm: FloatArray, transform: Transform, camera: CameraIntrinsics
     """Project model points (mm, face frame) with ``T_camera_face`` (metres): pixels."""
     import cv2
 
-    rvec, tvec = transform.rvec_tvec()
+    rvec, tvec = _rvec_tvec(transform)
     pts, _ = cv2.projectPoints(
         np.asarray(model_mm, dtype=np.float64).reshape(-1, 1, 3),
         rvec,
@@ -67,6 +67,14 @@ def project(model_mm: FloatArray, transform: Transform, camera: CameraIntrinsics
         camera.dist,
     )
     return np.asarray(pts.reshape(-1, 2), dtype=np.float64)
+
+
+def _rvec_tvec(transform: Transform) -> tuple[FloatArray, FloatArray]:
+    """OpenCV rotation vector and translation (metres), via cv2.Rodrigues (fast)."""
+    import cv2
+
+    rvec, _ = cv2.Rodrigues(transform.rotation)
+    return np.asarray(rvec, dtype=np.float64).reshape(3), transform.translation
 
 
 def _face_size(image_points: FloatArray) -> float:
@@ -79,9 +87,12 @@ def solve_pnp(
     camera: CameraIntrinsics,
     model_mm: FloatArray = HEAD_MODEL_MM,
     guess: Transform | None = None,
+    refine_only: bool = False,
 ) -> Fit:
     """The paper's fit: ``cv2.solvePnP`` ITERATIVE from an initial guess in front of the
-    camera (the paper's own, or ``guess``, e.g. the previous frame's pose)."""
+    camera (the paper's own, or ``guess``, e.g. the previous frame's pose). With
+    ``refine_only`` and a guess, only a few Levenberg-Marquardt steps from the guess
+    (``cv2.solvePnPRefineLM``; for tracking, where the guess is the previous frame's pose)."""
     import cv2
 
     pts = np.ascontiguousarray(image_points, dtype=np.float64).reshape(-1, 1, 2)
@@ -89,16 +100,24 @@ def solve_pnp(
     if guess is None:
         rvec, tvec = PAPER_RVEC0.copy(), PAPER_TVEC0_MM.copy()
     else:
-        r, t = guess.rvec_tvec()
-        rvec, tvec = r.astype(np.float64), t * 1000.0
+        r, t = _rvec_tvec(guess)
+        rvec, tvec = r.copy(), t * 1000.0
     rvec = rvec.reshape(3, 1)
     tvec = tvec.reshape(3, 1)
-    ok, rvec_out, tvec_out = cv2.solvePnP(
-        obj, pts, camera.matrix, camera.dist, rvec, tvec, True, cv2.SOLVEPNP_ITERATIVE
-    )
+    if guess is None or not refine_only:
+        ok, rvec_out, tvec_out = cv2.solvePnP(
+            obj, pts, camera.matrix, camera.dist, rvec, tvec, True, cv2.SOLVEPNP_ITERATIVE
+        )
+    else:  # tracking: a few Levenberg-Marquardt steps from the previous frame's pose
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 8, 1e-6)
+        rvec_out, tvec_out = cv2.solvePnPRefineLM(
+            obj, pts, camera.matrix, camera.dist, rvec, tvec, criteria
+        )
+        ok = bool(np.all(np.isfinite(rvec_out)) and np.all(np.isfinite(tvec_out)))
     r_out = np.asarray(rvec_out, dtype=np.float64).reshape(3)
     t_out = np.asarray(tvec_out, dtype=np.float64).reshape(3)
-    transform = Transform.from_rvec_tvec(r_out, t_out / 1000.0)
+    rmat, _ = cv2.Rodrigues(r_out)
+    transform = Transform(np.asarray(rmat, dtype=np.float64), t_out / 1000.0)
     residual = _residual(image_points, model_mm, transform, camera) if ok else np.inf
     return Fit(transform, residual)
 
@@ -111,18 +130,28 @@ def _residual(
     return rms / _face_size(image_points)
 
 
-def align_rotation(model: FloatArray, observed: FloatArray) -> FloatArray:
-    """Least-squares rotation R (Kabsch/Umeyama, with scale) with ``observed ~ s R model + t``.
+def align_similarity(
+    model: FloatArray, observed: FloatArray
+) -> tuple[FloatArray, float, FloatArray]:
+    """Least-squares similarity (Umeyama 1991): ``observed ~ s R model + t``.
 
-    Both are (n, 3) point sets; returns the 3x3 rotation.
+    Both are (n, 3) point sets; returns (R 3x3, s, t).
     """
     a = np.asarray(model, dtype=np.float64)
     b = np.asarray(observed, dtype=np.float64)
-    a0 = a - a.mean(axis=0)
-    b0 = b - b.mean(axis=0)
-    u, _, vt = np.linalg.svd(b0.T @ a0)
-    d = np.sign(np.linalg.det(u @ vt))
-    return np.asarray(u @ np.diag([1.0, 1.0, d]) @ vt, dtype=np.float64)
+    am, bm = a.mean(axis=0), b.mean(axis=0)
+    a0 = a - am
+    b0 = b - bm
+    u, sv, vt = np.linalg.svd(b0.T @ a0)
+    d = 1.0 if np.linalg.det(u @ vt) >= 0 else -1.0
+    r = np.asarray(u @ np.diag([1.0, 1.0, d]) @ vt, dtype=np.float64)
+    s = float((sv[0] + sv[1] + d * sv[2]) / max(float(np.sum(a0 * a0)), 1e-12))
+    return r, s, bm - s * (r @ am)
+
+
+def align_rotation(model: FloatArray, observed: FloatArray) -> FloatArray:
+    """The rotation of :func:`align_similarity`."""
+    return align_similarity(model, observed)[0]
 
 
 def solve_translation(

@@ -1,0 +1,150 @@
+"""``withme pose INPUT... --out FILE.csv``: head poses of every face in images or videos."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from withme.errors import WithmeError
+
+
+def add_parser(subparsers: Any) -> None:
+    from withme.pose import DEFAULT_METHOD, METHODS
+
+    parser = subparsers.add_parser(
+        "pose",
+        help="head pose of every face in images, folders of images or videos",
+        description=(
+            "Head pose of every face: one CSV row per face per frame, "
+            "source,frame,t,face,yaw,pitch,roll,x,y,z,quality (degrees in the AFLW2000-3D "
+            "Pose_Para convention; x, y, z the sellion in the camera optical frame, metres)."
+        ),
+    )
+    parser.add_argument(
+        "inputs",
+        nargs="+",
+        metavar="INPUT",
+        help="image, folder of images, video file, or camera index",
+    )
+    parser.add_argument("--out", required=True, type=Path, metavar="FILE.csv")
+    parser.add_argument(
+        "--method",
+        default=DEFAULT_METHOD,
+        choices=METHODS,
+        help=f"estimator (default: {DEFAULT_METHOD})",
+    )
+    parser.add_argument(
+        "--camera-info",
+        type=Path,
+        metavar="FILE",
+        help="OpenCV calibration (YAML/XML) or ROS camera_info YAML; default: "
+        "60-degree horizontal field of view, centred principal point",
+    )
+    parser.add_argument(
+        "--annotate",
+        type=Path,
+        metavar="OUT",
+        help="write annotated frames: a video (.mp4/.avi) for a video "
+        "input, else a folder of images",
+    )
+    parser.add_argument("--max-faces", type=int, default=4)
+    parser.add_argument(
+        "--no-smoothing", action="store_true", help="disable the one-euro smoothing on videos"
+    )
+    parser.add_argument("--no-progress", action="store_true")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from withme.camera import read_camera_info
+    from withme.io.posecsv import PoseCsvWriter
+    from withme.io.video import open_source
+    from withme.pose import create_estimator
+
+    camera = read_camera_info(args.camera_info) if args.camera_info else None
+    sources = [open_source(s) for s in args.inputs]  # fail early on a bad input
+    estimator = create_estimator(
+        args.method, camera, max_faces=args.max_faces, smoothing=not args.no_smoothing
+    )
+    annotator = _Annotator(args.annotate, len(sources)) if args.annotate else None
+    frames = faces = 0
+    with PoseCsvWriter(args.out) as writer:
+        for k, source in enumerate(sources):
+            estimator.reset()
+            iterator: Any = source
+            if source.is_video and not args.no_progress:
+                from tqdm import tqdm
+
+                iterator = tqdm(
+                    source,
+                    total=source.frame_count,
+                    desc=Path(source.name).name,
+                    unit="frame",
+                    file=sys.stderr,
+                    leave=False,
+                )
+            for index, t, image in iterator:
+                poses = estimator.estimate(image, t if source.is_video else None)
+                writer.write(source.name, index, t, poses)
+                frames += 1
+                faces += len(poses)
+                if annotator is not None:
+                    from withme.pose.draw import draw_poses
+
+                    drawn = draw_poses(image, poses, estimator.camera_for(image))
+                    annotator.add(k, source, index, drawn)
+    if annotator is not None:
+        annotator.close()
+    print(f"{frames} frames, {faces} head poses -> {args.out}", file=sys.stderr)
+    return 0
+
+
+class _Annotator:
+    """Writes annotated frames: one video per video input, images otherwise."""
+
+    def __init__(self, out: Path, n_sources: int) -> None:
+        self.out = out
+        self.n_sources = n_sources
+        self._writer: Any = None
+        self._writer_key: int | None = None
+
+    def _video_path(self, k: int) -> Path:
+        if self.out.suffix.lower() in (".mp4", ".avi", ".mov", ".mkv"):
+            if self.n_sources == 1:
+                return self.out
+            return self.out.with_name(f"{self.out.stem}_{k}{self.out.suffix}")
+        self.out.mkdir(parents=True, exist_ok=True)
+        return self.out / f"annotated_{k}.mp4"
+
+    def add(self, k: int, source: Any, index: int, image: Any) -> None:
+        import cv2
+
+        if source.is_video:
+            if self._writer_key != k:
+                self.close()
+                path = self._video_path(k)
+                h, w = image.shape[:2]
+                fourcc = cv2.VideoWriter.fourcc(*("MJPG" if path.suffix == ".avi" else "mp4v"))
+                self._writer = cv2.VideoWriter(str(path), fourcc, float(source.fps), (w, h))
+                if not self._writer.isOpened():
+                    raise WithmeError(f"{path}: cannot write the annotated video.")
+                self._writer_key = k
+            self._writer.write(image)
+            return
+        self.out.mkdir(parents=True, exist_ok=True)
+        stem = (
+            Path(source.name).stem
+            if source.kind == "image"
+            else f"{Path(source.name).name}_{index:05d}"
+        )
+        path = self.out / f"{stem}.jpg"
+        if not cv2.imwrite(str(path), image):
+            raise WithmeError(f"{path}: cannot write the annotated image.")
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+            self._writer_key = None

@@ -1,0 +1,72 @@
+"""Head-pose rows as CSV, written incrementally (each row flushed).
+
+Header: ``source,frame,t,face,yaw,pitch,roll,x,y,z,quality`` — angles in degrees (AFLW2000-3D
+``Pose_Para`` convention, see :func:`withme.geometry.aflw_angles_from_rotation`), x, y, z the
+sellion in the camera's optical frame in metres, t in seconds, quality in [0, 1].
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from types import TracebackType
+from typing import IO, TYPE_CHECKING
+
+from withme.errors import WithmeError
+
+if TYPE_CHECKING:
+    from withme.pose.types import HeadPose
+
+POSE_COLUMNS = ("source", "frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z", "quality")
+
+
+class PoseCsvWriter:
+    """Writes one row per face per frame; use as a context manager."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        try:
+            self._file: IO[str] = self.path.open("w", newline="", encoding="utf-8")
+        except OSError as exc:
+            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") from None
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(POSE_COLUMNS)
+        self._file.flush()
+        self.rows = 0
+
+    def write(self, source: str, frame: int, t: float, poses: list[HeadPose]) -> None:
+        """The rows of one frame (none when no face)."""
+        for p in poses:
+            yaw, pitch, roll = p.angles
+            x, y, z = (float(v) for v in p.translation)
+            self._writer.writerow(
+                [
+                    source,
+                    frame,
+                    f"{t:.4f}",
+                    p.face_id,
+                    f"{yaw:.3f}",
+                    f"{pitch:.3f}",
+                    f"{roll:.3f}",
+                    f"{x:.4f}",
+                    f"{y:.4f}",
+                    f"{z:.4f}",
+                    f"{p.quality:.3f}",
+                ]
+            )
+            self.rows += 1
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> PoseCsvWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
