@@ -221,3 +221,15 @@ def test_spans_of_a_mask() -> None:
     assert spans([], 0.0, 0.1) == []
     got = spans([True, True, False, True], 5.0, 0.5)
     assert got == [(5.0, 1.0), (6.5, 0.5)]
+
+
+def test_short_session_without_phases_says_so() -> None:
+    robot = FocusTimeline.from_intervals([(0, 1, ["A"])], CONFIG.targets, 10)
+    phases = PhaseTimeline((), np.full(10, -1, dtype=np.int64))
+    r = analyze_session(SessionData("short", robot, phases, robot), CONFIG)
+    assert len(r.sliding_robot) == 0
+    _, axes = plot_withmeness_timeline(r)
+    assert [t.get_text() for t in axes[0].texts] == ["no phase"]
+    assert [t.get_text() for t in axes[2].texts] == ["session shorter than one 2 s window"]
+    texts = [t.get_text() for t in axes[2].get_legend().get_texts()]
+    assert texts == ["coding (W = n/a)", "robot (W = n/a)"]

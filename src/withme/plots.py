@@ -211,6 +211,9 @@ def draw_phase_strip(ax: Axes, result: SessionResult) -> list[str]:
         nothing = not np.any(result.expected[phases.codes == k])
         label = f"{name} (nothing expected)" if nothing else name
         handles.append(Patch(color=color, label=label))
+    if not shown:
+        ax.text(0.5, 0.5, "no phase", transform=ax.transAxes, ha="center", va="center",
+                fontsize=8, color="#666666")
     ax.set_ylim(0, 1)
     ax.set_yticks([0.5], ["phase"])
     ax.tick_params(axis="y", length=0)
@@ -284,6 +287,9 @@ def plot_withmeness_timeline(
     s = result.sliding_robot
     ax_w.plot(s.t + half, 100 * s.w, color=ROBOT_COLOR, linewidth=1.3,
               label=f"robot (W = {_pct(result.withmeness_robot)})")
+    if len(s) == 0:
+        ax_w.text(0.5, 0.5, f"session shorter than one {s.window:g} s window",
+                  transform=ax_w.transAxes, ha="center", va="center", color="#666666")
     ax_w.set_ylim(-3, 103)
     ax_w.set_yticks([0, 25, 50, 75, 100])
     ax_w.set_ylabel(f"W, {s.window:g} s window (%)", fontsize=9)
