@@ -38,16 +38,8 @@ def _read_lines(path: Path) -> list[str]:
     return lines
 
 
-def read_robot_log(path: str | Path, config: StudyConfig, strict: bool = False) -> FocusTimeline:
-    """Read a ``TICK:LABEL`` log onto the grid from 0 to its last tick (``config.tick`` s).
-
-    Malformed lines, and ticks that go back or repeat with another label, are errors
-    (``file:line``); a line repeated verbatim is read once. Unknown
-    labels warn with their counts and count as unknown focus, or are errors when
-    ``strict``.
-    """
-    p = Path(path)
-    lines = _read_lines(p)
+def _parse_checked(p: Path, lines: list[str]) -> tuple[list[int], list[str], list[int]]:
+    """Line by line, with a message for every malformed line: ticks, labels, line numbers."""
     ticks: list[int] = []
     labels: list[str] = []
     linenos: list[int] = []
@@ -77,29 +69,68 @@ def read_robot_log(path: str | Path, config: StudyConfig, strict: bool = False) 
         linenos.append(lineno)
     if problems:
         raise collect(problems, f"Malformed robot focus log {p}")
+    return ticks, labels, linenos
+
+
+def _parse_fast(lines: list[str]) -> tuple[np.ndarray, list[str]] | None:
+    """Vectorised parse of a well-formed log; ``None`` when the careful path is needed."""
+    parts = [line.partition(":") for line in lines if line and not line.isspace()]
+    if not parts or any(not sep for _, sep, _ in parts):
+        return None
+    try:
+        ticks = np.array([t for t, _, _ in parts]).astype(np.int64)
+    except ValueError:
+        return None
+    labels = [label.strip() for _, _, label in parts]
+    if ticks.min() < 0 or not all(labels):
+        return None
+    step = np.diff(ticks)
+    if np.any(step < 0):
+        return None
+    repeated = np.flatnonzero(step == 0) + 1
+    if repeated.size:
+        if any(labels[i] != labels[i - 1] for i in repeated):
+            return None
+        keep = np.ones(ticks.size, dtype=bool)
+        keep[repeated] = False
+        ticks = ticks[keep]
+        labels = [label for label, k in zip(labels, keep, strict=True) if k]
+    return ticks, labels
+
+
+def read_robot_log(path: str | Path, config: StudyConfig, strict: bool = False) -> FocusTimeline:
+    """Read a ``TICK:LABEL`` log onto the grid from 0 to its last tick (``config.tick`` s).
+
+    Malformed lines, and ticks that go back or repeat with another label, are errors
+    (``file:line``); a line repeated verbatim is read once. Unknown labels warn with
+    their counts and count as unknown focus, or are errors when ``strict``.
+    """
+    p = Path(path)
+    lines = _read_lines(p)
+    fast = _parse_fast(lines)
+    if fast is None:
+        ticks_list, labels, _ = _parse_checked(p, lines)
+        ticks = np.asarray(ticks_list, dtype=np.int64)
+    else:
+        ticks, labels = fast
     index = {name: k for k, name in enumerate(config.targets)}
     codes_of: dict[str, int] = {}
-    unknown: dict[str, int] = {}
-    first_line: dict[str, int] = {}
-    for label, lineno in zip(labels, linenos, strict=True):
-        if label in codes_of:
-            continue
-        if not config.knows(label):
-            unknown[label] = 0
-            first_line[label] = lineno
-            codes_of[label] = UNKNOWN
-            continue
-        meaning = config.resolve(label)
+    for label in set(labels):
+        meaning = config.resolve(label) if config.knows(label) else None
         codes_of[label] = UNKNOWN if meaning is None else mask_from_names(meaning, index)
+    unknown = {label: 0 for label in codes_of if not config.knows(label)}
     if unknown:
-        for label in labels:
+        _, all_labels, linenos = _parse_checked(p, lines)
+        first_line: dict[str, int] = {}
+        for label, lineno in zip(all_labels, linenos, strict=True):
             if label in unknown:
                 unknown[label] += 1
+                first_line.setdefault(label, lineno)
         report_unknown_labels(unknown, f"{p}", strict, first_line)
     offset = 1 if config.robot_log_stamp == "end" else 0
-    n = ticks[-1] + 1 + offset
+    n = int(ticks[-1]) + 1 + offset
     codes = np.full(n, OTHER, dtype=np.int64)
-    codes[np.asarray(ticks) + offset] = [codes_of[label] for label in labels]
+    codes[ticks + offset] = [codes_of[label] for label in labels]
     return FocusTimeline(config.targets, codes, config.tick, 0.0)
 
 

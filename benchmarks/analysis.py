@@ -1,0 +1,122 @@
+"""Speed of the offline analysis, against straightforward per-tick loops in the same run.
+
+Usage: python benchmarks/analysis.py [HRI2016_DIR]   (default: ../shared/data/hri2016)
+
+Prints a table: the four shared sessions analysed end to end (parsing of the robot logs
+and ELAN files included, imports excluded and reported apart), and the 30 s / 1 s sliding
+with-me-ness of a 20-minute session; each beside a per-tick Python loop that computes the
+same numbers, with the ratio. Medians over repeats.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+T_IMPORT = time.perf_counter()
+from withme.analysis import SessionData, analyze_session  # noqa: E402
+from withme.config import load_preset  # noqa: E402
+from withme.io.session import load_session  # noqa: E402
+from withme.timeline import UNKNOWN, FocusTimeline, filter_gaze_shifts  # noqa: E402
+from withme.withmeness import sliding_withmeness  # noqa: E402
+
+T_IMPORT = time.perf_counter() - T_IMPORT
+
+
+def median_time(fn: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def loop_withmeness(focus: list[int], expected: list[int], lo: int, hi: int) -> float:
+    d_e = d_w = 0
+    for k in range(lo, hi):
+        f, e = focus[k], expected[k]
+        if e > 0 and f != UNKNOWN:
+            d_e += 1
+            if f > 0 and f & e:
+                d_w += 1
+    return d_w / d_e if d_e else math.nan
+
+
+def loop_sliding(focus: list[int], expected: list[int], wt: int, st: int) -> list[float]:
+    return [loop_withmeness(focus, expected, i, i + wt) for i in range(0, len(focus) - wt + 1, st)]
+
+
+def loop_session(data: SessionData, expected: list[int]) -> tuple[float, ...]:
+    """The paper's per-session measures with plain loops (parsing done by withme)."""
+    robot = filter_gaze_shifts(data.robot).codes.tolist()
+    assert data.coding is not None
+    coding = data.coding.codes.tolist()
+    n = len(robot)
+    same = both = 0
+    for k in range(n):
+        if robot[k] != UNKNOWN and coding[k] != UNKNOWN:
+            both += 1
+            same += robot[k] == coding[k]
+    return (
+        loop_withmeness(robot, expected, 0, n),
+        loop_withmeness(coding, expected, 0, n),
+        same / both,
+        *loop_sliding(robot, expected, 300, 10)[:1],
+        *loop_sliding(coding, expected, 300, 10)[:1],
+    )
+
+
+def main() -> int:
+    root = Path(sys.argv[1]) if len(sys.argv) > 1 else Path("../shared/data/hri2016")
+    folders = sorted(root.glob("subject_*"))
+    cfg = load_preset("hri2016")
+    warnings.simplefilter("ignore")
+    rows: list[tuple[str, float, float]] = []
+    if folders:
+        def ours() -> None:
+            for f in folders:
+                analyze_session(load_session(f, cfg), cfg)
+
+        ours()  # warm the lazy imports (scikit-learn, pympi)
+        t_ours = median_time(ours, 7)
+        sessions = [load_session(f, cfg) for f in folders]
+        expected = [s.expected(cfg).tolist() for s in sessions]
+
+        def baseline() -> None:
+            for f, exp in zip(folders, expected, strict=True):
+                loop_session(load_session(f, cfg), exp)
+
+        t_loop = median_time(baseline, 3)
+        rows.append((f"{len(folders)} sessions, parse + all measures", t_ours, t_loop))
+    else:
+        print(f"(no sessions under {root}: session timing skipped)")
+
+    rng = np.random.default_rng(0)
+    n = 20 * 60 * 10  # 20 minutes of 0.1 s ticks
+    codes = rng.choice([UNKNOWN, 0, 1, 2, 4], size=n, p=[0.1, 0.2, 0.3, 0.2, 0.2])
+    focus = FocusTimeline(("A", "B", "C"), codes, 0.1)
+    exp_arr = np.repeat(rng.choice([0, 1, 3, 6], size=n // 600 + 1), 600)[:n]
+    t_sliding = median_time(lambda: sliding_withmeness(focus, exp_arr, 30.0, 1.0), 50)
+    f_list, e_list = codes.tolist(), exp_arr.tolist()
+    t_sliding_loop = median_time(lambda: loop_sliding(f_list, e_list, 300, 10), 3)
+    ours_w = sliding_withmeness(focus, exp_arr, 30.0, 1.0).w
+    assert np.allclose(ours_w, loop_sliding(f_list, e_list, 300, 10), equal_nan=True)
+    rows.append(("20-min sliding W (30 s, 1 s step)", t_sliding, t_sliding_loop))
+
+    print(f"imports of withme (once per process, not counted below): {T_IMPORT * 1e3:.0f} ms")
+    print(f"{'task':<40} {'withme ms':>10} {'loop ms':>10} {'speed-up':>9}")
+    for name, ours_t, loop_t in rows:
+        print(f"{name:<40} {ours_t * 1e3:10.2f} {loop_t * 1e3:10.1f} {loop_t / ours_t:8.0f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
