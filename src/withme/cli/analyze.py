@@ -30,9 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     group.add_argument("--preset", help="built-in study configuration (e.g. hri2016)")
     group.add_argument("--config", type=Path, help="study configuration TOML file")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    p.add_argument(
-        "--strict", action="store_true", help="unknown labels are errors, not warnings"
-    )
+    p.add_argument("--strict", action="store_true", help="unknown labels are errors, not warnings")
     p.add_argument("--no-report", action="store_true", help="write the CSV tables only")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
     p.set_defaults(run=run)
@@ -91,9 +89,24 @@ def analyze_folders(
     if report:
         from withme.report import write_report
 
-        written.append(
-            write_report(results, summary, out, title="withme analysis", config_name=config.name)
-        )
+        with tqdm(
+            total=len(results),
+            desc="figures",
+            unit="session",
+            disable=not progress,
+            file=sys.stderr,
+        ) as fig_bar:
+            written.append(
+                write_report(
+                    results,
+                    summary,
+                    out,
+                    title="withme analysis",
+                    config_name=config.name,
+                    config=config,
+                    progress=lambda _result: fig_bar.update(),
+                )
+            )
     return summary, written
 
 
