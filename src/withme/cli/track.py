@@ -1,0 +1,116 @@
+"""``withme track SOURCE --scene S --out DIR``: focus and with-me-ness, frame by frame."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+DESCRIPTION = """\
+Frame by frame: head pose, the targets of the scene in the field of attention, and
+with-me-ness over the trailing window. Writes, flushed at every frame, DIR/pose.csv (the
+columns of `withme pose`), DIR/focus.csv (t,targets: the log `withme analyze DIR` reads) and
+DIR/withmeness.csv (t,phase,w), plus DIR/phases.csv when phases are given.
+
+Phases: --phases FILE (start,end,phase in seconds), or --phases - to read phase changes live
+from stdin, one per line: `phase Story telling`, `phase` (no phase), or JSON
+{"t": 12.3, "phase": "Story telling"} (t optional: default now; "phase": null = no phase).
+"""
+
+
+def add_parser(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "track",
+        help="focus of attention and with-me-ness from a video, images or a camera",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("source", metavar="SOURCE",
+                        help="video file, folder of images, or camera index (0, 1, ...)")
+    parser.add_argument("--scene", required=True, metavar="FILE|NAME",
+                        help="scene TOML file or built-in scene name (hri2016)")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--preset", metavar="NAME", help="built-in study configuration")
+    group.add_argument("--config", type=Path, metavar="FILE", help="study configuration TOML")
+    parser.add_argument("--phases", metavar="FILE|-",
+                        help="phases CSV (start,end,phase), or - for live changes on stdin")
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR")
+    parser.add_argument("--annotate", type=Path, metavar="OUT.mp4",
+                        help="write the annotated video")
+    parser.add_argument("--json-lines", action="store_true",
+                        help="one JSON object per frame on stdout")
+    parser.add_argument("--fov", type=float, default=40.0, metavar="DEG",
+                        help="aperture of the field of attention (default 40 degrees)")
+    parser.add_argument("--points", action="store_true",
+                        help="targets are points (the paper): ignore their sizes")
+    parser.add_argument("--occlusion", action="store_true",
+                        help="a target hidden behind a nearer sized target is not in focus")
+    parser.add_argument("--camera-info", type=Path, metavar="FILE",
+                        help="OpenCV calibration or ROS camera_info YAML (default: 60-degree "
+                        "horizontal field of view)")
+    parser.add_argument("--method", default=None, metavar="NAME",
+                        help="head-pose method (default: withme.pose's default)")
+    parser.add_argument("--fps", type=float, default=None,
+                        help="frame rate of a folder of images or a camera")
+    show = parser.add_mutually_exclusive_group()
+    show.add_argument("--show", dest="show", action="store_true", default=None,
+                      help="live window (default: for a camera, when a display exists)")
+    show.add_argument("--no-show", dest="show", action="store_false")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from withme.attention import check_fov
+    from withme.camera import read_camera_info
+    from withme.config import check_config
+    from withme.errors import WithmeError
+    from withme.io.scenefile import load_scene
+    from withme.pose import METHODS
+    from withme.tracker import PhaseFeed, run_tracker
+
+    check_fov(args.fov)
+    if args.method is not None and args.method not in METHODS:
+        raise WithmeError(
+            f"Unknown head-pose method {args.method!r}; expected one of {', '.join(METHODS)}."
+        )
+    scene = load_scene(args.scene)
+    config = None
+    if args.preset is not None:
+        config = check_config(args.preset)
+    elif args.config is not None:
+        config = check_config(args.config)
+    camera = read_camera_info(args.camera_info) if args.camera_info else None
+    phases: Any = None
+    if args.phases == "-":
+        phases = PhaseFeed.from_stream(sys.stdin)
+    elif args.phases is not None:
+        phases = Path(args.phases)
+    is_camera = args.source.isdigit()
+    show = is_camera if args.show is None else args.show
+    summary = run_tracker(
+        args.source,
+        scene,
+        config,
+        args.out,
+        phases=phases,
+        annotate=args.annotate,
+        json_lines=sys.stdout if args.json_lines else None,
+        fov=args.fov,
+        use_size=not args.points,
+        occlusion=args.occlusion,
+        camera=camera,
+        method=args.method,
+        show=show,
+        progress=not args.no_progress,
+        fps=args.fps,
+    )
+    w = "undefined" if math.isnan(summary.last_w) else f"{summary.last_w:.2f}"
+    print(
+        f"{summary.frames} frames ({summary.with_face} with a face, {summary.fps:.1f} fps), "
+        f"last W {w} -> {args.out}" + (f", {args.annotate}" if args.annotate else ""),
+        file=sys.stderr,
+    )
+    return 0
