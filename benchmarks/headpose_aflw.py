@@ -56,6 +56,8 @@ def evaluate(folder: Path, methods: list[str]) -> dict[str, dict[str, tuple[floa
             continue
         kept += 1
         img = cv2.imread(str(img_path))
+        if img is None:
+            sys.exit(f"error: {img_path}: not a readable image")
         h, w = img.shape[:2]
         camera = CameraIntrinsics.from_focal(FOCAL_PX, w, h)
         for m, est in estimators.items():

@@ -105,8 +105,8 @@ def _read_opencv(path: Path) -> CameraIntrinsics:
 
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
-        raise WithmeError(f"{path}: not a readable OpenCV calibration file ({exc.msg}).") from None
+    except (cv2.error, SystemError):
+        raise WithmeError(f"{path}: not a readable OpenCV calibration file.") from None
     if not fs.isOpened():
         raise WithmeError(f"{path}: not a readable OpenCV calibration file.")
     try:
@@ -194,8 +194,10 @@ def _parse_yaml_with_opencv(path: Path, text: str) -> dict[str, object]:
 
     try:
         fs = cv2.FileStorage("%YAML:1.0\n" + text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
-    except cv2.error:
+    except (cv2.error, SystemError):
         raise WithmeError(f"{path}: invalid YAML.") from None
+    if not fs.isOpened():
+        raise WithmeError(f"{path}: invalid YAML.")
     out: dict[str, object] = {}
     try:
         root = fs.root()

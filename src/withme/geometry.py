@@ -168,3 +168,19 @@ def rotation_from_aflw_angles(yaw: float, pitch: float, roll: float) -> FloatArr
     m = Rotation.from_euler("XYZ", [-pitch, -yaw, -roll], degrees=True).as_matrix()
     m_face = _P_VIEWER_FROM_FACE.T @ m @ _P_VIEWER_FROM_FACE
     return np.asarray(R_CAMERA_FROM_FRONTAL_FACE @ m_face, dtype=np.float64)
+
+
+def rotation_to_direction(direction: ArrayLike) -> FloatArray:
+    """The smallest rotation taking the optical axis (0, 0, 1) onto ``direction``."""
+    d = np.asarray(direction, dtype=np.float64).reshape(3)
+    n = float(np.linalg.norm(d))
+    if not np.isfinite(n) or n < 1e-12:
+        raise WithmeError(f"Expected a non-zero direction, but got {d!r}.")
+    d = d / n
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, d)
+    s = float(np.linalg.norm(axis))
+    if s < 1e-12:
+        return np.eye(3) if d[2] > 0 else np.diag([1.0, -1.0, -1.0])
+    angle = float(np.arctan2(s, float(z @ d)))
+    return np.asarray(Rotation.from_rotvec(axis / s * angle).as_matrix(), dtype=np.float64)

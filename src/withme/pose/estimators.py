@@ -9,6 +9,7 @@ faces are tracked, keep their ids, and their poses are smoothed (one-euro filter
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,7 +25,12 @@ from withme.pose.headmodel import (
     model_points_from_68,
     model_points_from_mesh,
 )
-from withme.pose.models import load_hog_detector, load_shape_predictor, require_mediapipe
+from withme.pose.models import (
+    load_hog_detector,
+    load_shape_predictor,
+    quiet_native_logs,
+    require_mediapipe,
+)
 from withme.pose.solve import (
     Fit,
     align_similarity,
@@ -360,13 +366,16 @@ class MeshEstimator(_Estimator):
     def _graph(self, video: bool) -> Any:
         g = self._graphs.get(video)
         if g is None:
-            g = self._mp.solutions.face_mesh.FaceMesh(
-                static_image_mode=not video,
-                max_num_faces=self.max_faces,
-                refine_landmarks=False,
-                min_detection_confidence=self._conf[0],
-                min_tracking_confidence=self._conf[1] if video else self._still_presence,
-            )
+            with quiet_native_logs():
+                g = self._mp.solutions.face_mesh.FaceMesh(
+                    static_image_mode=not video,
+                    max_num_faces=self.max_faces,
+                    refine_landmarks=False,
+                    min_detection_confidence=self._conf[0],
+                    min_tracking_confidence=self._conf[1] if video else self._still_presence,
+                )
+                # the first run starts the TFLite interpreters, which log to stderr
+                g.process(np.zeros((64, 64, 3), np.uint8))
             self._graphs[video] = g
         return g
 
@@ -389,7 +398,10 @@ class MeshEstimator(_Estimator):
         self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
     ) -> list[_Candidate]:
         rgb = _to_rgb(frame)
-        result = self._graph(video).process(rgb)
+        graph = self._graph(video)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*GetPrototype.*")
+            result = graph.process(rgb)
         h, w = frame.shape[:2]
         out: list[_Candidate] = []
         for face in result.multi_face_landmarks or []:

@@ -10,8 +10,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import os
+import sys
 import threading
+import warnings
+from collections.abc import Iterator
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -69,14 +74,49 @@ def load_hog_detector() -> Any:
     return dlib.get_frontal_face_detector()
 
 
+MEDIAPIPE_REQUIREMENT = "mediapipe==0.10.14"
+_MEDIAPIPE_HINT = (
+    "Install it with: pip install 'withme[pose]' && "
+    f"pip install --no-deps '{MEDIAPIPE_REQUIREMENT}' (or use --method paper)"
+)
+
+
 def require_mediapipe() -> Any:
-    """The ``mediapipe`` module, or a WithmeError naming the extra."""
-    require_module("mediapipe", "pose")
+    """The ``mediapipe`` module, or a WithmeError saying how to install it."""
+    if importlib.util.find_spec("mediapipe") is None:
+        raise WithmeError(
+            f"The method 'mesh' needs the Python module 'mediapipe', which is not installed. "
+            f"{_MEDIAPIPE_HINT}"
+        )
     try:
-        import mediapipe as mp
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            import mediapipe as mp
     except ImportError as exc:  # pragma: no cover - broken install
         raise WithmeError(
-            f"The Python module 'mediapipe' failed to import ({exc}). "
-            "Install it with: pip install 'withme[pose]'"
+            f"The Python module 'mediapipe' failed to import ({exc}). {_MEDIAPIPE_HINT}"
         ) from None
     return mp
+
+
+@contextlib.contextmanager
+def quiet_native_logs() -> Iterator[None]:
+    """Silence the native (C++) log lines that MediaPipe and TFLite write to the process's
+    stderr while a graph starts, and protobuf's deprecation warnings."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*GetPrototype.*")
+        try:
+            fd = sys.stderr.fileno()
+        except (AttributeError, OSError, ValueError):
+            yield
+            return
+        sys.stderr.flush()
+        saved = os.dup(fd)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, fd)
+            yield
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            os.close(devnull)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.geometry import Transform, aflw_angles_from_rotation
+from withme.geometry import Transform, aflw_angles_from_rotation, rotation_to_direction
 
 FloatArray = NDArray[np.float64]
 
@@ -40,6 +40,14 @@ class HeadPose:
     def angles(self) -> tuple[float, float, float]:
         """(yaw, pitch, roll), degrees, AFLW2000-3D ``Pose_Para`` convention."""
         return aflw_angles_from_rotation(self.rotation)
+
+    @property
+    def view_angles(self) -> tuple[float, float, float]:
+        """(yaw, pitch, roll), degrees, AFLW signs, relative to the line of sight from the
+        camera to the sellion: zero for a face that looks at the camera wherever it is in
+        the image (``angles`` are relative to the optical axis)."""
+        ray = rotation_to_direction(self.translation)
+        return aflw_angles_from_rotation(ray.T @ self.rotation)
 
     @property
     def yaw(self) -> float:

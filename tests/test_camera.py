@@ -1,0 +1,109 @@
+"""Camera intrinsics: defaults, OpenCV calibration files, ROS camera_info."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from withme.camera import CameraIntrinsics, read_camera_info
+from withme.errors import WithmeError
+
+cv2 = pytest.importorskip("cv2")
+
+ROS_YAML = """image_width: 640
+image_height: 480
+camera_name: narrow_stereo
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [500.1, 0.0, 320.5, 0.0, 501.2, 240.5, 0.0, 0.0, 1.0]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [0.1, -0.2, 0.001, 0.002, 0.0]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+"""
+
+
+def test_default_from_image_size() -> None:
+    cam = CameraIntrinsics.from_image_size(640, 360)
+    assert cam.fx == pytest.approx(320 / np.tan(np.radians(30)))
+    assert (cam.cx, cam.cy, cam.width, cam.height) == (320, 180, 640, 360)
+    assert not cam.dist.any()
+    with pytest.raises(WithmeError, match="positive image size"):
+        CameraIntrinsics.from_image_size(0, 10)
+    with pytest.raises(WithmeError, match="'hfov_deg' between 0 and 180"):
+        CameraIntrinsics.from_image_size(10, 10, hfov_deg=200)
+
+
+def test_invalid_intrinsics() -> None:
+    with pytest.raises(WithmeError, match="positive focal length 'fx'"):
+        CameraIntrinsics(0, 1, 0, 0)
+    with pytest.raises(WithmeError, match="finite principal point 'cy'"):
+        CameraIntrinsics(1, 1, 0, float("nan"))
+    with pytest.raises(WithmeError, match="distortion coefficients, but got 3"):
+        CameraIntrinsics(1, 1, 0, 0, np.zeros(3))
+
+
+def test_scaled_to() -> None:
+    cam = CameraIntrinsics(600, 600, 320, 240, np.zeros(5), 640, 480)
+    half = cam.scaled_to(320, 240)
+    assert (half.fx, half.cx, half.cy) == (300, 160, 120)
+    assert cam.scaled_to(640, 480) is cam
+
+
+def test_ros_camera_info(tmp_path: Path) -> None:
+    path = tmp_path / "cam.yaml"
+    path.write_text(ROS_YAML)
+    cam = read_camera_info(path)
+    assert (cam.fx, cam.fy, cam.cx, cam.cy) == (500.1, 501.2, 320.5, 240.5)
+    np.testing.assert_allclose(cam.dist, [0.1, -0.2, 0.001, 0.002, 0.0])
+    assert (cam.width, cam.height) == (640, 480)
+
+
+@pytest.mark.parametrize("suffix", [".yml", ".xml"])
+def test_opencv_calibration_round_trip(tmp_path: Path, suffix: str) -> None:
+    path = tmp_path / f"calib{suffix}"
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 1280)
+    fs.write("image_height", 720)
+    fs.write("camera_matrix", np.array([[900.0, 0, 640], [0, 905.0, 360], [0, 0, 1]]))
+    fs.write("distortion_coefficients", np.array([[0.1, -0.05, 0.0, 0.001, 0.02]]))
+    fs.release()
+    cam = read_camera_info(path)
+    assert (cam.fx, cam.fy, cam.cx, cam.cy) == (900, 905, 640, 360)
+    np.testing.assert_allclose(cam.dist, [0.1, -0.05, 0.0, 0.001, 0.02])
+    assert (cam.width, cam.height) == (1280, 720)
+
+
+def test_camera_file_errors(tmp_path: Path) -> None:
+    with pytest.raises(WithmeError, match=r"nope\.yaml: camera file not found"):
+        read_camera_info(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("camera_matrix: [1, 2, 3\n  ]]]: {")
+    with pytest.raises(WithmeError, match=r"bad\.yaml"):
+        read_camera_info(bad)
+    other = tmp_path / "other.yaml"
+    other.write_text("fps: 30\n")
+    with pytest.raises(WithmeError, match=r"other\.yaml: expected an OpenCV calibration or a ROS"):
+        read_camera_info(other)
+    short = tmp_path / "short.yaml"
+    short.write_text("camera_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0]\n")
+    with pytest.raises(WithmeError, match=r"short\.yaml: expected 'camera_matrix' with 9 numbers"):
+        read_camera_info(short)
+    zero = tmp_path / "zero.yaml"
+    zero.write_text("camera_matrix:\n  data: [0, 0, 1, 0, 1, 1, 0, 0, 1]\n")
+    with pytest.raises(WithmeError, match=r"zero\.yaml: Expected a positive focal length"):
+        read_camera_info(zero)
+    nocam = tmp_path / "nocam.yml"
+    fs = cv2.FileStorage(str(nocam), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 10)
+    fs.release()
+    with pytest.raises(WithmeError, match=r"nocam\.yml: expected a 3x3 'camera_matrix'"):
+        read_camera_info(nocam)

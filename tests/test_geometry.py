@@ -1,0 +1,61 @@
+"""AFLW2000-3D angle convention and the helpers added to withme.geometry for head pose."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from withme.errors import WithmeError
+from withme.geometry import (
+    R_CAMERA_FROM_FRONTAL_FACE,
+    R_OPTICAL_FROM_BODY,
+    aflw_angles_from_rotation,
+    rotation_from_aflw_angles,
+    rotation_to_direction,
+)
+
+
+def test_frontal_face_is_zero_pose() -> None:
+    assert aflw_angles_from_rotation(R_CAMERA_FROM_FRONTAL_FACE) == pytest.approx((0, 0, 0))
+    # the frontal face is a body frame turned to face the camera (yaw 180 degrees)
+    turned = R_OPTICAL_FROM_BODY @ np.diag([-1.0, -1.0, 1.0])
+    np.testing.assert_allclose(turned, R_CAMERA_FROM_FRONTAL_FACE, atol=1e-12)
+
+
+def test_signs_follow_the_shared_readme() -> None:
+    nose_yaw = rotation_from_aflw_angles(30, 0, 0)[:, 0]  # face x axis in the optical frame
+    assert nose_yaw[0] < 0  # +yaw: the nose turns toward the image's left (-x)
+    nose_pitch = rotation_from_aflw_angles(0, 30, 0)[:, 0]
+    assert nose_pitch[1] < 0  # +pitch: looking up (-y is up in the image)
+    top_roll = rotation_from_aflw_angles(0, 0, 30)[:, 2]
+    assert top_roll[0] > 0  # +roll: the top of the head tips toward the image's right
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.floats(-85, 85),
+    st.floats(-85, 85),
+    st.floats(-85, 85),
+)
+def test_angles_round_trip(yaw: float, pitch: float, roll: float) -> None:
+    r = rotation_from_aflw_angles(yaw, pitch, roll)
+    np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-9)
+    assert aflw_angles_from_rotation(r) == pytest.approx((yaw, pitch, roll), abs=1e-6)
+
+
+def test_mirror_flips_yaw_and_roll() -> None:
+    r = rotation_from_aflw_angles(25, -10, 15)
+    mirror = np.diag([-1.0, 1.0, 1.0])  # image x -> -x; the face frame's y flips too
+    mirrored = mirror @ r @ np.diag([1.0, -1.0, 1.0])
+    yaw, pitch, roll = aflw_angles_from_rotation(mirrored)
+    assert (yaw, pitch, roll) == pytest.approx((-25, -10, -15), abs=1e-9)
+
+
+def test_rotation_to_direction() -> None:
+    np.testing.assert_allclose(rotation_to_direction([0, 0, 2]), np.eye(3), atol=1e-12)
+    d = np.array([0.3, -0.2, 1.0])
+    np.testing.assert_allclose(rotation_to_direction(d) @ [0, 0, 1], d / np.linalg.norm(d))
+    with pytest.raises(WithmeError, match="Expected a non-zero direction"):
+        rotation_to_direction([0, 0, 0])

@@ -1,0 +1,135 @@
+"""The ``withme pose`` command."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from withme.cli import main
+from withme.errors import WithmeError
+
+cv2 = pytest.importorskip("cv2")
+pytest.importorskip("dlib")
+pytest.importorskip("mediapipe")
+
+from withme.io.posecsv import POSE_COLUMNS, PoseCsvWriter  # noqa: E402
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
+HEADER = "source,frame,t,face,yaw,pitch,roll,x,y,z,quality"
+
+
+def shared(*parts: str) -> Path:
+    path = SHARED.joinpath(*parts)
+    if not path.exists():
+        pytest.skip(f"../shared/data not found: {path} (test data of the project's workspace)")
+    return path
+
+
+@pytest.fixture(scope="module")
+def astronaut_png(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    skimage_data = pytest.importorskip("skimage.data")
+    path = tmp_path_factory.mktemp("img") / "astronaut.png"
+    cv2.imwrite(str(path), cv2.cvtColor(skimage_data.astronaut(), cv2.COLOR_RGB2BGR))
+    return path
+
+
+def test_image_to_csv_with_annotation(astronaut_png: Path, tmp_path: Path) -> None:
+    out = tmp_path / "poses.csv"
+    ann = tmp_path / "ann"
+    for method in ("mesh", "paper"):
+        assert (
+            main(
+                [
+                    "pose",
+                    str(astronaut_png),
+                    "--method",
+                    method,
+                    "--out",
+                    str(out),
+                    "--annotate",
+                    str(ann),
+                ]
+            )
+            == 0
+        )
+        lines = out.read_text().splitlines()
+        assert lines[0] == HEADER
+        rows = list(csv.DictReader(lines))
+        assert len(rows) == 1 and rows[0]["frame"] == "0" and rows[0]["face"] == "0"
+        assert 0.3 < float(rows[0]["z"]) < 1.5
+    assert (ann / "astronaut.jpg").is_file()
+
+
+def test_video_with_camera_info_and_annotated_video(tmp_path: Path) -> None:
+    cam = tmp_path / "cam.yaml"
+    cam.write_text(
+        "image_width: 640\nimage_height: 360\ncamera_matrix:\n  rows: 3\n  cols: 3\n"
+        "  data: [550, 0, 320, 0, 550, 180, 0, 0, 1]\n"
+    )
+    out = tmp_path / "v.csv"
+    video = tmp_path / "ann.avi"
+    code = main(
+        [
+            "pose",
+            str(shared("videos", "pyfeat_single_face.mp4")),
+            "--out",
+            str(out),
+            "--camera-info",
+            str(cam),
+            "--annotate",
+            str(video),
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    rows = list(csv.DictReader(out.read_text().splitlines()))
+    assert len(rows) == 72
+    assert float(rows[1]["t"]) == pytest.approx(1 / 30, abs=1e-3)
+    cap = cv2.VideoCapture(str(video))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 72
+    cap.release()
+
+
+def test_bad_inputs_exit_with_a_message(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "o.csv"
+    assert main(["pose", str(tmp_path / "none.jpg"), "--out", str(out)]) == 2
+    assert "error: " in capsys.readouterr().err
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"garbage")
+    assert main(["pose", str(bad), "--out", str(out)]) == 2
+    assert "bad.png: not a readable image" in capsys.readouterr().err
+    badcam = tmp_path / "cam.yaml"
+    badcam.write_text("fps: 3\n")
+    assert main(["pose", str(bad), "--out", str(out), "--camera-info", str(badcam)]) == 2
+    assert "cam.yaml: expected an OpenCV calibration" in capsys.readouterr().err
+    truncated = tmp_path / "cut.mp4"
+    data = shared("videos", "pyfeat_single_face.mp4").read_bytes()
+    truncated.write_bytes(data[: len(data) // 3])
+    assert main(["pose", str(truncated), "--out", str(out), "--no-progress"]) == 2
+    assert "cut.mp4" in capsys.readouterr().err
+
+
+def test_csv_writer(tmp_path: Path) -> None:
+    from withme.pose import HeadPose
+
+    path = tmp_path / "w.csv"
+    pose = HeadPose(
+        3, np.eye(3)[[2, 0, 1]].T, np.array([0.1, 0.2, 1.0]), (0, 0, 1, 1), np.zeros((68, 2)), 0.5
+    )
+    with PoseCsvWriter(path) as w:
+        w.write("cam", 7, 0.25, [pose])
+        w.write("cam", 8, 0.3, [])
+        assert path.read_text().count("\n") == 2  # flushed as it goes
+    rows = list(csv.reader(path.read_text().splitlines()))
+    assert tuple(rows[0]) == POSE_COLUMNS
+    assert rows[1][:4] == ["cam", "7", "0.2500", "3"] and rows[1][7:] == [
+        "0.1000",
+        "0.2000",
+        "1.0000",
+        "0.500",
+    ]
+    with pytest.raises(WithmeError, match=r"x\.csv: cannot write the CSV file"):
+        PoseCsvWriter(tmp_path / "no" / "dir" / "x.csv")

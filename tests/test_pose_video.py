@@ -1,0 +1,102 @@
+"""Head pose on real videos and on the AFLW2000 sample: the acceptance figures."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+cv2 = pytest.importorskip("cv2")
+pytest.importorskip("dlib")
+pytest.importorskip("mediapipe")
+
+from withme.io.video import open_source  # noqa: E402
+from withme.pose import create_estimator  # noqa: E402
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def shared(*parts: str) -> Path:
+    path = SHARED.joinpath(*parts)
+    if not path.exists():
+        pytest.skip(f"../shared/data not found: {path} (test data of the project's workspace)")
+    return path
+
+
+def _frames_with_pose(video: Path, method: str = "mesh") -> tuple[list[int], set[int]]:
+    est = create_estimator(method)
+    frames: list[int] = []
+    ids: set[int] = set()
+    for index, t, image in open_source(video):
+        poses = est.estimate(image, t)
+        if poses:
+            frames.append(index)
+            ids.update(p.face_id for p in poses)
+    return frames, ids
+
+
+@pytest.mark.parametrize(
+    ("name", "first", "last"),
+    [("pyfeat_face_noface.mov", 0, 71), ("pyfeat_noface_face.mov", 96, 167)],
+)
+def test_track_starts_and_stops_with_the_face(name: str, first: int, last: int) -> None:
+    frames, ids = _frames_with_pose(shared("videos", name))
+    assert frames, "no pose at all"
+    assert abs(frames[0] - first) <= 2 and abs(frames[-1] - last) <= 2
+    # no pose on the frames without a face, and one face id throughout
+    assert all(first - 2 <= f <= last + 2 for f in frames)
+    assert len(frames) >= 0.95 * (last - first + 1)
+    assert ids == {0}
+
+
+def test_single_face_video_smooth_and_complete() -> None:
+    est = create_estimator("mesh")
+    yaws = []
+    for _, t, image in open_source(shared("videos", "pyfeat_single_face.mp4")):
+        poses = est.estimate(image, t)
+        assert len(poses) == 1 and poses[0].face_id == 0
+        yaws.append(poses[0].yaw)
+    assert np.abs(np.diff(yaws)).max() < 5.0  # no jumps between consecutive frames
+
+
+def test_paper_method_tracks_video() -> None:
+    frames, ids = _frames_with_pose(shared("videos", "pyfeat_single_face.mp4"), "paper")
+    assert len(frames) >= 68 and ids == {0}
+
+
+def _aflw() -> dict[str, dict[str, tuple[float, float, float]]]:
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        import headpose_aflw
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+    return headpose_aflw.evaluate(shared("aflw2000"), ["paper", "mesh"])
+
+
+def _mae(
+    est: dict[str, tuple[float, float, float]],
+    truth: dict[str, tuple[float, float, float]],
+    names: set[str],
+) -> np.ndarray:
+    return np.array([np.abs(np.subtract(est[n], truth[n])) for n in sorted(names)]).mean(axis=0)
+
+
+def test_aflw_acceptance() -> None:
+    res = _aflw()
+    truth = res.pop("_truth")
+    assert len(truth) == 45
+    paper, mesh = res["paper"], res["mesh"]
+    # the reference implementation (gazr): 40 of 45, MAE pitch 6.99, yaw 3.83, roll 1.44
+    assert len(paper) == 40
+    yaw, pitch, roll = _mae(paper, truth, set(paper))
+    assert (pitch, yaw, roll) == pytest.approx((6.99, 3.83, 1.44), abs=0.3)
+    assert math.isclose((pitch + yaw + roll) / 3, 4.09, abs_tol=0.3)
+    # the default: a face on >= 95 %, better where both detect, MAE <= 4 over all it detects
+    assert len(mesh) >= 0.95 * 45
+    both = set(paper) & set(mesh)
+    assert _mae(mesh, truth, both).mean() < _mae(paper, truth, both).mean()
+    assert _mae(mesh, truth, set(mesh)).mean() <= 4.0
