@@ -7,8 +7,8 @@ from collections.abc import Sequence
 
 import numpy as np
 import pytest
-from conftest import shared_path
 
+from conftest import shared_path
 from withme.config import load_preset
 from withme.io.elan import read_elan
 from withme.io.robotlog import read_robot_log
@@ -18,7 +18,9 @@ from withme.withmeness import OnlineWithmeness, trailing_withmeness
 SUBJECTS = ("subject_1", "subject_2", "subject_3", "subject_4")
 
 
-def phase_events(intervals: Sequence[tuple[float, float, str]]) -> list[tuple[float, int, str | None]]:
+def phase_events(
+    intervals: Sequence[tuple[float, float, str]],
+) -> list[tuple[float, int, str | None]]:
     """(time, order, phase): ends (phase None) sort before starts at the same time."""
     events: list[tuple[float, int, str | None]] = []
     for start, end, phase in intervals:

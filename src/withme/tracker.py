@@ -18,6 +18,7 @@ row is flushed to the OS, so a killed process loses nothing it had written):
 
 from __future__ import annotations
 
+import bisect
 import csv
 import json
 import math
@@ -124,6 +125,7 @@ class PhaseFeed:
         self._timed: list[tuple[float, str | None]] = sorted(events, key=lambda e: e[0])
         self._k = 0
         self._live: queue.Queue[PhaseEvent | WithmeError] = queue.Queue()
+        self.thread: threading.Thread | None = None  # the reader of from_stream
 
     @classmethod
     def from_intervals(cls, intervals: Sequence[tuple[float, float, str]]) -> PhaseFeed:
@@ -150,7 +152,8 @@ class PhaseFeed:
                 if event is not None:
                     feed._live.put(event)
 
-        threading.Thread(target=read, name="withme-phases", daemon=True).start()
+        feed.thread = threading.Thread(target=read, name="withme-phases", daemon=True)
+        feed.thread.start()
         return feed
 
     def push(self, phase: str | None, t: float | None = None) -> None:
@@ -158,11 +161,9 @@ class PhaseFeed:
         self._live.put((t, phase))
 
     def due(self, t: float) -> list[tuple[float, str | None]]:
-        """Changes at or before ``t``; live ones without a time (or late) happen at ``t``."""
-        out: list[tuple[float, str | None]] = []
-        while self._k < len(self._timed) and self._timed[self._k][0] <= t:
-            out.append(self._timed[self._k])
-            self._k += 1
+        """Changes at or before ``t``, in time order. A live change without a time happens
+        at ``t``; one with a later time waits for it."""
+        now: list[tuple[float, str | None]] = []
         while True:
             try:
                 item = self._live.get_nowait()
@@ -172,8 +173,15 @@ class PhaseFeed:
                 warnings.warn(f"ignored phase change: {item}", WithmeWarning, stacklevel=2)
                 continue
             when, phase = item
-            out.append((t if when is None else min(when, t), phase))
-        return out
+            if when is None:
+                now.append((t, phase))
+            else:
+                bisect.insort(self._timed, (when, phase), lo=self._k, key=lambda e: e[0])
+        out: list[tuple[float, str | None]] = []
+        while self._k < len(self._timed) and self._timed[self._k][0] <= t:
+            out.append(self._timed[self._k])
+            self._k += 1
+        return out + now
 
 
 # -- the tracker ----------------------------------------------------------------------------

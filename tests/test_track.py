@@ -1,0 +1,338 @@
+"""withme track: the pipeline on scripted head poses, the logs, the CLI, a SIGKILL mid-video."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from conftest import shared_path
+from withme.analysis import analyze_session
+from withme.cli import main
+from withme.config import StudyConfig, load_preset
+from withme.errors import WithmeError, WithmeWarning
+from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
+from withme.io.focuslog import read_focus_log
+from withme.io.phases import read_phases_csv
+from withme.io.scenefile import scene_from_dict
+from withme.io.session import load_session
+from withme.pose.types import HeadPose
+from withme.tracker import (
+    PhaseFeed,
+    Tracker,
+    default_config,
+    parse_phase_line,
+    run_tracker,
+    target_map,
+)
+from withme.withmeness import trailing_withmeness
+
+#: A at the camera, B 0.5 m to the camera's left (image left), C 0.5 m to its right.
+SCENE = {
+    "name": "abc",
+    "camera": {"position": [0, 0, 0]},
+    "targets": {
+        "A": {"parent": "camera"},
+        "B": {"parent": "camera", "position": [0, 0.5, 0], "label": "b"},
+        "C": {"parent": "camera", "position": [0, -0.5, 0]},
+    },
+}
+YAW_TO_C = math.degrees(math.atan2(0.5, 0.6))  # a face 0.6 m away turning to its left
+
+
+def head(yaw_left: float, face_id: int = 0, depth: float = 0.6) -> HeadPose:
+    """A face ``depth`` m in front of the camera, facing it, turned ``yaw_left`` degrees
+    about its z axis (positive: towards the face's left = the image's right)."""
+    r = R_CAMERA_FROM_FRONTAL_FACE @ Rotation.from_euler("z", yaw_left, degrees=True).as_matrix()
+    return HeadPose(face_id, r, np.array([0.0, 0.0, depth]), (280.0, 200.0, 80.0, 80.0),
+                    np.full((68, 2), 320.0), 1.0)
+
+
+class Scripted:
+    """A stand-in estimator: the poses of frame k are ``script[k]``."""
+
+    def __init__(self, script: list[list[HeadPose]]) -> None:
+        self.script = script
+
+    def estimate(self, frame: np.ndarray, t: float | None = None) -> list[HeadPose]:
+        return self.script[int(frame[0, 0, 0])]
+
+    def reset(self) -> None:
+        pass
+
+
+def frames(n: int, fps: float = 10.0):
+    for k in range(n):
+        img = np.zeros((48, 64, 3), dtype=np.uint8)
+        img[0, 0, 0] = k
+        yield k, k / fps, img
+
+
+def script(n: int) -> list[list[HeadPose]]:
+    """A, then C, then no face, then B (labelled 'b'), then A and C at once (wide turn)."""
+    out: list[list[HeadPose]] = []
+    for k in range(n):
+        block = k * 5 // n
+        out.append(
+            [[head(0.0)], [head(YAW_TO_C)], [], [head(-YAW_TO_C)], [head(YAW_TO_C / 2)]][block]
+        )
+    return out
+
+
+@pytest.fixture
+def scene():
+    return scene_from_dict(SCENE, "test scene")
+
+
+def test_tracker_focus_and_logs(tmp_path: Path, scene, abc_config: StudyConfig) -> None:
+    n = 100
+    phases = [(0.0, 4.0, "p"), (4.0, 10.0, "q")]
+    out = io.StringIO()
+    summary = run_tracker(frames(n), scene, abc_config, tmp_path / "run", phases=phases,
+                          estimator=Scripted(script(n)), json_lines=out, progress=False)
+    assert summary.frames == n and summary.with_face == 80
+    focus = list(csv.reader((tmp_path / "run" / "focus.csv").open()))
+    assert focus[0] == ["t", "targets"] and len(focus) == n + 1
+    labels = [row[1] for row in focus[1:]]
+    assert labels[:20] == ["A"] * 20
+    assert labels[20:40] == ["C"] * 20
+    assert labels[40:60] == ["?"] * 20
+    assert labels[60:80] == ["B"] * 20  # scene target B reports the label 'b' = B
+    assert all(set(lab.split("|")) == {"A", "C"} for lab in labels[80:])  # both, ranked
+    assert read_phases_csv(tmp_path / "run" / "phases.csv") == phases
+    # pose.csv: one row per face
+    poses = list(csv.DictReader((tmp_path / "run" / "pose.csv").open()))
+    assert len(poses) == 80 and set(poses[0]) >= {"source", "frame", "t", "yaw", "quality"}
+    # JSON lines: one per frame
+    records = [json.loads(line) for line in out.getvalue().splitlines()]
+    assert len(records) == n
+    assert records[25]["focus"] == ["C"] and records[25]["in_cone"] == ["C"]
+    assert records[25]["angles"][0] == pytest.approx(0.0, abs=1e-6)
+    assert records[45]["focus"] is None and records[45]["head"] is None
+    assert records[5]["phase"] == "p" and records[5]["w"] == 1.0
+    # W online = W offline from the logs, as withme analyze reads them
+    session = load_session(tmp_path / "run", abc_config)
+    offline = trailing_withmeness(session.robot, session.expected(abc_config), 300)
+    w_rows = list(csv.DictReader((tmp_path / "run" / "withmeness.csv").open()))
+    assert len(w_rows) == n
+    for row in w_rows:
+        tick = round(float(row["t"]) / 0.1)
+        got = float(row["w"]) if row["w"] else math.nan
+        assert (math.isnan(got) and math.isnan(offline[tick])) or got == pytest.approx(
+            offline[tick], abs=1e-6
+        )
+    result = analyze_session(session, abc_config)
+    # p (A expected) 0-4 s: A for 2 s then C for 2 s; q (B|C): unknown 2 s, B 2 s, A|C 2 s
+    assert result.withmeness_robot == pytest.approx((20 + 40) / 80, abs=0.03)
+
+
+def test_follows_one_face(scene, abc_config: StudyConfig) -> None:
+    tracker = Tracker(scene, abc_config, estimator=Scripted([]))
+    big = head(0.0, face_id=3)
+    small = HeadPose(7, head(YAW_TO_C).rotation, np.array([0.0, 0.0, 0.6]),
+                     (0.0, 0.0, 10.0, 10.0), np.zeros((68, 2)), 1.0)
+    assert tracker.step([small, big], 0.0).head.face_id == 3
+    bigger = HeadPose(7, small.rotation, small.translation, (0.0, 0.0, 200.0, 200.0),
+                      small.landmarks, 1.0)
+    assert tracker.step([bigger, big], 0.1).head.face_id == 3  # keeps following face 3
+    f = tracker.step([bigger], 0.2)
+    assert f.head.face_id == 7 and f.targets == ("C",)
+    assert tracker.step([], 0.3).targets is None
+    with pytest.raises(WithmeError, match="Frames must come in time order"):
+        tracker.step([], 0.1)
+
+
+def test_live_phases(scene, abc_config: StudyConfig, tmp_path: Path) -> None:
+    assert parse_phase_line('{"t": 12.3, "phase": "Story telling"}') == (12.3, "Story telling")
+    assert parse_phase_line("phase Waiting for feedback") == (None, "Waiting for feedback")
+    assert parse_phase_line("phase") == (None, None)
+    assert parse_phase_line('{"phase": null}') == (None, None)
+    assert parse_phase_line("  ") is None
+    feed = PhaseFeed.from_stream(io.StringIO('phase p\n{"t": 3.0, "phase": "q"}\nnonsense\n'))
+    feed.thread.join()
+    tracker = Tracker(scene, abc_config, phases=feed)
+    with pytest.warns(WithmeWarning, match="ignored phase change"):
+        first = tracker.step([head(0.0)], 0.0)
+    assert first.update.phase == "p" and first.update.w == 1.0
+    # the q change at 3.0 s came before the frame at 0.0 s was processed: it applies at 3.0
+    assert tracker.step([head(0.0)], 2.9).update.phase == "p"
+    assert tracker.step([head(0.0)], 3.0).update.phase == "q"
+    tracker.set_phase(None, "idle")
+    assert tracker.step([head(0.0)], 3.5).update.phase == "idle"
+    tracker.set_phase(None, "unheard of")
+    with pytest.warns(WithmeWarning, match="'unheard of' is not in the configuration"):
+        tracker.step([head(0.0)], 3.6)
+    # live phases are written to phases.csv as they come
+    feed = PhaseFeed()
+    feed.push("p", 0.0)
+    feed.push("q", 0.55)
+    run_tracker(frames(10), scene, abc_config, tmp_path / "live", phases=feed,
+                estimator=Scripted([[head(0.0)]] * 10), progress=False)
+    assert read_phases_csv(tmp_path / "live" / "phases.csv") == [(0.0, 0.55, "p"),
+                                                                  (0.55, 0.9, "q")]
+
+
+@pytest.mark.parametrize(
+    ("line", "match"),
+    [
+        ("{oops", "Invalid JSON phase change"),
+        ('{"t": 1}', "with a 'phase'"),
+        ('{"phase": 3}', "'phase' to be a string or null"),
+        ('{"phase": "p", "t": "soon"}', "'t' in seconds"),
+        ("stage p", "Expected a phase change"),
+    ],
+)
+def test_phase_line_errors(line: str, match: str) -> None:
+    with pytest.raises(WithmeError, match=match):
+        parse_phase_line(line)
+
+
+def test_scene_must_fit_config(scene) -> None:
+    config = StudyConfig(name="xy", targets=("A", "B"))
+    with pytest.raises(WithmeError, match=r"scene target 'C': its name is not a target"):
+        target_map(scene, config)
+    hri = load_preset("hri2016")
+    with pytest.raises(WithmeError, match=r"scene target 'B': label 'b' is not a target"):
+        Tracker(scene, hri, estimator=Scripted([]))
+    # defaults: the preset named like the scene, else the scene's labels
+    assert default_config(scene).targets == ("A", "b", "C")
+    from withme.io.scenefile import load_scene
+
+    assert default_config(load_scene("hri2016")).name == "hri2016"
+
+
+def test_hri2016_scene_with_its_preset() -> None:
+    """Built-in scene + preset: a child looking at the robot, then down at the tablet."""
+    from withme.io.scenefile import load_scene
+
+    scene = load_scene("hri2016")
+    tracker = Tracker(scene, estimator=Scripted([]))
+    world_from_optical = scene.optical_from_root().inverse()
+    sellion = np.array([-0.10, 0.0, 0.35])
+    optical_from_world = scene.optical_from_root()
+
+    def looking_at(point: list[float]) -> HeadPose:
+        from withme.scene import look_at_rotation
+
+        r_world = look_at_rotation(sellion, point)
+        r = optical_from_world.rotation @ r_world
+        return HeadPose(0, r, optical_from_world.apply(sellion), (0, 0, 1, 1),
+                        np.zeros((68, 2)), 1.0)
+
+    assert world_from_optical.apply(optical_from_world.apply(sellion)) == pytest.approx(sellion)
+    robot = scene.transform("Robot").translation
+    tablet = scene.transform("Tablet").translation
+    facilitator = scene.transform("Facilitator").translation
+    assert tracker.step([looking_at(list(robot))], 0.0).targets == ("Robot",)
+    assert tracker.step([looking_at(list(tablet))], 0.1).targets[0] == "Tablet"
+    assert tracker.step([looking_at(list(facilitator))], 0.2).targets == ("Facilitator",)
+
+
+def test_no_frames_is_an_error(scene, abc_config: StudyConfig, tmp_path: Path) -> None:
+    with pytest.raises(WithmeError, match="no frame could be read"):
+        run_tracker(iter(()), scene, abc_config, tmp_path / "o", estimator=Scripted([]),
+                    progress=False)
+
+
+# -- the command line -------------------------------------------------------------------------
+def test_cli_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = str(tmp_path / "o")
+    assert main(["track", str(tmp_path / "none.mp4"), "--scene", "hri2016", "--out", out]) == 2
+    assert "error:" in capsys.readouterr().err
+    assert main(["track", "x.mp4", "--scene", "nope", "--out", out]) == 2
+    assert "Scene file not found: nope" in capsys.readouterr().err
+    assert main(["track", "x.mp4", "--scene", "hri2016", "--out", out, "--fov", "190"]) == 2
+    assert "Expected 'fov' between 0 and 180 degrees" in capsys.readouterr().err
+    assert main(["track", "x.mp4", "--scene", "hri2016", "--out", out, "--method", "x"]) == 2
+    assert "Unknown head-pose method 'x'" in capsys.readouterr().err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["track", str(empty), "--scene", "hri2016", "--out", out]) == 2
+    assert "holds no images" in capsys.readouterr().err
+
+
+def test_cli_camera_missing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """No camera at index 99: a clear error and a non-zero exit."""
+    code = main(["track", "99", "--scene", "hri2016", "--out", str(tmp_path / "o"), "--no-show"])
+    assert code == 2
+    assert "camera 99" in capsys.readouterr().err
+
+
+def test_cli_on_a_short_video(tmp_path: Path) -> None:
+    video = shared_path("videos", "pyfeat_single_face.mp4")
+    scene = tmp_path / "s.toml"
+    scene.write_text(
+        '[camera]\n[targets.Robot]\nparent = "camera"\nradius = 0.05\n'
+        '[targets.Tablet]\nparent = "camera"\nposition = [0, 0.3, 0]\n', encoding="utf-8"
+    )
+    phases = tmp_path / "phases.csv"
+    phases.write_text("start,end,phase\n0,10,Presentation\n", encoding="utf-8")
+    out = tmp_path / "out"
+    code = main(["track", str(video), "--scene", str(scene), "--preset", "hri2016",
+                 "--phases", str(phases), "--out", str(out), "--annotate",
+                 str(out / "annotated.mp4"), "--no-progress"])
+    assert code == 0
+    config = load_preset("hri2016")
+    focus = read_focus_log(out / "focus.csv", config)
+    assert focus.known.mean() > 0.9
+    session = load_session(out, config)
+    result = analyze_session(session, config)
+    assert 0.0 <= result.withmeness_robot <= 1.0
+    import cv2
+
+    cap = cv2.VideoCapture(str(out / "annotated.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 72
+    cap.release()
+
+
+def test_sigkill_mid_video_leaves_readable_logs(tmp_path: Path) -> None:
+    """Kill withme track with SIGKILL mid-video: every frame it reported is in the logs."""
+    video = shared_path("videos", "pyfeat_WolfgangLanger_Pexels.mp4")
+    scene = tmp_path / "s.toml"
+    scene.write_text('[camera]\n[targets.Robot]\nparent = "camera"\nradius = 0.05\n',
+                     encoding="utf-8")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "withme", "track", str(video), "--scene", str(scene),
+           "--preset", "hri2016", "--out", str(out), "--json-lines", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            stdin=subprocess.DEVNULL, text=True, env={**os.environ,
+                            "OMP_NUM_THREADS": "1"})
+    assert proc.stdout is not None
+    reported = []
+    for line in proc.stdout:
+        reported.append(json.loads(line))
+        if len(reported) >= 60:  # 2.5 s of video
+            break
+    proc.send_signal(signal.SIGKILL)
+    rest = proc.stdout.read()
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    for line in rest.splitlines():
+        if line.endswith("}"):
+            reported.append(json.loads(line))
+    last = reported[-1]
+    assert last["frame"] < 471  # killed mid-video
+    config = load_preset("hri2016")
+    focus_rows = list(csv.reader((out / "focus.csv").open()))[1:]
+    focus_rows = [r for r in focus_rows if len(r) == 2]
+    assert len(focus_rows) >= len(reported)
+    for rec, row in zip(reported, focus_rows, strict=False):
+        assert float(row[0]) == pytest.approx(rec["t"], abs=1e-4)
+        assert row[1] == ("?" if rec["focus"] is None else "|".join(rec["focus"]))
+    timeline = read_focus_log(out / "focus.csv", config)
+    assert timeline.end >= last["t"]
+    w_rows = list(csv.DictReader((out / "withmeness.csv").open()))
+    assert len(w_rows) >= len(reported)
+    pose_rows = list(csv.DictReader((out / "pose.csv").open()))
+    frames_with_pose = {int(r["frame"]) for r in pose_rows if r.get("quality")}
+    assert {r["frame"] for r in reported if r["head"] is not None} <= frames_with_pose
