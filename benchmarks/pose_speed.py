@@ -1,6 +1,6 @@
 """Per-stage time of head-pose estimation on a video, single-threaded.
 
-Usage: python benchmarks/pose_speed.py VIDEO [--method mesh] [--max-faces 1]
+Usage: python benchmarks/pose_speed.py VIDEO [--method mesh] [--max-faces 4]
 
 Prints the median and mean milliseconds per frame of each stage (decode, detect, landmarks,
 PnP, total) and the share of frames with a pose, and ends with one line
@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("video")
     parser.add_argument("--method", default="mesh")
-    parser.add_argument("--max-faces", type=int, default=1)
+    parser.add_argument("--max-faces", type=int, default=4)
     args = parser.parse_args(argv)
 
     import cv2

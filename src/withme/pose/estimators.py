@@ -82,6 +82,11 @@ class _Candidate:
     landmarks: FloatArray
     fit: Fit
     extra: Any = None
+    quality: float | None = None  # overrides fit.quality (tracked faces)
+
+    @property
+    def score(self) -> float:
+        return self.fit.quality if self.quality is None else self.quality
 
 
 class _Estimator:
@@ -151,14 +156,14 @@ class _Estimator:
     @staticmethod
     def _pose(face_id: int, c: _Candidate) -> HeadPose:
         tf = c.fit.transform
-        return HeadPose(face_id, tf.rotation, tf.translation, c.box, c.landmarks, c.fit.quality)
+        return HeadPose(face_id, tf.rotation, tf.translation, c.box, c.landmarks, c.score)
 
     def _smoothed(self, track: Track, c: _Candidate, t: float) -> HeadPose:
         tf = c.fit.transform
         r, p = tf.rotation, tf.translation
         if self.smoothing:
             r, p = track.filter(r, p, t)
-        return HeadPose(track.face_id, r, p, c.box, c.landmarks, c.fit.quality)
+        return HeadPose(track.face_id, r, p, c.box, c.landmarks, c.score)
 
 
 def _box_of(points: FloatArray) -> Box:
@@ -299,7 +304,10 @@ class _MeshTrack:
 
     points: FloatArray
     model_mm: FloatArray
-    transform: Transform
+    key: Transform  # the keyframe's pose (mesh fit)
+    pnp_key: Transform  # PnP of the face's own shape on the keyframe's points
+    pnp_last: Transform  # PnP of the face's own shape on the last frame's points
+    quality: float
 
 
 class MeshEstimator(_Estimator):
@@ -445,12 +453,21 @@ class MeshEstimator(_Estimator):
             p1 = p1.reshape(-1, 2) + off
             pts = p1.reshape(-1, 2).astype(np.float64)
             model = tr.model_mm[FLOW_POINTS]
-            fit = solve_pnp(pts[good], camera, model[good], guess=tr.transform, refine_only=True)
-            if not fit.plausible():
+            pnp = solve_pnp(pts[good], camera, model[good], guess=tr.pnp_last, refine_only=True)
+            if not pnp.plausible():
                 return None
+            # the motion since the keyframe, applied to the keyframe's pose, so that the pose
+            # does not jump between keyframes and flow frames
+            rot = pnp.transform.rotation @ tr.pnp_key.rotation.T @ tr.key.rotation
+            shift = pnp.transform.translation - tr.pnp_key.translation
+            fit = Fit(Transform(rot, tr.key.translation + shift), pnp.residual)
             # all 68 landmarks: the face's own shape reprojected with the new pose
-            landmarks = project(tr.model_mm, fit.transform, camera)
-            out.append(_Candidate(_box_of(landmarks), landmarks, fit, tr.model_mm))
+            landmarks = project(tr.model_mm, pnp.transform, camera)
+            # quality: the keyframe's fit of the head model, scaled by the share of points
+            # the flow kept
+            quality = tr.quality * float(good.mean())
+            nxt = _MeshTrack(landmarks, tr.model_mm, tr.key, tr.pnp_key, pnp.transform, tr.quality)
+            out.append(_Candidate(_box_of(landmarks), landmarks, fit, nxt, quality))
         return out
 
     def _candidates(
@@ -481,12 +498,20 @@ class MeshEstimator(_Estimator):
             # the graph runs detector and landmark network together: reported as 'detect'
             self.times = StageTimes((time.perf_counter() - t1) * 1e3, (t1 - t0) * 1e3, 0.0)
         self._tracks = [
-            _MeshTrack(c.landmarks, c.extra, c.fit.transform)
-            for c in cands[: self.max_faces]
-            if c.fit.plausible()
+            self._track_of(c, camera) for c in cands[: self.max_faces] if c.fit.plausible()
         ]
         self._prev_gray = gray
         return cands
+
+    @staticmethod
+    def _track_of(c: _Candidate, camera: CameraIntrinsics) -> _MeshTrack:
+        if isinstance(c.extra, _MeshTrack):
+            return c.extra
+        shape: FloatArray = c.extra
+        pnp = solve_pnp(
+            c.landmarks[FLOW_POINTS], camera, shape[FLOW_POINTS], c.fit.transform, True
+        ).transform
+        return _MeshTrack(c.landmarks, shape, c.fit.transform, pnp, pnp, c.score)
 
     @staticmethod
     def fit_mesh(mesh: FloatArray, camera: CameraIntrinsics) -> _Candidate:
