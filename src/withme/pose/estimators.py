@@ -89,8 +89,14 @@ class _Candidate:
         return self.fit.quality if self.quality is None else self.quality
 
 
-class _Estimator:
-    """Shared camera handling, tracking, smoothing and plausibility checks."""
+class PoseEstimator:
+    """Base of the estimators: camera handling, face ids, smoothing, plausibility checks.
+
+    ``estimate(frame_bgr, t=None)`` returns the plausible head poses of a frame (at most
+    ``max_faces``); ``reset()`` forgets tracks (call it between videos); ``times`` holds the
+    milliseconds of each stage of the last call; ``camera`` may be changed between calls
+    (``None``: the default of :meth:`CameraIntrinsics.from_image_size` per frame size).
+    """
 
     name = ""
 
@@ -172,7 +178,7 @@ def _box_of(points: FloatArray) -> Box:
     return (float(x0), float(y0), float(x1 - x0), float(y1 - y0))
 
 
-class PaperEstimator(_Estimator):
+class PaperEstimator(PoseEstimator):
     """The paper's method (gazr): dlib's HOG frontal face detector, dlib's 68-point
     regression-tree landmarks, 8 of them matched to the anthropometric head model, OpenCV's
     iterative PnP from the paper's initial guess in front of the camera.
@@ -310,7 +316,7 @@ class _MeshTrack:
     quality: float
 
 
-class MeshEstimator(_Estimator):
+class MeshEstimator(PoseEstimator):
     """FaceMesh landmarks (MediaPipe, 468 vertices with depth), aligned in 3D to the paper's
     head model.
 
@@ -528,13 +534,13 @@ class MeshEstimator(_Estimator):
 
 
 #: Estimator names -> classes. ``mesh`` is the default.
-METHODS: dict[str, type[_Estimator]] = {"mesh": MeshEstimator, "paper": PaperEstimator}
+METHODS: dict[str, type[PoseEstimator]] = {"mesh": MeshEstimator, "paper": PaperEstimator}
 DEFAULT_METHOD = "mesh"
 
 
 def create_estimator(
     method: str = DEFAULT_METHOD, camera: CameraIntrinsics | None = None, **options: Any
-) -> _Estimator:
+) -> PoseEstimator:
     """A head-pose estimator by name (see :data:`METHODS`); ``options`` go to its class."""
     cls = METHODS.get(method)
     if cls is None:
