@@ -187,3 +187,36 @@ def test_fov_errors(bad: object) -> None:
 def test_bad_head() -> None:
     with pytest.raises(WithmeError, match="Expected a head pose"):
         focus_of("face", view_of([[1, 0, 0]]))
+
+
+def _box_points(rot: np.ndarray, centre: np.ndarray, half: np.ndarray, n: int = 9) -> np.ndarray:
+    """A grid of points on and in the box (cone frame), for a brute-force check."""
+    g = np.linspace(-1.0, 1.0, n)
+    local = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3) * half
+    return centre + local @ rot.T
+
+
+def test_box_test_against_brute_force() -> None:
+    """Random boxes near the cone's edge: the exact test, the focus (with its shortcut) and
+    a dense sampling of the box agree (sampling can only miss a grazing contact)."""
+    rng = np.random.default_rng(3)
+    field = AttentionField(40.0)
+    half_angle = math.radians(20.0)
+    disagreements = 0
+    for _ in range(300):
+        rot = Rotation.random(random_state=rng).as_matrix()
+        half = rng.uniform(0.01, 0.3, 3)
+        centre = np.array(at_angle(rng.uniform(0, 60), rng.uniform(0.3, 2.0), rng.uniform(0, 360)))
+        exact = cone_meets_box(rot, centre, half, 40.0)
+        pts = _box_points(rot, centre, half)
+        sampled = bool(np.any(np.arctan2(np.hypot(pts[:, 1], pts[:, 2]), pts[:, 0]) < half_angle))
+        if sampled:
+            assert exact
+        disagreements += exact != sampled
+        # the same box seen by a head somewhere in the camera's frame
+        head = Transform(Rotation.random(random_state=rng).as_matrix(), rng.normal(0, 1, 3))
+        view = SceneView(None, ("b",), ("b",), head.apply(centre)[None],
+                         (head.rotation @ rot)[None], (Box(tuple(2 * half)),))
+        got = field.focus(head, view)
+        assert got is not None and bool(got) == exact
+    assert disagreements < 15  # grazing contacts between grid points

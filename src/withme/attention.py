@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from withme.errors import WithmeError
-from withme.geometry import Transform
 from withme.scene import Box, SceneView, Shape, Sphere
 
 FloatArray = NDArray[np.float64]
@@ -70,12 +70,12 @@ class Focus:
         return self.labels[0] if self.labels else None
 
 
-def _as_transform(head: object) -> Transform:
-    if isinstance(head, Transform):
-        return head
-    t = getattr(head, "transform", None)
-    if isinstance(t, Transform):
-        return t
+def _rotation_translation(head: object) -> tuple[FloatArray, FloatArray]:
+    """``(R, t)`` of ``T_camera_face`` from a Transform or a HeadPose-like object."""
+    r = getattr(head, "rotation", None)
+    t = getattr(head, "translation", None)
+    if isinstance(r, np.ndarray) and isinstance(t, np.ndarray) and r.shape == (3, 3):
+        return r, t.reshape(3)
     raise WithmeError(f"Expected a head pose (HeadPose or Transform), but got {type(head)!r}.")
 
 
@@ -93,11 +93,11 @@ def _in_cone(p: FloatArray, cos_half: float) -> NDArray[np.bool_]:
 
 def cone_meets_sphere(centre: ArrayLike, radius: float, fov: float) -> bool:
     """Does the cone about +x (aperture ``fov`` degrees, apex at 0) meet the ball?"""
-    c = np.asarray(centre, dtype=np.float64).reshape(3)
-    d = float(np.linalg.norm(c))
+    x, y, z = (float(v) for v in np.asarray(centre, dtype=np.float64).reshape(3))
+    d = math.sqrt(x * x + y * y + z * z)
     if d <= radius:
         return True
-    theta = math.atan2(math.hypot(c[1], c[2]), c[0])
+    theta = math.atan2(math.hypot(y, z), x)
     return theta < math.radians(fov) / 2.0 + math.asin(radius / d)
 
 
@@ -122,41 +122,62 @@ def cone_meets_box(
     r = np.asarray(rotation, dtype=np.float64).reshape(3, 3)
     c = np.asarray(centre, dtype=np.float64).reshape(3)
     h = np.asarray(half, dtype=np.float64).reshape(3)
-    cos_half = math.cos(math.radians(fov) / 2.0)
-    # apex (the origin) in the box frame
-    apex = -(r.T @ c)
-    if np.all(np.abs(apex) <= h):
+    if not cone_meets_sphere(c, math.sqrt(float(h @ h)), fov):
+        return False  # not even the bounding sphere
+    return _cone_meets_box(r, c, h, math.cos(math.radians(fov) / 2.0))
+
+
+_EDGE_PAIRS: tuple[tuple[int, int], ...] = tuple((int(i), int(j)) for i, j in _EDGES)
+
+
+def _cone_meets_box(r: FloatArray, c: FloatArray, h: FloatArray, cos_half: float) -> bool:
+    """The exact test of :func:`cone_meets_box`, in plain floats (a few dozen microseconds)."""
+    rr, cc, hh = r.tolist(), c.tolist(), h.tolist()
+    # the apex (the origin) in the box frame: -(R^T c)
+    apex = [-(rr[0][k] * cc[0] + rr[1][k] * cc[1] + rr[2][k] * cc[2]) for k in range(3)]
+    if abs(apex[0]) <= hh[0] and abs(apex[1]) <= hh[1] and abs(apex[2]) <= hh[2]:
         return True
-    corners = c + (_CORNERS * h) @ r.T
-    if _in_cone(corners, cos_half).any():
-        return True
+    c2 = cos_half * cos_half
+    ax = [[rr[i][k] * hh[k] for i in range(3)] for k in range(3)]  # half axes, cone frame
+    corners = []
+    for sx in (-1.0, 1.0):
+        for sy in (-1.0, 1.0):
+            for sz in (-1.0, 1.0):
+                p = [cc[i] + sx * ax[0][i] + sy * ax[1][i] + sz * ax[2][i] for i in range(3)]
+                if p[0] > 0 and p[0] * p[0] > c2 * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]):
+                    return True
+                corners.append(p)
     # the axis ray (s >= 0) through the box: slab test in the box frame
-    direction = r.T @ np.array([1.0, 0.0, 0.0])
+    direction = rr[0]  # the cone's x axis in the box frame (row 0 of R = column 0 of R^T)
     lo, hi = 0.0, math.inf
     for k in range(3):
         if abs(direction[k]) < 1e-12:
-            if abs(apex[k]) > h[k]:
+            if abs(apex[k]) > hh[k]:
                 lo, hi = 1.0, 0.0
                 break
         else:
-            s1 = (-h[k] - apex[k]) / direction[k]
-            s2 = (h[k] - apex[k]) / direction[k]
+            s1 = (-hh[k] - apex[k]) / direction[k]
+            s2 = (hh[k] - apex[k]) / direction[k]
             lo, hi = max(lo, min(s1, s2)), min(hi, max(s1, s2))
     if lo <= hi:
         return True
-    # an edge crossing the cone: f(s) = (P.a)^2 - cos^2 |P|^2 > 0 with P.a > 0 inside (0, 1)
-    a = corners[_EDGES[:, 0]]
-    d = corners[_EDGES[:, 1]] - a
-    c2 = cos_half * cos_half
-    q2 = d[:, 0] ** 2 - c2 * np.einsum("ij,ij->i", d, d)
-    q1 = 2.0 * (a[:, 0] * d[:, 0] - c2 * np.einsum("ij,ij->i", a, d))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(q2 < 0, -q1 / (2.0 * q2), -1.0)
-    ok = (s > 0) & (s < 1)
-    if not ok.any():
-        return False
-    p = a[ok] + s[ok, None] * d[ok]
-    return bool(_in_cone(p, cos_half).any())
+    # an edge crossing the cone: f(s) = (P.x)^2 - cos^2 |P|^2 > 0 with P.x > 0, s in (0, 1);
+    # f is a parabola in s, concave (q2 < 0) when the edge can enter and leave the cone
+    for i, j in _EDGE_PAIRS:
+        a, b = corners[i], corners[j]
+        d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]]
+        dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        q2 = d[0] * d[0] - c2 * dd
+        if q2 >= 0:
+            continue
+        ad = a[0] * d[0] + a[1] * d[1] + a[2] * d[2]
+        q1 = 2.0 * (a[0] * d[0] - c2 * ad)
+        s = -q1 / (2.0 * q2)
+        if 0 < s < 1:
+            p = [a[0] + s * d[0], a[1] + s * d[1], a[2] + s * d[2]]
+            if p[0] > 0 and p[0] * p[0] > c2 * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]):
+                return True
+    return False
 
 
 def _ray_hits(shape: Shape, rotation: FloatArray, centre: FloatArray, target: FloatArray) -> float:
@@ -200,7 +221,58 @@ class AttentionField:
         self.fov = check_fov(fov)
         self.use_size = bool(use_size)
         self.occlusion = bool(occlusion)
-        self._tan = math.tan(math.radians(self.fov) / 2.0)
+        self._half = math.radians(self.fov) / 2.0
+        self._tan = math.tan(self._half)
+        self._cos = math.cos(self._half)
+        self._cache: tuple[SceneView, Any] | None = None
+
+    def _box_outside(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        radial: float,
+        r_cf: FloatArray,
+        rot: list[list[float]],
+        half: list[float],
+    ) -> bool:
+        """Is the box (centre ``x, y, z`` in the face frame, ``T_optical_box`` rotation
+        ``rot``) beyond the plane through the apex that touches the cone on the side of the
+        box's centre? (A sufficient test that the cone misses the box.)"""
+        if radial <= 0:
+            return False
+        s, c = math.sin(self._half), self._cos
+        # normal of that plane, face frame: -sin a * x_axis + cos a * (0, y, z) / radial
+        m = (-s, c * y / radial, c * z / radial)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r_cf.tolist()
+        mc = (r00 * m[0] + r01 * m[1] + r02 * m[2],  # the normal in the optical frame
+              r10 * m[0] + r11 * m[1] + r12 * m[2],
+              r20 * m[0] + r21 * m[1] + r22 * m[2])
+        support = -s * x + c * radial  # m . centre
+        for k in range(3):  # minus the box's half extent along m
+            support -= half[k] * abs(rot[0][k] * mc[0] + rot[1][k] * mc[1] + rot[2][k] * mc[2])
+        return support > 0
+
+    def _shapes(
+        self, view: SceneView
+    ) -> tuple[list[float], list[bool], list[list[float]], list[list[float]], list[Any]]:
+        """Per target: radius (a box's bounding radius; 0 = a point), is a box, half sizes,
+        and the origin in the optical frame; cached while the view is the same object."""
+        cached = self._cache
+        if cached is not None and cached[0] is view:
+            return cached[1]
+        radius: list[float] = []
+        is_box: list[bool] = []
+        half: list[list[float]] = []
+        for shape in view.shapes:
+            h = shape.half if isinstance(shape, Box) else np.zeros(3)
+            half.append(h.tolist())
+            is_box.append(isinstance(shape, Box))
+            r = shape.radius if isinstance(shape, Sphere) else float(np.linalg.norm(h))
+            radius.append(float(r))
+        out = (radius, is_box, half, view.positions.tolist(), view.rotations.tolist())
+        self._cache = (view, out)
+        return out
 
     def focus(self, head: object | None, view: SceneView) -> Focus | None:
         """The focus of one head pose (``HeadPose`` or ``T_camera_face``) over a scene view.
@@ -210,43 +282,66 @@ class AttentionField:
         """
         if head is None:
             return None
-        t_cf = _as_transform(head)
-        if len(view) == 0:
+        r_cf, t_cf = _rotation_translation(head)
+        n = len(view)
+        if n == 0:
             return Focus()
-        # targets in the face frame: p_face = R^T (p_cam - t)
-        r_fc = t_cf.rotation.T
-        pos = (view.positions - t_cf.translation) @ r_fc.T
-        rot = r_fc @ view.rotations  # (n, 3, 3): target axes in the face frame
-        # the paper's test on the origin
-        radial = np.hypot(pos[:, 1], pos[:, 2])
-        inside = radial < self._tan * pos[:, 0]
-        if self.use_size:
-            for k, shape in enumerate(view.shapes):
-                if inside[k] or shape is None:
-                    continue
-                if isinstance(shape, Sphere):
-                    inside[k] = cone_meets_sphere(pos[k], shape.radius, self.fov)
-                elif isinstance(shape, Box):
-                    inside[k] = cone_meets_box(rot[k], pos[k], shape.half, self.fov)
-        if self.occlusion and inside.any():
-            for i in np.flatnonzero(inside).tolist():
-                for j, other in enumerate(view.shapes):
-                    if j == i or other is None:
+        # Plain floats: a scene has a handful of targets, and this runs at every frame.
+        radius, is_box, half, points, rots = self._shapes(view)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r_cf.tolist()
+        tx, ty, tz = t_cf.tolist()
+        tan, half_angle = self._tan, self._half
+        face = []  # targets in the face frame: p_face = R^T (p_cam - t)
+        hits: list[tuple[float, int]] = []
+        for k in range(n):
+            dx, dy, dz = points[k][0] - tx, points[k][1] - ty, points[k][2] - tz
+            x = r00 * dx + r10 * dy + r20 * dz
+            y = r01 * dx + r11 * dy + r21 * dz
+            z = r02 * dx + r12 * dy + r22 * dz
+            face.append((x, y, z))
+            radial = math.sqrt(y * y + z * z)
+            inside = radial < tan * x  # the paper's test, on the origin
+            if not inside and self.use_size and radius[k] > 0:
+                # a sphere (or a box's bounding sphere) meets the cone
+                d = math.sqrt(x * x + radial * radial)
+                r = radius[k]
+                if d <= r or math.atan2(radial, x) < half_angle + math.asin(min(r / d, 1.0)):
+                    if is_box[k]:
+                        inside = not self._box_outside(x, y, z, radial, r_cf, rots[k], half[k])
+                        if inside:  # not separated by the plane tangent to the cone: exact
+                            rot = r_cf.T @ view.rotations[k]
+                            c = np.array((x, y, z))
+                            inside = _cone_meets_box(rot, c, np.asarray(half[k]), self._cos)
+                    else:
+                        inside = True
+            if inside:
+                hits.append((math.degrees(math.atan2(radial, x)), k))
+        if self.occlusion and hits:
+            pos = np.array(face)
+            blockers = [j for j in range(n) if radius[j] > 0]
+            visible = []
+            for angle, i in hits:
+                hidden = False
+                for j in blockers:
+                    if j == i:
                         continue
-                    if _ray_hits(other, rot[j], pos[j], pos[i]) < 1.0 - 1e-9:
-                        if not _contains(other, rot[j], pos[j], pos[i]):
-                            inside[i] = False
+                    shape = view.shapes[j]
+                    assert shape is not None
+                    rot = r_cf.T @ view.rotations[j]
+                    if _ray_hits(shape, rot, pos[j], pos[i]) < 1.0 - 1e-9:
+                        if not _contains(shape, rot, pos[j], pos[i]):
+                            hidden = True
                             break
-        idx = np.flatnonzero(inside)
-        if idx.size == 0:
+                if not hidden:
+                    visible.append((angle, i))
+            hits = visible
+        if not hits:
             return Focus()
-        ang = np.degrees(np.arctan2(radial[idx], pos[idx, 0]))
-        order = idx[np.argsort(ang, kind="stable")]
-        ang = np.sort(ang, kind="stable")
+        hits.sort(key=lambda h: h[0])  # stable: ties keep the scene's order
         return Focus(
-            tuple(view.names[k] for k in order),
-            tuple(view.labels[k] for k in order),
-            tuple(float(a) for a in ang),
+            tuple(view.names[k] for _, k in hits),
+            tuple(view.labels[k] for _, k in hits),
+            tuple(a for a, _ in hits),
         )
 
 

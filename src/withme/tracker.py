@@ -374,7 +374,12 @@ class TrackWriters:
         self.frames = 0
 
     def write(self, frame: TrackFrame) -> None:
+        """All the rows of one frame."""
         self.pose.write(self.source_name, frame.index, frame.t, frame.poses)
+        self.write_focus(frame)
+
+    def write_focus(self, frame: TrackFrame) -> None:
+        """The rows of one frame in focus.csv, withmeness.csv (and phases.csv)."""
         self.focus.write(frame.t, frame.targets)
         u = frame.update
         self._w.writerow((f"{frame.t:.4f}", u.phase or "", "" if math.isnan(u.w) else f"{u.w:.6f}"))
