@@ -238,6 +238,17 @@ def test_hri2016_scene_with_its_preset() -> None:
     assert tracker.step([looking_at(list(facilitator))], 0.2).targets == ("Facilitator",)
 
 
+def test_no_display_no_window(scene, abc_config: StudyConfig, tmp_path: Path,
+                              monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.warns(WithmeWarning, match="no display"):
+        summary = run_tracker(frames(5), scene, abc_config, tmp_path / "o", show=True,
+                              estimator=Scripted([[head(0.0)]] * 5), progress=False,
+                              annotate=tmp_path / "o" / "a.mp4")
+    assert summary.frames == 5 and (tmp_path / "o" / "a.mp4").stat().st_size > 0
+
+
 def test_no_frames_is_an_error(scene, abc_config: StudyConfig, tmp_path: Path) -> None:
     with pytest.raises(WithmeError, match="no frame could be read"):
         run_tracker(iter(()), scene, abc_config, tmp_path / "o", estimator=Scripted([]),

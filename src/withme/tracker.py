@@ -562,7 +562,7 @@ def run_tracker(
         bar = tqdm(total=count, desc=Path(name).name, unit="frame", file=sys.stderr,
                    leave=False)
     video: Any = None
-    window = _Window(f"withme track {name}") if show else None
+    window: _Window | None = None
     t_last: float | None = None
     start = time.perf_counter()
     with TrackWriters(out_dir, name) as writers:
@@ -579,6 +579,8 @@ def run_tracker(
                 if json_lines is not None:
                     json_lines.write(json.dumps(frame.to_json()) + "\n")
                     json_lines.flush()
+                if show and window is None:
+                    window = _Window(f"withme track {name}")  # once a frame came
                 if annotate is not None or window is not None:
                     from withme.draw import draw_track_frame
 
