@@ -39,12 +39,15 @@ def _frames_with_pose(video: Path, method: str = "mesh") -> tuple[list[int], set
     return frames, ids
 
 
+@pytest.mark.parametrize("method", ["mesh", "paper"])
 @pytest.mark.parametrize(
     ("name", "first", "last"),
     [("pyfeat_face_noface.mov", 0, 71), ("pyfeat_noface_face.mov", 96, 167)],
 )
-def test_track_starts_and_stops_with_the_face(name: str, first: int, last: int) -> None:
-    frames, ids = _frames_with_pose(shared("videos", name))
+def test_track_starts_and_stops_with_the_face(
+    name: str, first: int, last: int, method: str
+) -> None:
+    frames, ids = _frames_with_pose(shared("videos", name), method)
     assert frames, "no pose at all"
     assert abs(frames[0] - first) <= 2 and abs(frames[-1] - last) <= 2
     # no pose on the frames without a face, and one face id throughout

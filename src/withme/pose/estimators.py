@@ -208,8 +208,9 @@ class PaperEstimator(PoseEstimator):
         self._detector = load_hog_detector()
         self._predictor = load_shape_predictor(predictor)
         self._frames_since_detect = 0
-        # tracked faces: last landmarks and the detector box relative to them
-        self._tracked: list[tuple[FloatArray, tuple[float, float, float, float]]] = []
+        # tracked faces: last landmarks, the detector box relative to them, and the box's
+        # thumbnail (see _patch)
+        self._tracked: list[tuple[FloatArray, tuple[float, float, float, float], FloatArray]] = []
 
     def reset(self) -> None:
         super().reset()
@@ -246,20 +247,30 @@ class PaperEstimator(PoseEstimator):
         t0 = time.perf_counter()
         rgb = _to_rgb(frame)
         boxes: list[Box]
+        gray = _gray(frame) if video else None
+        if gray is not None:
+            # a tracked face whose box no longer looks like it did in the previous frame
+            # (a cut, the face gone) is lost; the landmark model alone would drift on
+            self._tracked = [
+                (lm, r, patch)
+                for lm, r, patch in self._tracked
+                if _ncc(patch, _patch(gray, _box_from_landmarks(lm, r))) >= MIN_PATCH_NCC
+            ]
         redetect = not self._tracked or self._frames_since_detect + 1 >= self.redetect_every
+        rel: list[tuple[float, float, float, float] | None]
         if not video or redetect:
             boxes = self._detect(rgb, video)
             self._frames_since_detect = 0
-            rel: list[tuple[float, float, float, float] | None] = [None] * len(boxes)
-            if video:  # keep tracked faces the detector missed this time (re-checked below)
-                for lm, r in self._tracked:
+            rel = [None] * len(boxes)
+            if video:  # keep tracked faces the detector missed this time
+                for lm, r, _ in self._tracked:
                     box = _box_from_landmarks(lm, r)
                     if all(iou(box, b) < 0.3 for b in boxes):
                         boxes.append(box)
                         rel.append(r)
         else:
-            boxes = [_box_from_landmarks(lm, r) for lm, r in self._tracked]
-            rel = [r for _, r in self._tracked]
+            boxes = [_box_from_landmarks(lm, r) for lm, r, _ in self._tracked]
+            rel = [r for _, r, _ in self._tracked]
             self._frames_since_detect += 1
         t1 = time.perf_counter()
         shapes = [self._landmarks(rgb, box) for box in boxes[: self.max_faces]]
@@ -269,14 +280,50 @@ class PaperEstimator(PoseEstimator):
             for box, lm in zip(boxes, shapes, strict=False)
         ]
         t3 = time.perf_counter()
-        if video:
-            self._tracked = [
-                (c.landmarks, r if r is not None else _relative_box(c.landmarks, c.box))
-                for c, r in zip(out, rel, strict=False)
-                if c.fit.plausible() and _inside(c.landmarks, frame.shape[1], frame.shape[0])
-            ]
+        if gray is not None:
+            tracked = []
+            for c, r_opt in zip(out, rel, strict=False):
+                if c.fit.plausible() and _inside(c.landmarks, frame.shape[1], frame.shape[0]):
+                    r2 = r_opt if r_opt is not None else _relative_box(c.landmarks, c.box)
+                    patch = _patch(gray, _box_from_landmarks(c.landmarks, r2))
+                    tracked.append((c.landmarks, r2, patch))
+            self._tracked = tracked
         self.times = StageTimes((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3)
         return out
+
+
+#: A tracked face is lost when the normalised cross-correlation between its box's grey
+#: 24x24 thumbnails in consecutive frames falls below this (a scene cut, the face gone).
+MIN_PATCH_NCC = 0.5
+
+
+def _gray(frame: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    import cv2
+
+    if frame.ndim == 2:
+        return frame
+    code = cv2.COLOR_BGRA2GRAY if frame.shape[2] == 4 else cv2.COLOR_BGR2GRAY
+    return np.asarray(cv2.cvtColor(frame, code), dtype=np.uint8)
+
+
+def _patch(gray: NDArray[np.uint8], box: Box) -> FloatArray:
+    """The box's content as a 24x24 zero-mean unit-norm vector (zeros if outside)."""
+    import cv2
+
+    h, w = gray.shape[:2]
+    x0, y0 = max(0, int(box[0])), max(0, int(box[1]))
+    x1, y1 = min(w, int(box[0] + box[2])), min(h, int(box[1] + box[3]))
+    if x1 - x0 < 4 or y1 - y0 < 4:
+        return np.zeros(576)
+    small = cv2.resize(gray[y0:y1, x0:x1], (24, 24), interpolation=cv2.INTER_AREA)
+    v = small.astype(np.float64).reshape(-1)
+    v -= v.mean()
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-9 else np.zeros(576)
+
+
+def _ncc(a: FloatArray, b: FloatArray) -> float:
+    return float(a @ b)
 
 
 def _inside(landmarks: FloatArray, width: int, height: int) -> bool:
@@ -479,16 +526,13 @@ class MeshEstimator(PoseEstimator):
     def _candidates(
         self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
     ) -> list[_Candidate]:
-        import cv2
 
         t0 = time.perf_counter()
         if not video:
             cands = self._mesh_candidates(frame, camera, False)
             self.times = StageTimes((time.perf_counter() - t0) * 1e3, 0.0, 0.0)
             return cands
-        gray = np.asarray(
-            frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY), np.uint8
-        )
+        gray = _gray(frame)
         flow: list[_Candidate] | None = None
         if self._tracks and self._prev_gray is not None and self._since_mesh + 1 < self.mesh_every:
             if self._prev_gray.shape == gray.shape:
