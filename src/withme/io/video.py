@@ -3,12 +3,14 @@
 ``open_source(source)`` returns a :class:`FrameSource`: iterate it for
 ``(frame_index, t_seconds, image)`` with ``image`` a BGR ``uint8`` array (OpenCV's order).
 Images give frame 0 at t = 0; a folder gives its images in name order, one per frame index
-(t = index / fps, fps = 1 unless told). A missing, unreadable, corrupt or truncated file
+(t = index / fps, fps = 1 unless told); a video file t = index / fps; a camera the seconds
+since its first frame. A missing, unreadable, corrupt or truncated file
 raises a :class:`~withme.errors.WithmeError` naming it.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,12 +76,13 @@ class FrameSource:
             raise WithmeError(f"{self.name}: cannot open the {self.kind}.")
         try:
             index = 0
+            start = time.monotonic()
             while True:
                 ok, img = cap.read()
                 if not ok or img is None:
                     break
-                pos_ms = cap.get(cv2.CAP_PROP_POS_MSEC) if self.kind == "video" else 0.0
-                t = index / self.fps if self.kind == "video" or pos_ms <= 0 else pos_ms / 1e3
+                # files: frame index / fps; cameras: seconds since the first frame (wall clock)
+                t = index / self.fps if self.kind == "video" else time.monotonic() - start
                 yield index, float(t), np.asarray(img, dtype=np.uint8)
                 index += 1
         finally:

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.camera import CameraIntrinsics
-from withme.errors import WithmeError
+from withme.errors import WithmeError, require_module
 from withme.geometry import Transform
 from withme.pose.headmodel import (
     HEAD_MODEL_MM,
@@ -106,6 +106,7 @@ class PoseEstimator:
         max_faces: int = 4,
         smoothing: bool = True,
     ) -> None:
+        require_module("cv2", "pose")
         if max_faces < 1:
             raise WithmeError(f"Expected 'max_faces' of at least 1, but got {max_faces}.")
         self.camera = camera
