@@ -253,3 +253,24 @@ def test_core_type_errors() -> None:
         Trajectory(np.array([np.nan]), np.zeros((1, 3)))
     with pytest.raises(WithmeError, match="'look_at' to differ"):
         look_at_rotation([1, 1, 1], [1, 1, 1])
+
+
+def test_more_scene_errors(tmp_path: Path) -> None:
+    from withme.io.scenefile import builtin_scene
+
+    with pytest.raises(WithmeError, match="Unknown scene 'x'; built-in scenes: hri2016"):
+        builtin_scene("x")
+    s = read_scene(write(tmp_path, MINIMAL))
+    with pytest.raises(WithmeError, match="Unknown frame 'B'"):
+        s.transform("B")
+    for text, match in [
+        ('root = 3\n' + MINIMAL, "root: expected a frame name"),
+        ("frames = 3\n" + MINIMAL, r"\[frames\]: expected a table"),
+        (MINIMAL + "parent = 7\n", r"targets\.A\.parent: expected a frame name"),
+        (MINIMAL + "rpy = [0, 0]\n", r"targets\.A\.rpy: expected 3 numbers"),
+        (MINIMAL + "radius = true\n", r"targets\.A\.radius: expected a positive number"),
+        (MINIMAL + "trajectory = 5\n", r"targets\.A\.trajectory: expected a CSV file name"),
+        ("[camera]\nradius = 1\n[targets.A]\n", r"camera\.radius: unknown key"),
+    ]:
+        with pytest.raises(WithmeError, match=match):
+            read_scene(write(tmp_path, text))

@@ -249,6 +249,39 @@ def test_no_display_no_window(scene, abc_config: StudyConfig, tmp_path: Path,
     assert summary.frames == 5 and (tmp_path / "o" / "a.mp4").stat().st_size > 0
 
 
+def test_moving_target(tmp_path: Path, abc_config: StudyConfig) -> None:
+    """B slides from 0.5 m left of the camera to the camera over 2 s: it enters the cone."""
+    (tmp_path / "b.csv").write_text("t,x,y,z\n0,0,0.5,0\n2,0,0,0\n", encoding="utf-8")
+    (tmp_path / "s.toml").write_text(
+        '[camera]\n[targets.A]\nparent = "camera"\nposition = [0, -0.5, 0]\n'
+        '[targets.B]\nparent = "camera"\ntrajectory = "b.csv"\n', encoding="utf-8")
+    tracker = Tracker(tmp_path / "s.toml", abc_config, estimator=Scripted([]))
+    got = [tracker.step([head(0.0)], t).targets for t in (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)]
+    # B at angle atan(y / 0.6) off the face's axis: in once y < 0.6 tan(20 deg) = 0.218 m
+    assert got == [(), (), (), ("B",), ("B",), ("B",)]
+    # a pose pushed at run time overrides the trajectory
+    from withme.geometry import Transform
+
+    tracker.scene.set_pose("B", Transform(translation=[0, 0.5, 0]))
+    assert tracker.step([head(0.0)], 3.1).targets == ()
+    tracker.scene.set_pose("A", Transform())
+    assert tracker.step([head(0.0)], 3.2).targets == ("A",)
+
+
+def test_output_and_phase_problems(tmp_path: Path, scene, abc_config: StudyConfig) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    with pytest.raises(WithmeError, match="cannot create the output folder"):
+        run_tracker(frames(2), scene, abc_config, blocker / "out", estimator=Scripted([]),
+                    progress=False)
+    with (
+        pytest.warns(WithmeWarning, match="none of the given phases is in the configuration"),
+        pytest.warns(WithmeWarning, match="phase 'zz' is not in the configuration"),
+    ):
+        run_tracker(frames(2), scene, abc_config, tmp_path / "o", phases=[(0, 1, "zz")],
+                    estimator=Scripted([[head(0.0)]] * 2), progress=False)
+
+
 def test_no_frames_is_an_error(scene, abc_config: StudyConfig, tmp_path: Path) -> None:
     with pytest.raises(WithmeError, match="no frame could be read"):
         run_tracker(iter(()), scene, abc_config, tmp_path / "o", estimator=Scripted([]),
