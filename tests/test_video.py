@@ -83,3 +83,10 @@ def test_truncated_video(tmp_path: Path) -> None:
     cut.write_bytes(original[: len(original) // 3])
     with pytest.raises(WithmeError, match=r"cut\.mp4"):
         list(open_source(cut))
+
+
+def test_camera_that_cannot_open() -> None:
+    src = open_source(97)
+    assert src.kind == "camera" and src.is_video and src.frame_count is None
+    with pytest.raises(WithmeError, match="camera 97: cannot open the camera"):
+        list(src)
