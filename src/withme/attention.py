@@ -85,12 +85,6 @@ def angles_to_axis(points_face: ArrayLike) -> FloatArray:
     return np.degrees(np.arctan2(np.hypot(p[:, 1], p[:, 2]), p[:, 0]))
 
 
-def _in_cone(p: FloatArray, cos_half: float) -> NDArray[np.bool_]:
-    """Points (n, 3) strictly inside the cone about +x of half-angle acos(cos_half)."""
-    norm = np.linalg.norm(p, axis=-1)
-    return np.asarray((p[..., 0] > cos_half * norm) & (norm > 0))
-
-
 def cone_meets_sphere(centre: ArrayLike, radius: float, fov: float) -> bool:
     """Does the cone about +x (aperture ``fov`` degrees, apex at 0) meet the ball?"""
     x, y, z = (float(v) for v in np.asarray(centre, dtype=np.float64).reshape(3))
@@ -101,12 +95,9 @@ def cone_meets_sphere(centre: ArrayLike, radius: float, fov: float) -> bool:
     return theta < math.radians(fov) / 2.0 + math.asin(radius / d)
 
 
-_CORNERS = np.array(
-    [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64
-)
-_EDGES = np.array(
-    [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1],
-    dtype=np.int64,
+#: The 12 edges of a box as pairs of corner indices (corner bits: x, y, z sign).
+_EDGE_PAIRS: tuple[tuple[int, int], ...] = tuple(
+    (i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1
 )
 
 
@@ -125,9 +116,6 @@ def cone_meets_box(
     if not cone_meets_sphere(c, math.sqrt(float(h @ h)), fov):
         return False  # not even the bounding sphere
     return _cone_meets_box(r, c, h, math.cos(math.radians(fov) / 2.0))
-
-
-_EDGE_PAIRS: tuple[tuple[int, int], ...] = tuple((int(i), int(j)) for i, j in _EDGES)
 
 
 def _cone_meets_box(r: FloatArray, c: FloatArray, h: FloatArray, cos_half: float) -> bool:
