@@ -380,3 +380,17 @@ def test_sigkill_mid_video_leaves_readable_logs(tmp_path: Path) -> None:
     pose_rows = list(csv.DictReader((out / "pose.csv").open()))
     frames_with_pose = {int(r["frame"]) for r in pose_rows if r.get("quality")}
     assert {r["frame"] for r in reported if r["head"] is not None} <= frames_with_pose
+
+
+def test_demo_frames_run_end_to_end(tmp_path: Path) -> None:
+    """The built-in input of the demo: a real photo, moved; pose finds the face."""
+    from withme.tracker import demo_frames
+
+    pytest.importorskip("skimage")
+    phases = [(0.0, 1.0, "Presentation"), (1.0, 2.0, "Writing word")]
+    out = tmp_path / "track"
+    summary = run_tracker(demo_frames(20), "hri2016", "hri2016", out, phases=phases,
+                          annotate=out / "annotated.mp4", progress=False)
+    assert summary.frames == 20 and summary.with_face >= 18
+    result = analyze_session(load_session(out, load_preset("hri2016")), load_preset("hri2016"))
+    assert 0.0 <= result.withmeness_robot <= 1.0

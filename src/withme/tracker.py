@@ -644,7 +644,12 @@ def demo_frames(
 ) -> Iterator[tuple[int, float, Image]]:
     """A short synthetic video from ``skimage.data.astronaut()`` (a real photograph that
     scikit-image ships): the face drifts across the frame and tilts, so that the head pose,
-    and with it the focus, changes. ``(index, t, bgr_image)``, ``t = index / fps``."""
+    and with it the focus, changes. ``(index, t, bgr_image)``, ``t = index / fps``.
+    Needs OpenCV and scikit-image."""
+    from withme.errors import require_module
+
+    require_module("cv2", "pose")
+    require_module("skimage", "dev")
     import cv2
     from skimage import data
 
