@@ -81,6 +81,7 @@ def main() -> int:
     warnings.simplefilter("ignore")
     rows: list[tuple[str, float, float]] = []
     if folders:
+
         def ours() -> None:
             for f in folders:
                 analyze_session(load_session(f, cfg), cfg)

@@ -70,7 +70,8 @@ class Transform:
         q = np.asarray(xyzw, dtype=np.float64).reshape(-1)
         if q.shape != (4,) or not np.isfinite(q).all() or np.linalg.norm(q) < 1e-9:
             raise WithmeError(f"Expected a non-zero quaternion (x, y, z, w), but got {q!r}.")
-        return cls(Rotation.from_quat(q / np.linalg.norm(q)).as_matrix(), translation)
+        rotation = Rotation.from_quat(q / np.linalg.norm(q)).as_matrix()
+        return cls(rotation, np.asarray(translation, dtype=np.float64))
 
     @classmethod
     def from_rpy(
@@ -78,7 +79,7 @@ class Transform:
     ) -> Transform:
         """From fixed-axis roll (x), pitch (y), yaw (z) in radians, as in ROS/URDF."""
         r = Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()
-        return cls(r, translation)
+        return cls(r, np.asarray(translation, dtype=np.float64))
 
     @property
     def matrix(self) -> FloatArray:
