@@ -19,7 +19,12 @@ pytest.importorskip("mediapipe")
 
 from withme.pose import METHODS, HeadPose, create_estimator  # noqa: E402
 from withme.pose.estimators import MeshEstimator  # noqa: E402
-from withme.pose.filters import OneEuroFilter, PoseFilter  # noqa: E402
+from withme.pose.filters import (  # noqa: E402
+    OneEuroFilter,
+    PoseFilter,
+    matrix_from_quaternion,
+    quaternion_from_matrix,
+)
 from withme.pose.headmodel import HEAD_MODEL_MM, MESH_TO_68, model_points_from_68  # noqa: E402
 from withme.pose.models import load_shape_predictor, predictor_path  # noqa: E402
 from withme.pose.solve import align_similarity, project, solve_pnp  # noqa: E402
@@ -179,6 +184,17 @@ def test_one_euro_filter() -> None:
         np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-9)
     assert 0 < aflw_angles_from_rotation(r)[0] < 18.0
     assert not np.allclose(r, r0)
+
+
+def test_quaternion_conversions() -> None:
+    from scipy.spatial.transform import Rotation
+
+    rots = Rotation.random(50, random_state=3)
+    for r in [*rots.as_matrix(), np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1])]:
+        q = quaternion_from_matrix(r)
+        ref = Rotation.from_matrix(r).as_quat()
+        assert abs(abs(float(q @ ref)) - 1) < 1e-9
+        np.testing.assert_allclose(matrix_from_quaternion(q), r, atol=1e-9)
 
 
 def test_ids_stay_stable() -> None:

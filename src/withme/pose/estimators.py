@@ -482,7 +482,7 @@ class MeshEstimator(PoseEstimator):
         out: list[_Candidate] = []
         lk: dict[str, Any] = {
             "winSize": (11, 11),
-            "maxLevel": 2,
+            "maxLevel": 1,
             "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 10, 0.03),
         }
         h, w = gray.shape[:2]

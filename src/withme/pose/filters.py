@@ -76,13 +76,42 @@ class PoseFilter:
     def __call__(
         self, rotation: FloatArray, translation: FloatArray, t: float
     ) -> tuple[FloatArray, FloatArray]:
-        from scipy.spatial.transform import Rotation
-
-        q = np.asarray(Rotation.from_matrix(rotation).as_quat(), dtype=np.float64)
+        q = quaternion_from_matrix(rotation)
         if self._last_q is not None and float(q @ self._last_q) < 0:
             q = -q
         self._last_q = q
         qs = self.rotation(q, t)
-        qs /= max(float(np.linalg.norm(qs)), 1e-12)
-        r = np.asarray(Rotation.from_quat(qs).as_matrix(), dtype=np.float64)
-        return r, self.translation(translation, t)
+        return matrix_from_quaternion(qs), self.translation(translation, t)
+
+
+def quaternion_from_matrix(r: FloatArray) -> FloatArray:
+    """Unit quaternion (x, y, z, w) of a rotation matrix (Shepperd's method)."""
+    m = np.asarray(r, dtype=np.float64)
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s]
+    v = np.array(q, dtype=np.float64)
+    return v / np.linalg.norm(v)
+
+
+def matrix_from_quaternion(q: FloatArray) -> FloatArray:
+    """Rotation matrix of a quaternion (x, y, z, w), normalised first."""
+    x, y, z, w = np.asarray(q, dtype=np.float64) / max(float(np.linalg.norm(q)), 1e-12)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ],
+        dtype=np.float64,
+    )
