@@ -649,7 +649,7 @@ def demo_frames(
     from withme.errors import require_module
 
     require_module("cv2", "pose")
-    require_module("skimage", "dev")
+    require_module("skimage", "pose")
     import cv2
     from skimage import data
 

@@ -1,8 +1,11 @@
-"""``withme demo``: the main job on a built-in input whose answer is known.
+"""``withme demo``: the main job on built-in inputs.
 
-Generates an HRI 2016-style session (:mod:`withme.synthetic`), analyses it as
-``withme analyze --preset hri2016`` would, writes the report, and checks every measure
-against the value known by construction (a non-zero exit if one differs).
+1. Generates an HRI 2016-style session (:mod:`withme.synthetic`), analyses it as
+   ``withme analyze --preset hri2016`` would, writes the report, and checks every measure
+   against the value known by construction (a non-zero exit if one differs).
+2. Runs the real-time tracker (head pose, attention cone, online with-me-ness) on a short
+   video made from the astronaut photo that scikit-image ships, in the built-in ``hri2016``
+   scene, writes its logs and an annotated video, and analyses the logs.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", type=Path, default=Path("demo-out"), metavar="DIR")
+    p.add_argument("--no-track", action="store_true", help="skip the tracker part")
     p.set_defaults(run=run)
 
 
@@ -46,4 +50,34 @@ def run(args: argparse.Namespace) -> int:
         ok &= good
         print(f"{name:<30} {value:7.2f}   {row[name]:7.2f}  {'ok' if good else 'DIFFERS'}")
     print("\nwrote " + ", ".join(str(p) for p in written))
+    if not args.no_track:
+        ok &= run_tracker_demo(out)
     return 0 if ok else 1
+
+
+def run_tracker_demo(out: Path) -> bool:
+    """The tracker on the built-in video, then ``withme analyze`` on its logs."""
+    from withme.cli.analyze import analyze_folders, format_table
+    from withme.config import load_preset
+    from withme.tracker import demo_frames, run_tracker
+
+    track_dir = out / "track"
+    phases = [(0.0, 4.0, "Presentation"), (4.0, 8.0, "Writing word"), (8.0, 12.0, "Bye")]
+    print("\ntracking the built-in video (astronaut photo, moved and tilted; 120 frames)")
+    summary = run_tracker(
+        demo_frames(120),
+        "hri2016",
+        "hri2016",
+        track_dir,
+        phases=phases,
+        annotate=track_dir / "annotated.mp4",
+    )
+    print(
+        f"{summary.frames} frames, a face on {summary.with_face}, {summary.fps:.0f} frames/s; "
+        f"with-me-ness over the last 30 s at the end: {summary.last_w:.2f}"
+    )
+    study, written = analyze_folders([track_dir], load_preset("hri2016"), out / "track-analysis")
+    print(format_table(study))
+    files = [*summary.files, *([summary.annotated] if summary.annotated else []), *written]
+    print("wrote " + ", ".join(str(p) for p in files))
+    return summary.with_face > 0
