@@ -379,11 +379,14 @@ class MeshEstimator(PoseEstimator):
 
     On video, the network runs on keyframes: at least every ``mesh_every`` frames, and at
     once when a face is lost or none is tracked (its own tracking gives the region of
-    interest from the previous mesh; BlazeFace runs again when the mesh is lost). In between,
-    each face's 68 mesh points are followed by pyramidal Lucas-Kanade optical flow on the
-    full-resolution grey image (forward-backward checked), and the pose is solved by PnP
-    against that face's own 3D shape taken from its last keyframe mesh. A face whose points
-    are lost triggers a keyframe.
+    interest from the previous mesh; BlazeFace runs again on each keyframe while fewer than
+    ``max_faces`` faces are tracked, and when a mesh is lost). In between, 46 of each face's
+    68 mesh points (:data:`FLOW_POINTS`) are followed by Lucas-Kanade optical flow (11x11
+    window, 2 pyramid levels) on the full-resolution grey image around the face, checked
+    forward-backward (1 px); PnP against the face's own 3D shape, taken from its keyframe
+    mesh, gives the motion since the keyframe, which is applied to the keyframe's pose (so
+    keyframes and flow frames agree). A face losing over 40 % of its points, or whose PnP
+    is implausible, triggers a keyframe at once.
 
     Thresholds: the face detector keeps faces scored >= ``min_detection_confidence`` (0.5,
     MediaPipe's default). On video, a tracked mesh is kept while its landmark-presence score
