@@ -134,11 +134,8 @@ class _Annotator:
             self._writer.write(image)
             return
         self.out.mkdir(parents=True, exist_ok=True)
-        stem = (
-            Path(source.name).stem
-            if source.kind == "image"
-            else f"{Path(source.name).name}_{index:05d}"
-        )
+        frame_path = source.frame_path(index)
+        stem = frame_path.stem if frame_path is not None else f"frame_{index:05d}"
         path = self.out / f"{stem}.jpg"
         if not cv2.imwrite(str(path), image):
             raise WithmeError(f"{path}: cannot write the annotated image.")

@@ -61,6 +61,10 @@ class FrameSource:
     def is_video(self) -> bool:
         return self.kind in ("video", "camera")
 
+    def frame_path(self, index: int) -> Path | None:
+        """The file of frame ``index`` of an image or folder source (else None)."""
+        return self._paths[index] if 0 <= index < len(self._paths) else None
+
     def __iter__(self) -> Iterator[Frame]:
         if self.kind in ("image", "folder"):
             for i, p in enumerate(self._paths):
