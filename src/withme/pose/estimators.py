@@ -38,6 +38,7 @@ from withme.pose.solve import (
     ray_rotation,
     solve_pnp,
     solve_translation,
+    trusted_transform,
 )
 from withme.pose.tracking import Box, IdAssigner, Track, iou
 from withme.pose.types import HeadPose
@@ -517,7 +518,7 @@ class MeshEstimator(PoseEstimator):
             # does not jump between keyframes and flow frames
             rot = pnp.transform.rotation @ tr.pnp_key.rotation.T @ tr.key.rotation
             shift = pnp.transform.translation - tr.pnp_key.translation
-            fit = Fit(Transform(rot, tr.key.translation + shift), pnp.residual)
+            fit = Fit(trusted_transform(rot, tr.key.translation + shift), pnp.residual)
             # all 68 landmarks: the face's own shape reprojected with the new pose
             landmarks = project(tr.model_mm, pnp.transform, camera)
             # quality: the keyframe's fit of the head model, scaled by the share of points

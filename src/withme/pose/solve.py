@@ -69,6 +69,15 @@ def project(model_mm: FloatArray, transform: Transform, camera: CameraIntrinsics
     return np.asarray(pts.reshape(-1, 2), dtype=np.float64)
 
 
+def trusted_transform(rotation: FloatArray, translation: FloatArray) -> Transform:
+    """A Transform from a rotation known to be proper (from cv2.Rodrigues or a product of
+    rotations), without the orthonormality check of ``Transform`` (0.1 ms, per frame)."""
+    tf = object.__new__(Transform)
+    object.__setattr__(tf, "rotation", np.asarray(rotation, dtype=np.float64))
+    object.__setattr__(tf, "translation", np.asarray(translation, dtype=np.float64).reshape(3))
+    return tf
+
+
 def _rvec_tvec(transform: Transform) -> tuple[FloatArray, FloatArray]:
     """OpenCV rotation vector and translation (metres), via cv2.Rodrigues (fast)."""
     import cv2
@@ -109,7 +118,8 @@ def solve_pnp(
             obj, pts, camera.matrix, camera.dist, rvec, tvec, True, cv2.SOLVEPNP_ITERATIVE
         )
     else:  # tracking: a few Levenberg-Marquardt steps from the previous frame's pose
-        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 8, 1e-6)
+        # from the previous frame LM converges in 3 steps (to 1e-5 deg from 5 deg off)
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 4, 1e-6)
         rvec_out, tvec_out = cv2.solvePnPRefineLM(
             obj, pts, camera.matrix, camera.dist, rvec, tvec, criteria
         )
@@ -117,7 +127,9 @@ def solve_pnp(
     r_out = np.asarray(rvec_out, dtype=np.float64).reshape(3)
     t_out = np.asarray(tvec_out, dtype=np.float64).reshape(3)
     rmat, _ = cv2.Rodrigues(r_out)
-    transform = Transform(np.asarray(rmat, dtype=np.float64), t_out / 1000.0)
+    if not (np.all(np.isfinite(rmat)) and np.all(np.isfinite(t_out))):
+        return Fit(Transform(), np.inf)
+    transform = trusted_transform(np.asarray(rmat, dtype=np.float64), t_out / 1000.0)
     residual = _residual(image_points, model_mm, transform, camera) if ok else np.inf
     return Fit(transform, residual)
 
