@@ -4,8 +4,10 @@ Usage: python benchmarks/pose_speed.py VIDEO [--method mesh] [--max-faces 4]
 
 Prints the median and mean milliseconds per frame of each stage (decode, detect, landmarks,
 PnP, total) and the share of frames with a pose, and ends with one line
-``ms_per_frame=<median total> decode_ms_per_frame=<median decode>``. For ``mesh`` the
-detector and the landmark network run inside one MediaPipe graph, reported as ``detect``.
+``ms_per_frame=<median total> decode_ms_per_frame=<median decode>``. For ``mesh``, on
+keyframes the detector and the landmark network run inside one MediaPipe graph, reported as
+``detect``; on flow frames the optical flow is ``landmarks`` and the PnP ``pnp``. The first
+frame includes loading the models.
 """
 
 from __future__ import annotations

@@ -428,6 +428,7 @@ class MeshEstimator(PoseEstimator):
         self._tracks: list[_MeshTrack] = []
         self._prev_gray: NDArray[np.uint8] | None = None
         self._since_mesh = 0
+        self._pnp_ms = 0.0
 
     def _graph(self, video: bool) -> Any:
         g = self._graphs.get(video)
@@ -511,6 +512,7 @@ class MeshEstimator(PoseEstimator):
             p1 = p1.reshape(-1, 2) + off
             pts = p1.reshape(-1, 2).astype(np.float64)
             model = tr.model_mm[FLOW_POINTS]
+            t_pnp = time.perf_counter()
             pnp = solve_pnp(pts[good], camera, model[good], guess=tr.pnp_last, refine_only=True)
             if not pnp.plausible():
                 return None
@@ -525,6 +527,7 @@ class MeshEstimator(PoseEstimator):
             # the flow kept
             quality = tr.quality * float(good.mean())
             nxt = _MeshTrack(landmarks, tr.model_mm, tr.key, tr.pnp_key, pnp.transform, tr.quality)
+            self._pnp_ms += (time.perf_counter() - t_pnp) * 1e3
             out.append(_Candidate(_box_of(landmarks), landmarks, fit, nxt, quality))
         return out
 
@@ -539,6 +542,7 @@ class MeshEstimator(PoseEstimator):
             return cands
         gray = _gray(frame)
         flow: list[_Candidate] | None = None
+        self._pnp_ms = 0.0
         if self._tracks and self._prev_gray is not None and self._since_mesh + 1 < self.mesh_every:
             if self._prev_gray.shape == gray.shape:
                 flow = self._flow_candidates(gray, camera)
@@ -546,11 +550,13 @@ class MeshEstimator(PoseEstimator):
         if flow is not None:
             cands = flow
             self._since_mesh += 1
-            self.times = StageTimes(0.0, (t1 - t0) * 1e3, 0.0)
+            # flow frames: grey conversion + optical flow as 'landmarks', PnP as 'pnp'
+            self.times = StageTimes(0.0, (t1 - t0) * 1e3 - self._pnp_ms, self._pnp_ms)
         else:
             cands = self._mesh_candidates(frame, camera, True)
             self._since_mesh = 0
-            # the graph runs detector and landmark network together: reported as 'detect'
+            # keyframes: the graph runs detector and landmark network together ('detect');
+            # the 3D fit is part of it
             self.times = StageTimes((time.perf_counter() - t1) * 1e3, (t1 - t0) * 1e3, 0.0)
         self._tracks = [
             self._track_of(c, camera) for c in cands[: self.max_faces] if c.fit.plausible()
