@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from conftest import shared_path as shared
 from withme.camera import CameraIntrinsics
 from withme.errors import WithmeError
 from withme.geometry import Transform, aflw_angles_from_rotation, rotation_from_aflw_angles
@@ -29,15 +30,6 @@ from withme.pose.headmodel import HEAD_MODEL_MM, MESH_TO_68, model_points_from_6
 from withme.pose.models import load_shape_predictor, predictor_path  # noqa: E402
 from withme.pose.solve import align_similarity, project, solve_pnp  # noqa: E402
 from withme.pose.tracking import IdAssigner  # noqa: E402
-
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
-
-
-def shared(*parts: str) -> Path:
-    path = SHARED.joinpath(*parts)
-    if not path.exists():
-        pytest.skip(f"../shared/data not found: {path} (test data of the project's workspace)")
-    return path
 
 
 @pytest.fixture(scope="module")

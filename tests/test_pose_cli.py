@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import shared_path as shared
 from withme.cli import main
 from withme.errors import WithmeError
 
@@ -17,15 +18,9 @@ pytest.importorskip("mediapipe")
 
 from withme.io.posecsv import POSE_COLUMNS, PoseCsvWriter  # noqa: E402
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 HEADER = "source,frame,t,face,yaw,pitch,roll,x,y,z,quality"
 
 
-def shared(*parts: str) -> Path:
-    path = SHARED.joinpath(*parts)
-    if not path.exists():
-        pytest.skip(f"../shared/data not found: {path} (test data of the project's workspace)")
-    return path
 
 
 @pytest.fixture(scope="module")

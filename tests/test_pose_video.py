@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import shared_path as shared
+
 cv2 = pytest.importorskip("cv2")
 pytest.importorskip("dlib")
 pytest.importorskip("mediapipe")
@@ -16,15 +18,9 @@ pytest.importorskip("mediapipe")
 from withme.io.video import open_source  # noqa: E402
 from withme.pose import create_estimator  # noqa: E402
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
-def shared(*parts: str) -> Path:
-    path = SHARED.joinpath(*parts)
-    if not path.exists():
-        pytest.skip(f"../shared/data not found: {path} (test data of the project's workspace)")
-    return path
 
 
 def _frames_with_pose(video: Path, method: str = "mesh") -> tuple[list[int], set[int]]:

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
+from conftest import shared_path
 from test_plots import CONFIG, make_result
 from withme.analysis import SessionResult, summarize
 from withme.report import figure_stem, format_value, write_report
 
-SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
@@ -131,9 +131,7 @@ def test_format_value() -> None:
 
 
 def test_report_on_the_shared_hri2016_session(tmp_path: Path) -> None:
-    folder = SHARED_DATA / "hri2016" / "subject_2"
-    if not folder.exists():
-        pytest.skip(f"{folder} not found: ../shared/data is only in the developers' workspace")
+    folder = shared_path("hri2016", "subject_2")
     from withme.analysis import analyze_session
     from withme.config import load_preset
     from withme.io.session import load_session

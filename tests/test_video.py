@@ -7,19 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import shared_path as shared
 from withme.errors import WithmeError
 
 cv2 = pytest.importorskip("cv2")
 from withme.io.video import open_source, read_image  # noqa: E402
-
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
-
-
-def shared(*parts: str) -> Path:
-    path = SHARED.joinpath(*parts)
-    if not path.exists():
-        pytest.skip(f"../shared/data not found: {path} (test data of the project's workspace)")
-    return path
 
 
 def _write_video(path: Path, n: int = 12, size: tuple[int, int] = (64, 48)) -> None:

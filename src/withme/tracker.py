@@ -30,7 +30,6 @@ import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import TracebackType
 from typing import IO, Any, TextIO
 
 import numpy as np
@@ -39,6 +38,7 @@ from numpy.typing import NDArray
 from withme.attention import DEFAULT_FOV, AttentionField, Focus
 from withme.config import PRESETS, StudyConfig, check_config, load_preset
 from withme.errors import WithmeError, WithmeWarning, collect
+from withme.io.files import ClosingWriter
 from withme.scene import Scene, SceneView, check_scene
 from withme.withmeness import OnlineUpdate, OnlineWithmeness
 
@@ -349,7 +349,7 @@ class Tracker:
 
 
 # -- writers ------------------------------------------------------------------------------
-class TrackWriters:
+class TrackWriters(ClosingWriter):
     """The session folder of a run, written row by row (each row flushed)."""
 
     def __init__(self, out_dir: str | Path, source_name: str = "") -> None:
@@ -426,17 +426,6 @@ class TrackWriters:
         self.focus.close()
         if not self._w_file.closed:
             self._w_file.close()
-
-    def __enter__(self) -> TrackWriters:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 # -- running over a source ----------------------------------------------------------------

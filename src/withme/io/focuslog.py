@@ -12,13 +12,13 @@ import math
 import time
 from collections.abc import Iterable
 from pathlib import Path
-from types import TracebackType
 from typing import IO
 
 import numpy as np
 
 from withme.config import StudyConfig
 from withme.errors import WithmeError, collect
+from withme.io.files import ClosingWriter, read_text
 from withme.io.robotlog import report_unknown_labels
 from withme.timeline import UNKNOWN, FocusTimeline, mask_from_names
 
@@ -48,13 +48,7 @@ def read_focus_log(
     unknown names warn (counted as unknown) or, with ``strict``, are errors.
     """
     p = Path(path)
-    if not p.is_file():
-        raise WithmeError(f"Focus log not found: {p}")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise WithmeError(f"Cannot read focus log {p}: {exc}") from None
-    rows = list(csv.reader(text.splitlines()))
+    rows = list(csv.reader(read_text(p, "Focus log").splitlines()))
     if not rows:
         raise WithmeError(f"{p}: the focus log is empty.")
     if tuple(c.strip() for c in rows[0][:2]) != HEADER:
@@ -110,7 +104,7 @@ def read_focus_log(
     )
 
 
-class FocusLogWriter:
+class FocusLogWriter(ClosingWriter):
     """Append ``t,targets`` rows to a focus log, flushed to the OS at every row.
 
     A killed process therefore loses nothing that was written. Use as a context manager.
@@ -137,17 +131,6 @@ class FocusLogWriter:
         if not self._file.closed:
             self._file.flush()
             self._file.close()
-
-    def __enter__(self) -> FocusLogWriter:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def write_focus_log(path: str | Path, focus: FocusTimeline) -> Path:

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from withme.errors import WithmeError, collect
+from withme.io.files import read_text
 
 HEADER = ("start", "end", "phase")
 
@@ -16,12 +17,7 @@ HEADER = ("start", "end", "phase")
 def read_phases_csv(path: str | Path) -> list[tuple[float, float, str]]:
     """Phase intervals, sorted; malformed rows and overlaps are errors (``file:line``)."""
     p = Path(path)
-    if not p.is_file():
-        raise WithmeError(f"Phase file not found: {p}")
-    try:
-        rows = list(csv.reader(p.read_text(encoding="utf-8").splitlines()))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise WithmeError(f"Cannot read phase file {p}: {exc}") from None
+    rows = list(csv.reader(read_text(p, "Phase file").splitlines()))
     if not rows:
         raise WithmeError(f"{p}: the phase file is empty.")
     if tuple(c.strip() for c in rows[0]) != HEADER:

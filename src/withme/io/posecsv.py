@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from types import TracebackType
 from typing import IO, TYPE_CHECKING
 
 from withme.errors import WithmeError
+from withme.io.files import ClosingWriter
 
 if TYPE_CHECKING:
     from withme.pose.types import HeadPose
@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 POSE_COLUMNS = ("source", "frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z", "quality")
 
 
-class PoseCsvWriter:
+class PoseCsvWriter(ClosingWriter):
     """Writes one row per face per frame; use as a context manager."""
 
     def __init__(self, path: str | Path) -> None:
@@ -59,14 +59,3 @@ class PoseCsvWriter:
 
     def close(self) -> None:
         self._file.close()
-
-    def __enter__(self) -> PoseCsvWriter:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

@@ -22,17 +22,12 @@ import numpy as np
 
 from withme.config import StudyConfig
 from withme.errors import WithmeError, WithmeWarning, collect
+from withme.io.files import read_text
 from withme.timeline import OTHER, UNKNOWN, FocusTimeline, mask_from_names
 
 
 def _read_lines(path: Path) -> list[str]:
-    if not path.is_file():
-        raise WithmeError(f"Robot focus log not found: {path}")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise WithmeError(f"Cannot read robot focus log {path}: {exc}") from None
-    lines = text.splitlines()
+    lines = read_text(path, "Robot focus log").splitlines()
     if not any(line.strip() for line in lines):
         raise WithmeError(f"{path}: the robot focus log is empty.")
     return lines

@@ -40,6 +40,7 @@ import numpy as np
 
 from withme.errors import WithmeError, collect
 from withme.geometry import Transform
+from withme.io.files import read_text
 from withme.scene import CAMERA, Box, Frame, Scene, Shape, Sphere, Trajectory, look_at_rotation
 
 if sys.version_info >= (3, 11):
@@ -67,12 +68,7 @@ def _vector(value: Any, n: int, key: str, problems: list[str]) -> list[float] | 
 def read_trajectory(path: str | Path) -> Trajectory:
     """A trajectory CSV: header ``t,x,y,z`` or ``t,x,y,z,qx,qy,qz,qw`` (s, m, quaternion)."""
     p = Path(path)
-    if not p.is_file():
-        raise WithmeError(f"Trajectory file not found: {p}")
-    try:
-        rows = list(csv.reader(p.read_text(encoding="utf-8").splitlines()))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise WithmeError(f"Cannot read trajectory file {p}: {exc}") from None
+    rows = list(csv.reader(read_text(p, "Trajectory file").splitlines()))
     header = tuple(c.strip() for c in rows[0]) if rows else ()
     long = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
     if header not in (long[:4], long):

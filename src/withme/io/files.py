@@ -1,0 +1,39 @@
+"""Small shared pieces of the adapters: reading a text file with a clear error, and the
+context-manager protocol of the incremental writers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from withme.errors import WithmeError
+
+
+def read_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of ``path``; ``what`` names the file in errors ("Phase file", ...)."""
+    p = Path(path)
+    if not p.is_file():
+        raise WithmeError(f"{what} not found: {p}")
+    try:
+        return p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WithmeError(f"Cannot read {what[0].lower() + what[1:]} {p}: {exc}") from None
+
+
+class ClosingWriter:
+    """``with Writer(...) as w:`` closes ``w`` at the end; subclasses define ``close``."""
+
+    def close(self) -> None:  # pragma: no cover - always overridden
+        raise NotImplementedError
+
+    def __enter__(self) -> Any:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
