@@ -173,3 +173,20 @@ def test_filter_threshold_zero_is_identity_and_bad_values_are_errors() -> None:
         filter_gaze_shifts(focus, rule="all")  # type: ignore[arg-type]
     with pytest.raises(WithmeError, match="threshold >= 0"):
         filter_gaze_shifts(focus, threshold=-1)
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(-10, 200, allow_nan=False), st.floats(0, 50, allow_nan=False)),
+        max_size=20,
+    ),
+    st.integers(0, 1500),
+)
+def test_tick_ranges_equal_one_interval_at_a_time(
+    spans: list[tuple[float, float]], n: int
+) -> None:
+    from withme.timeline import tick_ranges
+
+    bounds = [(a, a + length) for a, length in spans]
+    got = tick_ranges(bounds, 0.0, 0.1, n).tolist()
+    assert got == [list(ticks_from_interval(a, b, 0.0, 0.1, n)) for a, b in bounds]

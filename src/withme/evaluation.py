@@ -54,9 +54,12 @@ def cohen_kappa(estimate: FocusTimeline, reference: FocusTimeline) -> float:
     a, b = estimate.codes[both], reference.codes[both]
     if a.size == 0:
         return math.nan
-    if np.unique(np.concatenate([a, b])).size == 1:
+    categories, dense = np.unique(np.concatenate([a, b]), return_inverse=True)
+    if categories.size == 1:
         return 1.0  # one category only, always agreed: kappa is 1 by convention
-    return float(cohen_kappa_score(a, b))
+    # dense labels 0..k-1 (kappa does not depend on how categories are named) let
+    # scikit-learn skip its per-element relabelling
+    return float(cohen_kappa_score(dense[: a.size], dense[a.size :]))
 
 
 @dataclass(frozen=True)

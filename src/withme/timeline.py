@@ -86,6 +86,18 @@ def ticks_from_interval(
     return i0, max(i0, i1)
 
 
+def tick_ranges(
+    bounds: Sequence[tuple[float, float]], start: float, dt: float, n: int
+) -> IntArray:
+    """Half-open tick ranges of many intervals at once: an ``(m, 2)`` array clipped to
+    ``[0, n]`` (what :func:`ticks_from_interval` gives for each)."""
+    if not bounds:
+        return np.zeros((0, 2), dtype=np.int64)
+    ranges = np.clip(tick_of(np.asarray(bounds, dtype=np.float64), start, dt), 0, int(n))
+    ranges[:, 1] = np.maximum(ranges[:, 0], ranges[:, 1])
+    return ranges
+
+
 def interval_from_ticks(i0: int, i1: int, start: float, dt: float) -> tuple[float, float]:
     """Time interval ``[t0, t1)`` (seconds) covered by the half-open tick range ``[i0, i1)``."""
     return start + i0 * dt, start + i1 * dt
@@ -172,8 +184,9 @@ class FocusTimeline:
         dt = check_dt(dt)
         codes = np.full(int(n), UNKNOWN if fill == "unknown" else OTHER, dtype=np.int64)
         index = {name: k for k, name in enumerate(vocab)}
-        for t0, t1, names in intervals:
-            i0, i1 = ticks_from_interval(t0, t1, start, dt, n)
+        items = list(intervals)
+        ranges = tick_ranges([(t0, t1) for t0, t1, _ in items], start, dt, n)
+        for (i0, i1), (_, _, names) in zip(ranges, items, strict=True):
             codes[i0:i1] = UNKNOWN if names is None else mask_from_names(names, index)
         return cls(vocab, codes, dt, start)
 
@@ -375,8 +388,8 @@ class PhaseTimeline:
                 names.append(p)
         index = {p: k for k, p in enumerate(names)}
         codes = np.full(int(n), -1, dtype=np.int64)
-        for t0, t1, p in items:
-            i0, i1 = ticks_from_interval(t0, t1, start, dt, n)
+        ranges = tick_ranges([(t0, t1) for t0, t1, _ in items], start, dt, n)
+        for (i0, i1), (_, _, p) in zip(ranges, items, strict=True):
             codes[i0:i1] = index[p]
         return cls(tuple(names), codes, dt, start)
 

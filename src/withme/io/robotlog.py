@@ -73,7 +73,7 @@ def _parse_fast(lines: list[str]) -> tuple[np.ndarray, list[str]] | None:
     if not parts or any(not sep for _, sep, _ in parts):
         return None
     try:
-        ticks = np.array([t for t, _, _ in parts]).astype(np.int64)
+        ticks = np.fromiter(map(int, (t for t, _, _ in parts)), dtype=np.int64, count=len(parts))
     except ValueError:
         return None
     labels = [label.strip() for _, _, label in parts]
