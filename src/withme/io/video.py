@@ -10,6 +10,7 @@ raises a :class:`~withme.errors.WithmeError` naming it.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -118,10 +119,22 @@ def _open_capture(path: Path) -> tuple[float, int | None]:
     return (fps if 0 < fps < 1000 else 30.0), (count if count > 0 else None)
 
 
+def _quiet_native_logs() -> None:
+    """Keep OpenCV's and FFmpeg's own warnings off stderr: our errors say what went wrong."""
+    os.environ.setdefault("OPENCV_LOG_LEVEL", "ERROR")
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
+    import cv2
+
+    logging = getattr(getattr(cv2, "utils", None), "logging", None)
+    if logging is not None:  # absent from some OpenCV builds
+        logging.setLogLevel(logging.LOG_LEVEL_ERROR)
+
+
 def open_source(source: str | Path | int, fps: float | None = None) -> FrameSource:
     """Open a video file, an image, a folder of images, or a camera (an int, or a string of
     digits). ``fps`` overrides the frame rate (for folders and cameras)."""
     require_module("cv2", "pose")
+    _quiet_native_logs()
     if isinstance(source, int) or (isinstance(source, str) and source.isdigit()):
         index = int(source)
         return FrameSource(f"camera {index}", "camera", float(fps or 30.0), None, [], index)
