@@ -120,7 +120,7 @@ def test_focus_log_errors(tmp_path: Path, abc_config: StudyConfig) -> None:
         read_focus_log(put(tmp_path, "f.csv", "t,targets\n"), abc_config)
     p = put(tmp_path, "f.csv", "t,targets\n0,A|sofa\n")
     with pytest.warns(WithmeWarning, match=r"'sofa' x1, first at line 2"):
-        assert read_focus_log(p, abc_config).codes.tolist() == [A]
+        assert read_focus_log(p, abc_config).codes.tolist() == [UNKNOWN]
     with pytest.raises(WithmeError, match="unknown labels: 'sofa'"):
         read_focus_log(p, abc_config, strict=True)
 
@@ -192,3 +192,32 @@ def test_no_warning_for_known_labels(tmp_path: Path, abc_config: StudyConfig) ->
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         read_robot_log(put(tmp_path, "log.csv", "0:a\n1:b\n2:c\n"), abc_config)
+
+
+def test_unknown_names_in_a_focus_log_make_the_sample_unknown(
+    tmp_path: Path, abc_config: StudyConfig
+) -> None:
+    p = put(tmp_path, "f.csv", "t,targets\n0.0,sofa\n0.1,A|sofa\n0.2,A\n")
+    with pytest.warns(WithmeWarning, match=r"counted as unknown focus.*'sofa' x2"):
+        focus = read_focus_log(p, abc_config)
+    assert focus.codes.tolist() == [UNKNOWN, UNKNOWN, A]
+
+
+def test_times_in_the_wrong_unit_are_refused(tmp_path: Path, abc_config: StudyConfig) -> None:
+    log = put(tmp_path, "log.csv", "0:a\n1457000000000:a\n")
+    with pytest.raises(WithmeError, match=r"log.csv:2: tick 1457000000000 is .* beyond 604800 s"):
+        read_robot_log(log, abc_config)
+    focus = put(tmp_path, "f.csv", "t,targets\n0,A\n1e12,A\n")
+    with pytest.raises(WithmeError, match=r"f.csv:3: time 1000000000000.0 s is beyond 604800 s"):
+        read_focus_log(focus, abc_config)
+
+
+def test_a_byte_order_mark_is_ignored(tmp_path: Path, abc_config: StudyConfig) -> None:
+    from withme.io.session import read_robot_focus
+
+    p = tmp_path / "focus.csv"
+    p.write_bytes(b"\xef\xbb\xbft,targets\n0.0,A\n0.1,B\n")
+    assert read_robot_focus(p, abc_config).codes.tolist() == [A, B]
+    phases = tmp_path / "p.csv"
+    phases.write_bytes(b"\xef\xbb\xbfstart,end,phase\n0,1,p\n")
+    assert read_phases_csv(phases) == [(0.0, 1.0, "p")]

@@ -35,6 +35,9 @@ UNKNOWN: int = -1
 OTHER: int = 0
 #: At most this many targets fit in an int64 bitmask (the sign bit is reserved).
 MAX_TARGETS: int = 62
+#: Longest session the readers accept, seconds (7 days): a larger time is almost always a
+#: clock in the wrong unit (epoch milliseconds), and would not fit in memory as ticks.
+MAX_SESSION: float = 7 * 24 * 3600.0
 #: Tolerance, in ticks, when a time falls on a tick boundary (absorbs float error).
 _TICK_EPS = 1e-6
 
@@ -70,7 +73,8 @@ def check_targets(targets: Iterable[str]) -> tuple[str, ...]:
 def tick_of(t: float | ArrayLike, start: float, dt: float) -> NDArray[np.int64]:
     """Index of the first tick whose time is at or after ``t`` (``ceil((t - start) / dt)``)."""
     x = (np.asarray(t, dtype=np.float64) - start) / dt
-    return np.ceil(x - _TICK_EPS).astype(np.int64)
+    # clip far beyond any grid, so that huge or infinite times cannot overflow the int cast
+    return np.ceil(np.clip(x, -1e15, 1e15) - _TICK_EPS).astype(np.int64)
 
 
 def ticks_from_interval(

@@ -11,12 +11,13 @@ from withme.errors import WithmeError
 
 
 def read_text(path: str | Path, what: str) -> str:
-    """The UTF-8 text of ``path``; ``what`` names the file in errors ("Phase file", ...)."""
+    """The UTF-8 text of ``path`` (a byte-order mark is dropped); ``what`` names the file in
+    errors ("Phase file", ...)."""
     p = Path(path)
     if not p.is_file():
         raise WithmeError(f"{what} not found: {p}")
     try:
-        return p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise WithmeError(f"Cannot read {what[0].lower() + what[1:]} {p}: {exc}") from None
 

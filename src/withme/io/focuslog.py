@@ -20,7 +20,7 @@ from withme.config import StudyConfig
 from withme.errors import WithmeError, collect
 from withme.io.files import ClosingWriter, read_text
 from withme.io.robotlog import report_unknown_labels
-from withme.timeline import UNKNOWN, FocusTimeline, mask_from_names
+from withme.timeline import MAX_SESSION, UNKNOWN, FocusTimeline, mask_from_names
 
 HEADER = ("t", "targets")
 UNKNOWN_TEXT = "?"
@@ -72,21 +72,26 @@ def read_focus_log(
         if times and t < times[-1]:
             problems.append(f"{p}:{lineno}: time {t} s comes after {times[-1]} s")
             continue
+        if abs(t) > MAX_SESSION:
+            problems.append(f"{p}:{lineno}: time {t} s is beyond {MAX_SESSION:.0f} s (7 days): "
+                            "seconds since the start of the session are expected")
+            continue
         field = row[1].strip()
         code = 0
         if field == UNKNOWN_TEXT:
             code = UNKNOWN
         elif field:
             for name in (s.strip() for s in field.split(SEPARATOR)):
-                if config.knows(name):
-                    meaning = config.resolve(name)
-                    if meaning is None:
-                        code = UNKNOWN
-                        break
-                    code |= mask_from_names(meaning, index)
-                else:
+                if not config.knows(name):
                     unknown[name] = unknown.get(name, 0) + 1
                     first_line.setdefault(name, lineno)
+                    code = UNKNOWN  # a sample we cannot interpret is no estimate
+                    break
+                meaning = config.resolve(name)
+                if meaning is None:
+                    code = UNKNOWN
+                    break
+                code |= mask_from_names(meaning, index)
         times.append(t)
         codes.append(code)
     if problems:

@@ -23,7 +23,7 @@ import numpy as np
 from withme.config import StudyConfig
 from withme.errors import WithmeError, WithmeWarning, collect
 from withme.io.files import read_text
-from withme.timeline import OTHER, UNKNOWN, FocusTimeline, mask_from_names
+from withme.timeline import MAX_SESSION, OTHER, UNKNOWN, FocusTimeline, mask_from_names
 
 
 def _read_lines(path: Path) -> list[str]:
@@ -122,6 +122,13 @@ def read_robot_log(path: str | Path, config: StudyConfig, strict: bool = False) 
                 unknown[label] += 1
                 first_line.setdefault(label, lineno)
         report_unknown_labels(unknown, f"{p}", strict, first_line)
+    if ticks[-1] * config.tick > MAX_SESSION:
+        line = _parse_checked(p, lines)[2][-1]
+        raise WithmeError(
+            f"{p}:{line}: tick {int(ticks[-1])} is {ticks[-1] * config.tick:.0f} s, beyond "
+            f"{MAX_SESSION:.0f} s (7 days): ticks of {config.tick} s from the start of the "
+            "session are expected"
+        )
     offset = 1 if config.robot_log_stamp == "end" else 0
     n = int(ticks[-1]) + 1 + offset
     codes = np.full(n, OTHER, dtype=np.int64)

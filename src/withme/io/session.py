@@ -14,7 +14,7 @@ from pathlib import Path
 
 from withme.analysis import SessionData
 from withme.config import StudyConfig
-from withme.errors import WithmeError
+from withme.errors import WithmeError, WithmeWarning
 from withme.io.elan import Annotation, read_elan
 from withme.io.focuslog import read_focus_log
 from withme.io.phases import read_phases_csv
@@ -40,7 +40,7 @@ def _one(folder: Path, pattern: str, what: str, required: bool) -> Path | None:
 def read_robot_focus(path: Path, config: StudyConfig, strict: bool = False) -> FocusTimeline:
     """Either log format, told apart by its first line (``t,targets`` or ``TICK:LABEL``)."""
     try:
-        with path.open(encoding="utf-8") as f:
+        with path.open(encoding="utf-8-sig") as f:
             first = f.readline().strip()
     except (OSError, UnicodeDecodeError) as exc:
         raise WithmeError(f"Cannot read focus log {path}: {exc}") from None
@@ -129,5 +129,7 @@ def load_session(folder: str | Path, config: StudyConfig, strict: bool = False) 
     _check_overlap(phase_source, end, phase_annotations, "phase annotation")
     phases = phases_from_annotations(phase_annotations, config, n, phase_source, strict)
     if not (phases.codes >= 0).any():
-        warnings.warn(f"{phase_source}: no phase overlaps the robot log.", stacklevel=2)
+        warnings.warn(
+            f"{phase_source}: no phase overlaps the robot log.", WithmeWarning, stacklevel=2
+        )
     return SessionData(root.resolve().name, robot, phases, coding)
