@@ -340,21 +340,28 @@ def test_cli_on_a_short_video(tmp_path: Path) -> None:
 
 
 def test_sigkill_mid_video_leaves_readable_logs(tmp_path: Path) -> None:
-    """Kill withme track with SIGKILL mid-video: every frame it reported is in the logs."""
+    """Kill withme track with SIGKILL mid-video: every frame it reported is in the logs,
+    and the live phase still open at the kill covers them up to the last half second."""
     video = shared_path("videos", "pyfeat_WolfgangLanger_Pexels.mp4")
     scene = tmp_path / "s.toml"
     scene.write_text('[camera]\n[targets.Robot]\nparent = "camera"\nradius = 0.05\n',
                      encoding="utf-8")
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "withme", "track", str(video), "--scene", str(scene),
-           "--preset", "hri2016", "--out", str(out), "--json-lines", "--no-progress"]
+           "--preset", "hri2016", "--out", str(out), "--json-lines", "--no-progress",
+           "--phases", "-"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                            stdin=subprocess.DEVNULL, text=True, env={**os.environ,
+                            stdin=subprocess.PIPE, text=True, env={**os.environ,
                             "OMP_NUM_THREADS": "1"})
-    assert proc.stdout is not None
+    assert proc.stdout is not None and proc.stdin is not None
+    proc.stdin.write("phase Presentation\n")
+    proc.stdin.flush()
     reported = []
     for line in proc.stdout:
         reported.append(json.loads(line))
+        if len(reported) == 20:
+            proc.stdin.write("phase Story telling\n")
+            proc.stdin.flush()
         if len(reported) >= 60:  # 2.5 s of video
             break
     proc.send_signal(signal.SIGKILL)
@@ -380,6 +387,15 @@ def test_sigkill_mid_video_leaves_readable_logs(tmp_path: Path) -> None:
     pose_rows = list(csv.DictReader((out / "pose.csv").open()))
     frames_with_pose = {int(r["frame"]) for r in pose_rows if r.get("quality")}
     assert {r["frame"] for r in reported if r["head"] is not None} <= frames_with_pose
+    # the phases: the closed one as given, the open one up to the last half second at least
+    from withme.io.phases import read_phases_csv
+
+    phases = read_phases_csv(out / "phases.csv")
+    assert [p for _, _, p in phases] == ["Presentation", "Story telling"]
+    assert phases[-1][1] >= last["t"] - 0.5
+    session = load_session(out, config)
+    result = analyze_session(session, config)
+    assert 0.0 <= result.withmeness_robot <= 1.0
 
 
 def test_demo_frames_run_end_to_end(tmp_path: Path) -> None:

@@ -173,3 +173,22 @@ def test_online_rejects_time_going_back_and_unknown_targets() -> None:
         online.update(2.0, ["Z"])
     with pytest.raises(WithmeError, match="Unknown target 'Q'"):
         OnlineWithmeness(TARGETS, {"p": ["Q"]})
+
+
+def test_a_late_phase_change_starts_on_the_first_tick_not_yet_final() -> None:
+    online = OnlineWithmeness(("A",), {"p": ["A"]}, window=30.0, dt=0.1)
+    for k in range(11):  # samples up to 1.0 s: ticks 0..10 are final
+        online.update(k / 10, ["A"])
+    assert online.set_phase(1.0, "p") == pytest.approx(1.1)  # tick 10 cannot change now
+    online.update(1.1, ["A"])
+    online.update(1.2, ["A"])
+    assert online.set_phase(1.23, None) == pytest.approx(1.3)  # not final yet: its own tick
+    for k in (13, 14):
+        upd = online.update(k / 10, ["A"])
+    focus = FocusTimeline(("A",), np.ones(15, dtype=np.int64), 0.1)
+    expected = PhaseTimeline.from_intervals([(1.1, 1.3, "p")], n=15).expected(
+        {"p": ["A"]}, ("A",)
+    )
+    offline = trailing_withmeness(focus, expected, 300)
+    assert upd.d_e == pytest.approx(0.2) == compute_withmeness(focus, expected).d_e
+    assert upd.w == offline[-1] == 1.0

@@ -22,6 +22,7 @@ import bisect
 import csv
 import json
 import math
+import os
 import queue
 import sys
 import threading
@@ -330,8 +331,11 @@ class Tracker:
                         WithmeWarning,
                         stacklevel=2,
                     )
-            at = max(when, self._last_t)  # a late live change happens now
-            self.online.set_phase(at, phase)
+            # a late live change happens now, from the first tick that is not yet final:
+            # log the time asked for unless that tick was final already
+            asked = max(when, self._last_t)
+            starts = self.online.set_phase(asked, phase)
+            at = asked if starts - asked < self.online.dt - 1e-9 else round(starts, 4)
             changes.append((at, phase))
         self._last_t = t
         head = self._choose(poses)
@@ -371,6 +375,8 @@ class TrackWriters(ClosingWriter):
         self._w_file.flush()
         self._phases: list[tuple[float, float | None, str]] = []
         self._live_phases = True
+        self._phases_written = -math.inf  # monotonic time of the last phases.csv write
+        self._phases_t = -math.inf  # the frame time it was written at
         self.frames = 0
 
     def write(self, frame: TrackFrame) -> None:
@@ -387,6 +393,10 @@ class TrackWriters(ClosingWriter):
         if self._live_phases:
             for when, phase in frame.phase_changes:
                 self._track_phase(when, phase)
+            open_phase = self._phases and self._phases[-1][1] is None
+            stale = frame.t - self._phases_t >= 0.5 or time.monotonic() - self._phases_written >= 1
+            if open_phase and stale:
+                self._write_phases(frame.t)  # the open phase lasts until now, on disk too
         self.frames += 1
 
     def _track_phase(self, t: float, phase: str | None) -> None:
@@ -403,12 +413,17 @@ class TrackWriters(ClosingWriter):
         self._write_phases(t)
 
     def _write_phases(self, t: float) -> None:
+        """Rewrite phases.csv (atomically: a kill leaves the old or the new file); the open
+        phase ends just after ``t``, so that it covers every frame written so far."""
         from withme.io.phases import write_phases_csv
 
         if not self._phases:
             return
-        rows = [(s, e if e is not None else max(t, s + 1e-3), p) for s, e, p in self._phases]
-        write_phases_csv(self.out / "phases.csv", rows)
+        rows = [(s, e if e is not None else max(t, s) + 1e-3, p) for s, e, p in self._phases]
+        tmp = self.out / "phases.csv.tmp"
+        write_phases_csv(tmp, rows)
+        os.replace(tmp, self.out / "phases.csv")
+        self._phases_written, self._phases_t = time.monotonic(), t
 
     def write_given_phases(self, intervals: Sequence[tuple[float, float, str]]) -> None:
         """Copy the phases given up front (``--phases FILE``) as ``phases.csv``."""

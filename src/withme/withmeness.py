@@ -246,10 +246,17 @@ class OnlineWithmeness:
         """Focus code of a set of target names (``None`` = unknown)."""
         return UNKNOWN if targets is None else mask_from_names(targets, self._index)
 
-    def set_phase(self, t: float, phase: str | None) -> None:
-        """The task phase from time ``t`` on (``None``: no phase)."""
+    def set_phase(self, t: float, phase: str | None) -> float:
+        """The task phase from time ``t`` on (``None``: no phase).
+
+        It takes effect on the first tick at or after ``t`` that is not yet final (a change
+        that arrives late cannot rewrite the past); returns that tick's time, seconds, which
+        is where an offline record of the change must start to give the same W.
+        """
         t = self._check_time(t)
-        self._phase_changes.append((int(tick_of(t, self.start, self.dt)), phase))
+        tick = max(int(tick_of(t, self.start, self.dt)), self._next_tick)
+        self._phase_changes.append((tick, phase))
+        return self.start + tick * self.dt
 
     def _advance(self, until: int) -> None:
         """Finalise ticks ``[next_tick, until)`` with the current sample."""
