@@ -107,3 +107,18 @@ def test_camera_file_errors(tmp_path: Path) -> None:
     fs.release()
     with pytest.raises(WithmeError, match=r"nocam\.yml: expected a 3x3 'camera_matrix'"):
         read_camera_info(nocam)
+
+
+def test_camera_file_that_is_empty_a_list_or_has_a_bad_width(tmp_path: Path) -> None:
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- 1\n- 2\n")
+    with pytest.raises(WithmeError, match=r"empty.yaml: (expected a mapping|.*empty)"):
+        read_camera_info(empty)
+    with pytest.raises(WithmeError, match=r"list.yaml: expected a mapping of keys"):
+        read_camera_info(listed)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("image_width: abc\ncamera_matrix: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n")
+    with pytest.raises(WithmeError, match=r"bad.yaml: 'image_width' must be a whole number"):
+        read_camera_info(bad)

@@ -221,3 +221,14 @@ def test_a_byte_order_mark_is_ignored(tmp_path: Path, abc_config: StudyConfig) -
     phases = tmp_path / "p.csv"
     phases.write_bytes(b"\xef\xbb\xbfstart,end,phase\n0,1,p\n")
     assert read_phases_csv(phases) == [(0.0, 1.0, "p")]
+
+
+def test_output_folders_that_cannot_be_made(tmp_path: Path) -> None:
+    from withme.io.files import make_folder
+
+    afile = put(tmp_path, "afile", "x")
+    with pytest.raises(WithmeError, match=r"afile: the output folder exists and is not a folder"):
+        make_folder(afile)
+    with pytest.raises(WithmeError, match=r"afile/sub: cannot create the output folder"):
+        make_folder(afile / "sub")
+    assert make_folder(tmp_path / "a" / "b").is_dir()

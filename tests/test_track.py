@@ -133,7 +133,7 @@ def test_tracker_focus_and_logs(tmp_path: Path, scene, abc_config: StudyConfig) 
         )
     result = analyze_session(session, abc_config)
     # p (A expected) 0-4 s: A for 2 s then C for 2 s; q (B|C): unknown 2 s, B 2 s, A|C 2 s
-    assert result.withmeness_robot == pytest.approx((20 + 40) / 80, abs=0.03)
+    assert result.withmeness_robot == pytest.approx((20 + 40) / 80)
 
 
 def test_follows_one_face(scene, abc_config: StudyConfig) -> None:

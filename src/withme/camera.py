@@ -157,9 +157,19 @@ def _read_ros(path: Path, data: dict[str, object]) -> CameraIntrinsics:
     k = matrix("camera_matrix" if "camera_matrix" in data else "K", 9).reshape(3, 3)
     dkey = "distortion_coefficients" if "distortion_coefficients" in data else "D"
     dist = matrix(dkey, None) if dkey in data else np.zeros(5)
-    width = int(data.get("image_width", data.get("width", 0)) or 0)  # type: ignore[call-overload]
-    height = int(data.get("image_height", data.get("height", 0)) or 0)  # type: ignore[call-overload]
+    width, height = (
+        _whole(path, data.get(key, data.get(alt, 0)), key)
+        for key, alt in (("image_width", "width"), ("image_height", "height"))
+    )
     return _checked(path, k, dist, width, height)
+
+
+def _whole(path: str | Path, value: object, key: str) -> int:
+    """A whole number of pixels from a calibration file (0 when absent)."""
+    try:
+        return int(value or 0)  # type: ignore[call-overload]
+    except (TypeError, ValueError):
+        raise WithmeError(f"{path}: '{key}' must be a whole number, got {value!r}.") from None
 
 
 def read_camera_info(path: str | Path) -> CameraIntrinsics:
@@ -201,6 +211,8 @@ def _parse_yaml_with_opencv(path: Path, text: str) -> dict[str, object]:
     out: dict[str, object] = {}
     try:
         root = fs.root()
+        if not root.isMap():
+            raise WithmeError(f"{path}: expected a mapping of keys such as camera_matrix.")
         for key in root.keys():
             node = root.getNode(key)
             if node.isMap():

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from withme.io.elan import write_elan
+from withme.io.files import make_folder
 
 TICK = 0.1
 LEAD_IN = 100  # ticks
@@ -82,8 +83,7 @@ def _runs(labels: list[str], offset: int) -> list[tuple[float, float, str]]:
 
 def make_session(folder: str | Path, name: str = "demo_session") -> tuple[Path, KnownAnswer]:
     """Write ``capturedFoA.csv`` and ``<name>.eaf`` into ``folder/name``; known answers."""
-    root = Path(folder) / name
-    root.mkdir(parents=True, exist_ok=True)
+    root = make_folder(Path(folder) / name, "session folder")
     coding: list[str] = []
     phases: list[tuple[float, float, str]] = []
     for k in range(N_BLOCKS):

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from withme.attention import DEFAULT_FOV, AttentionField, Focus
 from withme.config import PRESETS, StudyConfig, check_config, load_preset
 from withme.errors import WithmeError, WithmeWarning, collect
-from withme.io.files import ClosingWriter
+from withme.io.files import ClosingWriter, make_folder
 from withme.scene import Scene, SceneView, check_scene
 from withme.withmeness import OnlineUpdate, OnlineWithmeness
 
@@ -360,11 +360,7 @@ class TrackWriters(ClosingWriter):
         from withme.io.focuslog import FocusLogWriter
         from withme.io.posecsv import PoseCsvWriter
 
-        self.out = Path(out_dir)
-        try:
-            self.out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise WithmeError(f"{self.out}: cannot create the output folder ({exc}).") from None
+        self.out = make_folder(out_dir)
         self.source_name = source_name
         self.pose = PoseCsvWriter(self.out / "pose.csv")
         self.focus = FocusLogWriter(self.out / "focus.csv")

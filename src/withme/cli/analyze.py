@@ -67,6 +67,7 @@ def analyze_folders(
     from tqdm import tqdm
 
     from withme.analysis import analyze_session, summarize
+    from withme.io.files import make_folder
     from withme.io.session import load_session
     from withme.io.tables import write_summary, write_ticks
 
@@ -74,9 +75,8 @@ def analyze_folders(
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise WithmeError(f"Several session folders have the same name: {', '.join(dupes)}.")
-    if out.exists() and not out.is_dir():
-        raise WithmeError(f"--out {out} exists and is not a folder.")
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
+    make_folder(out / "sessions")
     results = []
     bar = tqdm(folders, desc="sessions", unit="session", disable=not progress, file=sys.stderr)
     for folder in bar:

@@ -22,6 +22,18 @@ def read_text(path: str | Path, what: str) -> str:
         raise WithmeError(f"Cannot read {what[0].lower() + what[1:]} {p}: {exc}") from None
 
 
+def make_folder(path: str | Path, what: str = "output folder") -> Path:
+    """Create ``path`` (and its parents) if needed; a clear error if that is impossible."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise WithmeError(f"{p}: the {what} exists and is not a folder.")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise WithmeError(f"{p}: cannot create the {what} ({exc.strerror or exc}).") from None
+    return p
+
+
 class ClosingWriter:
     """``with Writer(...) as w:`` closes ``w`` at the end; subclasses define ``close``."""
 

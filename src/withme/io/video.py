@@ -36,7 +36,10 @@ def read_image(path: str | Path) -> NDArray[np.uint8]:
     p = Path(path)
     if not p.is_file():
         raise WithmeError(f"{p}: image file not found.")
-    data = np.fromfile(str(p), dtype=np.uint8)
+    try:
+        data = np.fromfile(str(p), dtype=np.uint8)
+    except OSError as exc:
+        raise WithmeError(f"{p}: cannot read the image ({exc.strerror or exc}).") from None
     img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
     if img is None:
         raise WithmeError(f"{p}: not a readable image.")
