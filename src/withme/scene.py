@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -326,11 +325,3 @@ def look_at_rotation(position: ArrayLike, target: ArrayLike) -> FloatArray:
     z = np.cross(x, y)
     return np.column_stack([x, y, z])
 
-
-def check_scene(scene: Scene | str | Path) -> Scene:
-    """A scene from a :class:`Scene`, a built-in name or a TOML path."""
-    if isinstance(scene, Scene):
-        return scene
-    from withme.io.scenefile import load_scene
-
-    return load_scene(str(scene))

@@ -40,7 +40,8 @@ from withme.attention import DEFAULT_FOV, AttentionField, Focus
 from withme.config import PRESETS, StudyConfig, check_config, load_preset
 from withme.errors import WithmeError, WithmeWarning, collect
 from withme.io.files import ClosingWriter, make_folder
-from withme.scene import Scene, SceneView, check_scene
+from withme.io.scenefile import check_scene
+from withme.scene import Scene, SceneView
 from withme.withmeness import OnlineUpdate, OnlineWithmeness
 
 #: Samples are held this long (seconds) when put on the tick grid, online and by

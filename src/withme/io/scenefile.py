@@ -267,3 +267,10 @@ def load_scene(name_or_path: str | Path) -> Scene:
     if isinstance(name_or_path, str) and name_or_path in BUILTIN_SCENES:
         return builtin_scene(name_or_path)
     return read_scene(name_or_path)
+
+
+def check_scene(scene: Scene | str | Path) -> Scene:
+    """A scene from a :class:`~withme.scene.Scene`, a built-in name or a TOML path."""
+    if isinstance(scene, Scene):
+        return scene
+    return load_scene(str(scene))
