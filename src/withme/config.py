@@ -19,14 +19,14 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 from withme.errors import WithmeError, collect
-from withme.timeline import GazeShiftRule, check_targets
+from withme.timeline import UNKNOWN, GazeShiftRule, check_targets, mask_from_names
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -77,6 +77,7 @@ class StudyConfig:
         if problems:
             raise collect(problems, f"Invalid study configuration {self.source}")
         object.__setattr__(self, "_table", self._label_table())
+        object.__setattr__(self, "_index", {name: k for k, name in enumerate(self.targets)})
 
     def _label_table(self) -> dict[str, Meaning]:
         table: dict[str, Meaning] = {}
@@ -112,9 +113,13 @@ class StudyConfig:
     def knows(self, label: str) -> bool:
         return label.strip().casefold() in self.__dict__["_table"]
 
-    def expected(self) -> dict[str, tuple[str, ...]]:
-        """Phase -> expected targets (phases expecting nothing included, as ``()``)."""
-        return dict(self.phases)
+    def code(self, label: str) -> int:
+        """Focus code of a known label over ``targets`` (``UNKNOWN`` for an unknown-focus
+        label, ``OTHER`` for other); ``KeyError`` for a label the configuration does not know."""
+        meaning = self.resolve(label)
+        if meaning is None:
+            return UNKNOWN
+        return mask_from_names(meaning, self.__dict__["_index"])
 
 
 def _check_numbers(cfg: StudyConfig) -> list[str]:
@@ -236,11 +241,3 @@ def check_config(config: StudyConfig | str | Path) -> StudyConfig:
         return load_preset(config)
     return read_config(config)
 
-
-def unknown_label_counts(labels: Iterable[str], config: StudyConfig) -> dict[str, int]:
-    """Counts of the labels the configuration does not know."""
-    counts: dict[str, int] = {}
-    for label in labels:
-        if not config.knows(label):
-            counts[label] = counts.get(label, 0) + 1
-    return counts

@@ -8,7 +8,6 @@ time). The command line turns it into ``error: ...`` and a non-zero exit, withou
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 
 
 class WithmeError(ValueError):
@@ -17,11 +16,6 @@ class WithmeError(ValueError):
 
 class WithmeWarning(UserWarning):
     """Something worth knowing that does not stop the computation (e.g. unknown labels)."""
-
-
-def where(path: str | Path, line: int | None = None) -> str:
-    """Format a location as ``path`` or ``path:line`` (lines count from 1)."""
-    return f"{path}:{line}" if line is not None else str(path)
 
 
 def collect(problems: Sequence[str], context: str, limit: int = 20) -> WithmeError:

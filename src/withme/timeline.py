@@ -269,13 +269,6 @@ class FocusTimeline:
         """The same grid and vocabulary with other codes."""
         return FocusTimeline(self.targets, np.asarray(codes), self.dt, self.start)
 
-    def resized(self, n: int) -> FocusTimeline:
-        """Cut to ``n`` ticks, or extend with ``UNKNOWN``."""
-        codes = np.full(int(n), UNKNOWN, dtype=np.int64)
-        m = min(int(n), len(self))
-        codes[:m] = self.codes[:m]
-        return self.with_codes(codes)
-
     # -- vocabulary -----------------------------------------------------------------------
     def mask(self, names: Iterable[str]) -> int:
         """Bitmask of a set of target names."""
@@ -403,13 +396,6 @@ class PhaseTimeline:
     @property
     def times(self) -> NDArray[np.float64]:
         return self.start + np.arange(len(self), dtype=np.float64) * self.dt
-
-    def resized(self, n: int) -> PhaseTimeline:
-        """Cut to ``n`` ticks, or extend with no phase."""
-        codes = np.full(int(n), -1, dtype=np.int64)
-        m = min(int(n), len(self))
-        codes[:m] = self.codes[:m]
-        return PhaseTimeline(self.phases, codes, self.dt, self.start)
 
     def expected(self, mapping: Mapping[str, Iterable[str]], targets: Sequence[str]) -> IntArray:
         """Expected-target bitmask per tick (0 where nothing is expected).

@@ -20,7 +20,7 @@ from withme.config import StudyConfig
 from withme.errors import WithmeError, collect
 from withme.io.files import ClosingWriter, read_text
 from withme.io.robotlog import report_unknown_labels
-from withme.timeline import MAX_SESSION, UNKNOWN, FocusTimeline, mask_from_names
+from withme.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 
 HEADER = ("t", "targets")
 UNKNOWN_TEXT = "?"
@@ -53,7 +53,6 @@ def read_focus_log(
         raise WithmeError(f"{p}: the focus log is empty.")
     if tuple(c.strip() for c in rows[0][:2]) != HEADER:
         raise WithmeError(f"{p}:1: expected the header 't,targets', got {','.join(rows[0])!r}.")
-    index = {name: k for k, name in enumerate(config.targets)}
     times: list[float] = []
     codes: list[int] = []
     problems: list[str] = []
@@ -87,11 +86,11 @@ def read_focus_log(
                     first_line.setdefault(name, lineno)
                     code = UNKNOWN  # a sample we cannot interpret is no estimate
                     break
-                meaning = config.resolve(name)
-                if meaning is None:
+                name_code = config.code(name)
+                if name_code == UNKNOWN:
                     code = UNKNOWN
                     break
-                code |= mask_from_names(meaning, index)
+                code |= name_code
         times.append(t)
         codes.append(code)
     if problems:

@@ -15,7 +15,6 @@ configuration (``lost_track`` means no estimate in the ``hri2016`` preset).
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ import numpy as np
 from withme.config import StudyConfig
 from withme.errors import WithmeError, WithmeWarning, collect
 from withme.io.files import read_text
-from withme.timeline import MAX_SESSION, OTHER, UNKNOWN, FocusTimeline, mask_from_names
+from withme.timeline import MAX_SESSION, OTHER, UNKNOWN, FocusTimeline
 
 
 def _read_lines(path: Path) -> list[str]:
@@ -108,11 +107,7 @@ def read_robot_log(path: str | Path, config: StudyConfig, strict: bool = False) 
         ticks = np.asarray(ticks_list, dtype=np.int64)
     else:
         ticks, labels = fast
-    index = {name: k for k, name in enumerate(config.targets)}
-    codes_of: dict[str, int] = {}
-    for label in set(labels):
-        meaning = config.resolve(label) if config.knows(label) else None
-        codes_of[label] = UNKNOWN if meaning is None else mask_from_names(meaning, index)
+    codes_of = {lab: config.code(lab) if config.knows(lab) else UNKNOWN for lab in set(labels)}
     unknown = {label: 0 for label in codes_of if not config.knows(label)}
     if unknown:
         _, all_labels, linenos = _parse_checked(p, lines)
@@ -179,14 +174,3 @@ def write_robot_log(
     p.write_text("".join(lines), encoding="utf-8")
     return p
 
-
-def codes_from_labels(labels: Iterable[str], config: StudyConfig) -> list[int]:
-    """Codes of labels under ``config`` (unknown labels are an error)."""
-    index = {name: k for k, name in enumerate(config.targets)}
-    out = []
-    for label in labels:
-        if not config.knows(label):
-            raise WithmeError(f"Unknown label {label!r}.")
-        meaning = config.resolve(label)
-        out.append(UNKNOWN if meaning is None else mask_from_names(meaning, index))
-    return out
