@@ -13,11 +13,11 @@ from matplotlib.figure import Figure
 
 from withme.analysis import SessionData, SessionResult, analyze_session
 from withme.config import StudyConfig
+from withme.evaluation import tick_agreement
 from withme.plots import (
     AGREE_COLOR,
     DISAGREE_COLOR,
     NOT_COMPARED_COLOR,
-    agreement_states,
     plot_focus_comparison,
     plot_withmeness_timeline,
     save_figure,
@@ -110,7 +110,7 @@ def test_focus_rows_are_run_length_bars_at_the_right_times() -> None:
 def test_agreement_strip_colours_follow_the_ticks() -> None:
     r = make_result()
     assert r.coding is not None
-    states = agreement_states(r.robot, r.coding)
+    states = tick_agreement(r.robot, r.coding)
     expected = np.array([1] * 30 + [0] * 10 + [1] * 10 + [0] * 10 + [-1] * 20 + [1] * 20)
     np.testing.assert_array_equal(states, expected)
     _, axes = plot_focus_comparison(r)

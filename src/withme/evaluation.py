@@ -38,12 +38,28 @@ def compared_ticks(estimate: FocusTimeline, reference: FocusTimeline) -> np.ndar
     return np.asarray(estimate.known & reference.known)
 
 
+#: Per-tick agreement states of :func:`tick_agreement`.
+AGREE, DISAGREE, NOT_COMPARED = 1, 0, -1
+
+
+def tick_agreement(estimate: FocusTimeline, reference: FocusTimeline) -> np.ndarray:
+    """Per tick: ``AGREE`` (1), ``DISAGREE`` (0), or ``NOT_COMPARED`` (-1: either unknown).
+
+    Compared where both are known; agreed where both hold the same set of targets.
+    """
+    both = compared_ticks(estimate, reference)
+    out = np.full(len(estimate), NOT_COMPARED, dtype=np.int64)
+    out[both] = np.where(estimate.codes[both] == reference.codes[both], AGREE, DISAGREE)
+    return out
+
+
 def agreement(estimate: FocusTimeline, reference: FocusTimeline) -> float:
     """Fraction of the compared ticks where both hold the same targets (NaN if none)."""
-    both = compared_ticks(estimate, reference)
-    if not both.any():
+    states = tick_agreement(estimate, reference)
+    compared = states != NOT_COMPARED
+    if not compared.any():
         return math.nan
-    return float(np.mean(estimate.codes[both] == reference.codes[both]))
+    return float(np.mean(states[compared] == AGREE))
 
 
 def cohen_kappa(estimate: FocusTimeline, reference: FocusTimeline) -> float:

@@ -27,6 +27,7 @@ from matplotlib.ticker import FuncFormatter, MultipleLocator
 from numpy.typing import ArrayLike
 
 from withme.analysis import SessionResult
+from withme.evaluation import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
 from withme.timeline import OTHER, UNKNOWN, FocusTimeline, runs
 
 ROBOT_COLOR = "#1f77b4"
@@ -36,7 +37,6 @@ DISAGREE_COLOR = "#d62728"
 NOT_COMPARED_COLOR = "#c7c7c7"
 EXPECTED_COLOR = "#fde9a9"
 #: Agreement strip states, per tick.
-AGREE, DISAGREE, NOT_COMPARED = 1, 0, -1
 _STRIP_COLORS = {AGREE: AGREE_COLOR, DISAGREE: DISAGREE_COLOR, NOT_COMPARED: NOT_COMPARED_COLOR}
 OTHER_ROW = "Other"
 UNKNOWN_ROW = "Unknown"
@@ -60,18 +60,6 @@ def focus_rows(focus: FocusTimeline) -> list[tuple[str, np.ndarray]]:
     rows.append((OTHER_ROW, np.asarray(focus.codes == OTHER)))
     rows.append((UNKNOWN_ROW, np.asarray(focus.codes == UNKNOWN)))
     return rows
-
-
-def agreement_states(robot: FocusTimeline, coding: FocusTimeline) -> np.ndarray:
-    """Per tick: ``AGREE`` (1), ``DISAGREE`` (0) or ``NOT_COMPARED`` (-1, either unknown).
-
-    The same rule as :func:`withme.evaluation.agreement`: compared where both are known,
-    agreed where both hold the same set of targets.
-    """
-    both = robot.known & coding.known
-    out = np.full(len(robot), NOT_COMPARED, dtype=np.int64)
-    out[both] = np.where(robot.codes[both] == coding.codes[both], AGREE, DISAGREE)
-    return out
 
 
 def _format_time(x: float, _pos: object = None) -> str:
@@ -169,7 +157,7 @@ def draw_focus_rows(
 
 def draw_agreement_strip(ax: Axes, robot: FocusTimeline, coding: FocusTimeline) -> np.ndarray:
     """Per-tick agreement strip (green agree, red disagree, grey not compared)."""
-    states = agreement_states(robot, coding)
+    states = tick_agreement(robot, coding)
     a, b, v = runs(states)
     for state, color in _STRIP_COLORS.items():
         keep = v == state

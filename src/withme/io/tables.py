@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from withme.analysis import SUMMARY_COLUMNS, SessionResult, StudySummary
+from withme.evaluation import NOT_COMPARED, tick_agreement
 from withme.withmeness import tick_indicators
 
 
@@ -55,13 +56,12 @@ def write_ticks(path: str | Path, result: SessionResult) -> Path:
     if result.coding is not None:
         coding = result.coding
         c_t, w_t = tick_indicators(coding.codes, result.expected)
-        both = robot.known & coding.known
-        agree = np.where(both, (robot.codes == coding.codes).astype(int), -1)
+        agree = tick_agreement(robot, coding)
         columns += [
             ("coding", coding.labels()),
             ("coding_counted", c_t.astype(int).tolist()),
             ("coding_with_me", w_t.astype(int).tolist()),
-            ("agree", ["" if a < 0 else str(a) for a in agree]),
+            ("agree", ["" if a == NOT_COMPARED else str(a) for a in agree]),
         ]
     with p.open("w", encoding="utf-8", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
