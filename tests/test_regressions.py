@@ -1,7 +1,7 @@
 """Issue 11's malformed inputs, made from its descriptions: each ends in one clear error
 (``WithmeError``; on the command line exit 2 and one ``error:`` line) or in a correct
 result, never a traceback and never a plausible wrong number. The ones that need
-``withme track`` are in ``test_session_folder.py``."""
+``withme track`` are in ``outputs/test_session_folder.py``."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The other side of the ROS tests: a camera, a TF tree and phases; real subscribers.
 
-Run by tests/test_ros_node.py as a separate ROS node (``python ros_driver.py PLAN.json
+Run by tests/ros/test_ros_node.py as a separate ROS node (``python ros_driver.py PLAN.json
 OUT.jsonl``). It publishes the frames of the shared clip (the study of rosfixtures) one at a
 time and, in lockstep, waits for the node's ``/withme/withmeness`` of that image's stamp
 before the next one, so that no frame is dropped and the results can be compared with
@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: rosfixtures
 
 from rosfixtures import (
     OPTICAL,

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import hardening as h
+from conftest import TESTS
 from withme.errors import WithmeError
 from withme.io.video import FRAGMENT_SECONDS, VideoWriter, open_source
 
@@ -68,7 +69,7 @@ def test_sigkill_leaves_a_playable_file(tmp_path: Path, suffix: str) -> None:
     path = tmp_path / f"killed{suffix}"
     fps = 20.0
     proc = subprocess.Popen([sys.executable, "-c", WRITE_SLOWLY, str(path), str(fps),
-                             str(Path(__file__).parent)], stdout=subprocess.PIPE, text=True)
+                             str(TESTS)], stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None
     written: list[tuple[float, int]] = []
     for line in proc.stdout:  # about 2 s of writing from the first frame (imports aside)

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from conftest import ROOT
 from conftest import shared_path as shared
 from withme.errors import WithmeError, WithmeWarning
 from withme.pose import registry
@@ -85,7 +86,7 @@ def test_a_minimal_backend_registers_and_runs(clean_registry: None) -> None:
 def test_the_readme_backend_runs_as_written(
     clean_registry: None, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (ROOT / "README.md").read_text()
     section = readme[readme.index("### Adding a backend") :]
     code = section[section.index("```python\n") + 10 : section.index("```\n", 20)]
     exec(compile(code, "README.md", "exec"), {"__name__": "readme_example"})

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import ROOT
 from conftest import shared_path as shared
 
 cv2 = pytest.importorskip("cv2")
@@ -23,7 +24,7 @@ for _method in ("mesh", "paper"):
 from withme.io.video import open_source  # noqa: E402
 from withme.pose import create_estimator  # noqa: E402
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+BENCHMARKS = ROOT / "benchmarks"
 
 
 

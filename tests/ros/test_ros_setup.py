@@ -12,10 +12,9 @@ from pathlib import Path
 
 import pytest
 
+from conftest import ROOT
 from withme.cli import main
 from withme.cli.ros import DEFAULTS, settings_from
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _setup(tmp_path: Path, path: str, *pre: str,

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import ROOT
 from withme.analysis import analyze_session
 from withme.cli import main
 from withme.config import load_preset
@@ -161,7 +162,7 @@ def test_export_writes_one_focus_tier_per_person(tmp_path: Path) -> None:
     (folder / "focus.csv").write_text("\n".join(rows) + "\n")
     (folder / "phases.csv").write_text("start,end,phase\n0,69.9,Presentation\n")
     toml = tmp_path / "c.toml"
-    toml.write_text(Path(__file__).parents[1].joinpath("src/withme/presets/hri2016.toml")
+    toml.write_text(ROOT.joinpath("src/withme/presets/hri2016.toml")
                     .read_text().replace("[files]", '[tiers.roles]\nChild = "Gaze child"\n\n'
                                          "[files]", 1))
     video = tmp_path / "v.mp4"

@@ -1,7 +1,7 @@
 """``withme ros`` on a real rosmaster, against real subscribers (needs rospy: make test-ros).
 
 Each test starts its own ``rosmaster`` on a free loopback port, the node (``python -m withme
-ros``) and the driver (tests/ros_driver.py: the camera, TF and phases, and the subscribers),
+ros``) and the driver (tests/ros/ros_driver.py: the camera, TF and phases, and the subscribers),
 each a process of its own, and stops them all at the end, also on failure.
 """
 
