@@ -313,3 +313,47 @@ def test_quiet_batch_prints_only_its_failures(first_run: tuple[Path, Path, float
     lines = [ln for ln in err.splitlines() if not re.match(r"\[[^\]]+ @ 0x[0-9a-f]+\] ", ln)]
     assert stdout == "" and len(lines) == 1 and lines[0].startswith("failed broken (track): ")
     assert "skipped single" in (out / "batch.log").read_text()  # the events are in the log
+
+
+OPENCV_PATH_PROBE = r"""
+import sys, types
+from pathlib import Path
+
+from withme.batch.runner import _FrameCounts
+
+assert "cv2" not in sys.modules  # a fresh interpreter: the counts are the first to need it
+spec = types.SimpleNamespace(name="s", video=Path(sys.argv[1]), fps=None)
+counts = _FrameCounts([types.SimpleNamespace(spec=spec)])
+inside = 0  # samples of sys.path, while the counting thread runs, holding OpenCV's folder
+while counts._thread.is_alive():
+    inside += any(p.rstrip("/").endswith("cv2") for p in list(sys.path))
+counts.close()
+print(inside, counts.get("s"))
+"""
+
+
+def test_a_worker_spawned_while_the_frames_are_counted_sees_a_clean_sys_path(
+        tmp_path: Path) -> None:
+    """OpenCV's loader puts its own folder on sys.path while it imports: were the counting
+    thread the first to import it, a worker process spawned in that moment would get that
+    sys.path, where ``typing`` is OpenCV's ``cv2/typing`` (the README's ``run_batch``
+    example failed so once). The main thread samples sys.path as often as it can while the
+    thread counts a real video's frames: without the import before the thread starts, about
+    1 % of the samples held the folder."""
+    import subprocess
+    import sys
+
+    import cv2
+    import numpy as np
+
+    video = tmp_path / "clip.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (64, 48))
+    for k in range(7):
+        writer.write(np.full((48, 64, 3), 30 * k, dtype=np.uint8))
+    writer.release()
+    out = subprocess.run([sys.executable, "-c", OPENCV_PATH_PROBE, str(video)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    inside, frames = map(int, out.stdout.split())
+    assert frames == 7
+    assert inside == 0

@@ -122,6 +122,18 @@ def _frame_count(spec: SessionSpec) -> int:
         return 0  # its worker says what is wrong
 
 
+def import_opencv() -> None:
+    """Import OpenCV in the calling thread, before a thread that may be the first to import
+    it starts: OpenCV's loader puts its own folder on ``sys.path`` while it imports, and a
+    worker process spawned in that moment (``multiprocessing``'s spawn, Dask's nanny) gets
+    that ``sys.path``, where ``typing`` is ``cv2/typing``: the worker dies on its first
+    import (seen once in a test of the README's ``run_batch`` example)."""
+    try:
+        import cv2  # noqa: F401
+    except ImportError:  # pragma: no cover - the pose extra is needed to track anyway
+        pass
+
+
 class _FrameCounts:
     """The frame count of each task's video, for the progress bar: counted in a background
     thread while the sessions run (opening every video first took about 8 ms each, 1 s for
@@ -129,6 +141,7 @@ class _FrameCounts:
     is taken at once."""
 
     def __init__(self, tasks: Sequence[SessionTask]) -> None:
+        import_opencv()
         self._specs = {t.spec.name: t.spec for t in tasks}
         self._counts: dict[str, int] = {}
         self._lock = threading.Lock()
