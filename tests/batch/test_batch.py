@@ -15,6 +15,7 @@ import shutil
 import signal
 import socket
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -230,6 +231,18 @@ def test_unreachable_dask_scheduler(first_run: tuple[Path, Path, float], tmp_pat
     assert not (tmp_path / "o").exists()
 
 
+def _killer(killed: list[int]) -> Callable[[str, int, int, int], None]:
+    """A progress callback that SIGKILLs the worker of the longest clip once, caught between
+    10 % and 70 % of its frames, and notes its pid in ``killed``."""
+
+    def kill_midway(name: str, frames: int, total: int, pid: int) -> None:
+        if name == "hamilton" and not killed and 0.1 * total < frames < 0.7 * total:
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    return kill_midway
+
+
 def test_dask_local_cluster_matches_workers_and_retries_a_killed_worker(
         first_run: tuple[Path, Path, float], tmp_path: Path) -> None:
     pytest.importorskip("distributed")
@@ -237,16 +250,9 @@ def test_dask_local_cluster_matches_workers_and_retries_a_killed_worker(
     # complete again, with the first phases
     run_batch(manifest, out, workers=2, progress=False, console=None, report=False)
     killed: list[int] = []
-
-    def kill_midway(name: str, frames: int, total: int, pid: int) -> None:
-        # the longest clip, caught between 10 % and 70 % of its frames: SIGKILL its worker
-        if name == "hamilton" and not killed and 0.1 * total < frames < 0.7 * total:
-            os.kill(pid, signal.SIGKILL)
-            killed.append(pid)
-
     dask_out = tmp_path / "dask"
     result = run_batch(manifest, dask_out, dask="local", workers=2, progress=False,
-                       console=None, report=False, on_progress=kill_midway)
+                       console=None, report=False, on_progress=_killer(killed))
     assert killed, "the session was not caught midway"
     assert sorted(result.done) == sorted(CLIPS)
     log = (dask_out / "batch.log").read_text()
@@ -265,15 +271,9 @@ def test_local_worker_killed_midway_is_redone(first_run: tuple[Path, Path, float
     # complete again, with the first phases
     run_batch(manifest, out, workers=2, progress=False, console=None, report=False)
     killed: list[int] = []
-
-    def kill_midway(name: str, frames: int, total: int, pid: int) -> None:
-        if name == "hamilton" and not killed and 0.1 * total < frames < 0.7 * total:
-            os.kill(pid, signal.SIGKILL)
-            killed.append(pid)
-
     local = tmp_path / "local"
     result = run_batch(manifest, local, workers=2, progress=False, console=None, report=False,
-                       on_progress=kill_midway)
+                       on_progress=_killer(killed))
     assert killed, "the session was not caught midway"
     assert sorted(result.done) == sorted(CLIPS)
     assert f"restarted hamilton: its worker (pid {killed[0]}) died" in (
