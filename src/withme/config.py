@@ -30,7 +30,16 @@ from typing import Any, Literal
 
 from withme.errors import WithmeError, collect
 from withme.io.files import shorten
-from withme.timeline import MAX_SESSION, UNKNOWN, GazeShiftRule, check_targets, mask_from_names
+from withme.timeline import (
+    DEFAULT_TICK,
+    GAZE_SHIFT_THRESHOLD,
+    MAX_SESSION,
+    UNKNOWN,
+    GazeShiftRule,
+    check_targets,
+    mask_from_names,
+)
+from withme.withmeness import DEFAULT_STEP, DEFAULT_WINDOW
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -59,11 +68,11 @@ class StudyConfig:
     other_labels: tuple[str, ...] = ("other",)
     unknown_labels: tuple[str, ...] = ()
     phases: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    tick: float = 0.1
-    gaze_shift_threshold: float = 0.5
+    tick: float = DEFAULT_TICK
+    gaze_shift_threshold: float = GAZE_SHIFT_THRESHOLD
     gaze_shift_rule: GazeShiftRule = "other"
-    window: float = 30.0
-    step: float = 1.0
+    window: float = DEFAULT_WINDOW
+    step: float = DEFAULT_STEP
     focus_tier: str = "Attention focus"
     phase_tier: str = "Robot state"
     robot_log: str = "capturedFoA.csv"

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from withme.attention import DEFAULT_FOV
 from withme.geometry import Transform
 from withme.scene import Box, Sphere
 
@@ -227,7 +228,7 @@ def draw_label(image: Image, pose: Any, text: str, colour: tuple[int, int, int])
 
 
 def draw_track_frame(
-    image: Image, frame: TrackFrame, scene: Scene, camera: Any = None, fov: float = 40.0
+    image: Image, frame: TrackFrame, scene: Scene, camera: Any = None, fov: float = DEFAULT_FOV
 ) -> Image:
     """An annotated copy of ``image`` (BGR): every person's head, cone and label, the
     targets, the map and W. ``camera``: the intrinsics (default: from the image size, the

@@ -19,6 +19,8 @@ from withme import __version__
 from withme.analysis import SUMMARY_COLUMNS, SessionResult, StudySummary, summary_row
 from withme.config import StudyConfig
 from withme.evaluation import Correlation
+from withme.timeline import DEFAULT_TICK
+from withme.withmeness import DEFAULT_STEP, DEFAULT_WINDOW
 
 #: Column headers of the summary table.
 COLUMN_TITLES: dict[str, str] = {
@@ -186,9 +188,9 @@ def _phase_table(config: StudyConfig | None) -> str:
 def _how_computed(
     results: Sequence[SessionResult], config_name: str | None, config: StudyConfig | None
 ) -> str:
-    dt = results[0].robot.dt if results else 0.1
-    window = results[0].sliding_robot.window if results else 30.0
-    step = results[0].sliding_robot.step if results else 1.0
+    dt = results[0].robot.dt if results else DEFAULT_TICK
+    window = results[0].sliding_robot.window if results else DEFAULT_WINDOW
+    step = results[0].sliding_robot.step if results else DEFAULT_STEP
     targets = results[0].robot.targets if results else ()
     named = f" (configuration <code>{esc(config_name)}</code>)" if config_name else ""
     items = [

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from withme.errors import WithmeError
+from withme.timeline import MAX_HOLD
 from withme.withmeness import OnlineUpdate, OnlineWithmeness
 
 FloatArray = NDArray[np.float64]
@@ -112,7 +113,7 @@ def one_hot(codes: ArrayLike, n_targets: int) -> FloatArray:
 
 def hold_samples(
     times: ArrayLike, rows: ArrayLike, n_ticks: int, dt: float, start: float = 0.0,
-    max_hold: float = 1.0,
+    max_hold: float = MAX_HOLD,
 ) -> FloatArray:
     """Per tick ``start + i * dt`` of ``n_ticks``: the latest sample row at or before it, held
     at most ``max_hold`` seconds (else NaN: unknown), as :class:`OnlineExpectedWithmeness`

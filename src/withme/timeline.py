@@ -38,12 +38,18 @@ MAX_TARGETS: int = 62
 #: Longest session the readers accept, seconds (7 days): a larger time is almost always a
 #: clock in the wrong unit (epoch milliseconds), and would not fit in memory as ticks.
 MAX_SESSION: float = 7 * 24 * 3600.0
+#: Runs of focus shorter than this, seconds, between two targets are gaze shifts
+#: (:func:`filter_gaze_shifts`; the HRI 2016 analysis's 0.5 s).
+GAZE_SHIFT_THRESHOLD: float = 0.5
 #: How long a focus sample holds when samples are put on the tick grid, seconds: a tick
 #: whose latest sample is older than this is *unknown*. One value everywhere (the online
 #: W, the focus-log reader, :meth:`FocusTimeline.from_samples`), so that the online and the
 #: offline W agree. 0.5 s is the paper's gaze-shift threshold: a gap in the samples shorter
 #: than a gaze shift keeps the last focus, a longer one is no estimate.
-MAX_HOLD: float = 0.5
+MAX_HOLD: float = GAZE_SHIFT_THRESHOLD
+#: The analysis tick, seconds: the paper's 0.1 s grid (the default of every ``dt`` and of
+#: the configuration's ``tick``).
+DEFAULT_TICK: float = 0.1
 #: Tolerance, in ticks, when a time falls on a tick boundary (absorbs float error).
 _TICK_EPS = 1e-6
 
@@ -146,7 +152,7 @@ class FocusTimeline:
 
     targets: tuple[str, ...]
     codes: IntArray
-    dt: float = 0.1
+    dt: float = DEFAULT_TICK
     start: float = 0.0
 
     def __post_init__(self) -> None:
@@ -181,7 +187,7 @@ class FocusTimeline:
         intervals: Iterable[tuple[float, float, Iterable[str] | None]],
         targets: Sequence[str],
         n: int,
-        dt: float = 0.1,
+        dt: float = DEFAULT_TICK,
         start: float = 0.0,
         fill: Literal["unknown", "other"] = "unknown",
     ) -> FocusTimeline:
@@ -205,7 +211,7 @@ class FocusTimeline:
         cls,
         labels: Sequence[Iterable[str] | None],
         targets: Sequence[str],
-        dt: float = 0.1,
+        dt: float = DEFAULT_TICK,
         start: float = 0.0,
     ) -> FocusTimeline:
         """One entry per tick: a collection of target names (empty = other) or ``None``."""
@@ -224,7 +230,7 @@ class FocusTimeline:
         codes: ArrayLike,
         targets: Sequence[str],
         n: int,
-        dt: float = 0.1,
+        dt: float = DEFAULT_TICK,
         start: float = 0.0,
         max_hold: float = MAX_HOLD,
     ) -> FocusTimeline:
@@ -356,7 +362,7 @@ class PhaseTimeline:
 
     phases: tuple[str, ...]
     codes: IntArray
-    dt: float = 0.1
+    dt: float = DEFAULT_TICK
     start: float = 0.0
 
     def __post_init__(self) -> None:
@@ -379,7 +385,7 @@ class PhaseTimeline:
         cls,
         intervals: Iterable[tuple[float, float, str]],
         n: int,
-        dt: float = 0.1,
+        dt: float = DEFAULT_TICK,
         start: float = 0.0,
         phases: Sequence[str] | None = None,
     ) -> PhaseTimeline:
@@ -436,7 +442,7 @@ GazeShiftRule = Literal["other", "any"]
 
 
 def filter_gaze_shifts(
-    focus: FocusTimeline, threshold: float = 0.5, rule: GazeShiftRule = "other"
+    focus: FocusTimeline, threshold: float = GAZE_SHIFT_THRESHOLD, rule: GazeShiftRule = "other"
 ) -> FocusTimeline:
     """Remove short gaze shifts, as the HRI 2016 analysis did.
 

@@ -30,6 +30,7 @@ from withme.errors import WithmeError
 if TYPE_CHECKING:
     import pandas as pd
 from withme.timeline import (
+    DEFAULT_TICK,
     MAX_HOLD,
     OTHER,
     UNKNOWN,
@@ -42,6 +43,11 @@ from withme.timeline import (
 )
 
 FloatArray = NDArray[np.float64]
+
+#: The default sliding window of W and its step, seconds (the configuration's
+#: ``[sliding]`` ``window`` and ``step``).
+DEFAULT_WINDOW: float = 30.0
+DEFAULT_STEP: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -159,8 +165,8 @@ def _window_ticks(value: float, dt: float, name: str) -> int:
 def sliding_withmeness(
     focus: FocusTimeline,
     expected: ArrayLike,
-    window: float = 30.0,
-    step: float = 1.0,
+    window: float = DEFAULT_WINDOW,
+    step: float = DEFAULT_STEP,
     ignore_other: bool = False,
 ) -> SlidingWithmeness:
     """W over the windows ``[start + k*step, start + k*step + window)`` that fit the timeline.
@@ -240,8 +246,8 @@ class OnlineWithmeness:
         self,
         targets: Sequence[str],
         expected: Mapping[str, Iterable[str]],
-        window: float = 30.0,
-        dt: float = 0.1,
+        window: float = DEFAULT_WINDOW,
+        dt: float = DEFAULT_TICK,
         start: float = 0.0,
         max_hold: float = MAX_HOLD,
         ignore_other: bool = False,

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from withme.attention import DEFAULT_FOV
 from withme.batch.stamps import InputRecord, write_stamp
 from withme.io.manifest import SessionSpec
 
@@ -41,7 +42,7 @@ class BatchSettings:
 
     rate: float | None = None
     method: str | None = None
-    fov: float = 40.0
+    fov: float = DEFAULT_FOV
     use_size: bool = True
     occlusion: bool = False
     strict: bool = False

@@ -7,6 +7,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from withme.attention import DEFAULT_FOV
+
 
 def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = False) -> None:
     """``--scene`` (required), ``--preset`` or ``--config``, ``--phases`` (a path; with
@@ -31,9 +33,9 @@ def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) 
     """``--fov``, ``--points``, ``--occlusion``: the field of attention (see
     withme.attention). ``defaults=False`` leaves them None when not given (the ROS node
     then reads its parameters)."""
-    parser.add_argument("--fov", type=float, default=40.0 if defaults else None,
-                        metavar="DEG",
-                        help="aperture of the field of attention (default 40 degrees)")
+    parser.add_argument("--fov", type=float, default=DEFAULT_FOV if defaults else None,
+                        metavar="DEG", help="aperture of the field of attention "
+                        f"(default {DEFAULT_FOV:g} degrees)")
     flag: dict[str, Any] = ({"action": "store_true"} if defaults
                             else {"action": "store_const", "const": True})
     parser.add_argument("--points", **flag,

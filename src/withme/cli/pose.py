@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from withme.errors import WithmeError
+from withme.pose.base import DEFAULT_MAX_FACES
 
 
 def add_parser(subparsers: Any) -> None:
@@ -56,9 +57,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument(
         "--max-faces",
         type=int,
-        default=4,
+        default=DEFAULT_MAX_FACES,
         metavar="N",
-        help="at most N faces per frame, the best-fitting first (default: 4)",
+        help=f"at most N faces per frame, the best-fitting first (default: {DEFAULT_MAX_FACES})",
     )
     parser.add_argument(
         "--no-smoothing", action="store_true", help="disable the one-euro smoothing on videos"

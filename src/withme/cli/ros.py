@@ -12,6 +12,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from withme.attention import DEFAULT_FOV
+from withme.persons import DEFAULT_MAX_PEOPLE
+
 DESCRIPTION = """\
 A ROS 1 node (rospy) on the online core of `withme track`: it subscribes to the images of a
 camera (sensor_msgs/Image in bgr8, rgb8, mono8, bgra8, rgba8, yuv422, yuv422_yuy2, or
@@ -30,11 +33,11 @@ DEFAULTS: dict[str, Any] = {
     "preset": None,
     "config": None,
     "attention": None,  # withme.attentionmodels.DEFAULT_ATTENTION, as withme track
-    "fov": 40.0,
+    "fov": DEFAULT_FOV,
     "points": False,
     "occlusion": False,
     "method": None,
-    "max_people": 4,
+    "max_people": DEFAULT_MAX_PEOPLE,
     "camera_info": None,
     "image_topic": "/camera/image_raw",
     "camera_info_topic": None,

@@ -9,6 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from withme.persons import DEFAULT_MAX_PEOPLE
+
 DESCRIPTION = """\
 Frame by frame, for every face (up to --max-people) with a stable person id: head pose,
 the targets of the scene and the other people in the field of attention, and each person's
@@ -56,8 +58,8 @@ def add_parser(subparsers: Any) -> None:
                         "that can run here, mesh where it can)")
     parser.add_argument("--fps", type=float, default=None,
                         help="frame rate of a folder of images or a camera")
-    parser.add_argument("--max-people", type=int, default=4, metavar="N",
-                        help="faces followed at once (default 4)")
+    parser.add_argument("--max-people", type=int, default=DEFAULT_MAX_PEOPLE, metavar="N",
+                        help=f"faces followed at once (default {DEFAULT_MAX_PEOPLE})")
     parser.add_argument("--realtime", action="store_true",
                         help="play a video file at its own frame rate (so that phases sent "
                         "on stdin line up with video time)")

@@ -29,6 +29,9 @@ from withme.pose.types import HeadPose
 
 FloatArray = NDArray[np.float64]
 
+#: Faces an estimator returns per frame by default, the best-fitting first.
+DEFAULT_MAX_FACES: int = 4
+
 
 @dataclass
 class StageTimes:
@@ -126,7 +129,7 @@ class PoseEstimator:
     def __init__(
         self,
         camera: CameraIntrinsics | None = None,
-        max_faces: int = 4,
+        max_faces: int = DEFAULT_MAX_FACES,
         smoothing: bool = True,
     ) -> None:
         require_module("cv2", "pose")

@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from withme.attention import DEFAULT_FOV
 from withme.camera import CameraIntrinsics
 from withme.pose.types import HeadPose
 
-#: Aperture of the drawn field-of-attention cone, degrees (half-angle 20 degrees).
-CONE_APERTURE_DEG = 40.0
+#: Aperture of the drawn field-of-attention cone, degrees: the default field's.
+CONE_APERTURE_DEG = DEFAULT_FOV
 CONE_LENGTH_M = 0.15
 AXIS_LENGTH_M = 0.05
 

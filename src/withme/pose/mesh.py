@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from withme.camera import CameraIntrinsics
 from withme.errors import WithmeError
-from withme.pose.base import Candidate, PoseEstimator, StageTimes, box_of, to_rgb
+from withme.pose.base import DEFAULT_MAX_FACES, Candidate, PoseEstimator, StageTimes, box_of, to_rgb
 from withme.pose.facemesh import DETECTOR_SIZE, NMS_IOU, Detection, FaceLandmarker, Roi
 from withme.pose.flow import FlowTracker
 from withme.pose.headmodel import HEAD_MODEL_MM, MESH_TO_68, model_points_from_mesh
@@ -100,7 +100,7 @@ class MeshEstimator(PoseEstimator):
     def __init__(
         self,
         camera: CameraIntrinsics | None = None,
-        max_faces: int = 4,
+        max_faces: int = DEFAULT_MAX_FACES,
         smoothing: bool = True,
         min_detection_confidence: float = 0.5,
         min_tracking_confidence: float = 0.5,

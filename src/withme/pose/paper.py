@@ -9,7 +9,15 @@ from numpy.typing import NDArray
 
 from withme.camera import CameraIntrinsics
 from withme.errors import WithmeError
-from withme.pose.base import Candidate, PoseEstimator, StageTimes, box_of, to_gray, to_rgb
+from withme.pose.base import (
+    DEFAULT_MAX_FACES,
+    Candidate,
+    PoseEstimator,
+    StageTimes,
+    box_of,
+    to_gray,
+    to_rgb,
+)
 from withme.pose.headmodel import model_points_from_68
 from withme.pose.models import load_hog_detector, load_shape_predictor
 from withme.pose.solve import solve_pnp
@@ -36,7 +44,7 @@ class PaperEstimator(PoseEstimator):
     def __init__(
         self,
         camera: CameraIntrinsics | None = None,
-        max_faces: int = 4,
+        max_faces: int = DEFAULT_MAX_FACES,
         smoothing: bool = True,
         upsample: int = 0,
         detect_width: int | None = None,
