@@ -192,13 +192,18 @@ def test_force_redoes_everything_and_rate_decimates(first_run: tuple[Path, Path,
     result = run_batch(manifest, out, BatchSettings(rate=10.0), workers=2, progress=False,
                        console=None, report=False)
     assert sorted(result.done) == sorted(CLIPS)
-    # the frame at or just before each 0.1 s tick: the sample the tick grid takes
-    for name, fps, kept in (("single", 30.0, 24), ("noface", 26.397925, 65)):
+    # the frame at or just before each 0.1 s tick: the sample the tick grid takes (the
+    # noface clip has a variable frame rate: 30 and 24 fps, its times its timestamps)
+    from withme.io.video import open_source
+
+    for name, kept in (("single", 24), ("noface", 65)):
         times = sorted({float(r["t"]) for r in _read(out / f"sessions/{name}/focus.csv")})
         assert len(times) == kept
-        ticks = [math.ceil(t * 10 - 1e-3) for t in times]  # the tick each frame stands for
-        assert ticks == list(range(kept))
-        assert all(k / 10 < t + 1 / fps for t, k in zip(times, ticks, strict=True))
+        every = [t for _, t, _ in open_source(shared_path("videos", CLIPS[name][0]))]
+        end = every[-1] + (every[-1] - every[-2])  # the last frame lasts one more gap
+        latest = [max(t for t in every if t <= k / 10 + 1e-9)
+                  for k in range(math.ceil(end * 10 - 1e-9))]
+        assert times == sorted({round(t, 4) for t in latest})
     assert json.loads((out / "sessions/hamilton" / STAMP).read_text())["frames"] == 92
     result = run_batch(manifest, out, BatchSettings(rate=10.0), workers=2, force=True,
                        progress=False, console=None, report=False)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -154,3 +155,114 @@ def test_camera_that_cannot_open() -> None:
     assert src.kind == "camera" and src.is_video and src.frame_count is None
     with pytest.raises(WithmeError, match="camera 97: cannot open the camera"):
         list(src)
+
+
+# -- variable frame rate: times from the frames' timestamps --------------------------------
+#: ms: 20 and 60 ms gaps (the average rate is not any frame's), then a 300 ms gap wider than
+#: any before (320 -> 620 ms)
+VFR_MS = [0, 20, 80, 100, 160, 180, 240, 260, 320, 620, 640, 700]
+
+
+def _write_vfr(path: Path, times_ms: list[int], size: tuple[int, int] = (64, 48)) -> None:
+    """An MPEG-4 video whose frames have the presentation times ``times_ms`` (PyAV), frame k
+    a flat grey of 20 k."""
+    from fractions import Fraction
+
+    av = pytest.importorskip("av")
+    with av.open(str(path), "w") as container:
+        stream = container.add_stream("mpeg4", rate=30)
+        stream.width, stream.height = size
+        stream.pix_fmt = "yuv420p"
+        stream.codec_context.time_base = stream.time_base = Fraction(1, 1000)
+        for k, ms in enumerate(times_ms):
+            frame = av.VideoFrame.from_ndarray(
+                np.full((size[1], size[0], 3), 20 * k, np.uint8), format="bgr24")
+            frame.pts, frame.time_base = ms, Fraction(1, 1000)
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+
+
+def test_a_variable_frame_rate_video_has_its_frames_timestamps(tmp_path: Path) -> None:
+    path = tmp_path / "vfr.mp4"
+    _write_vfr(path, VFR_MS)
+    src = open_source(path)
+    frames = list(src)
+    assert [i for i, _, _ in frames] == list(range(len(VFR_MS)))
+    assert [t for _, t, _ in frames] == pytest.approx([ms / 1000 for ms in VFR_MS], abs=1e-9)
+    # index / fps, the times before, were up to 0.2 s off
+    drift = max(abs(i / src.fps - ms / 1000) for i, ms in enumerate(VFR_MS))
+    assert drift > 0.15
+    assert [round(float(img[0, 0, 0]) / 20) for _, _, img in frames] == list(range(len(VFR_MS)))
+
+
+def test_a_variable_frame_rate_video_at_a_rate_keeps_the_frame_of_each_tick(
+        tmp_path: Path) -> None:
+    """At 5 Hz: the latest frame at or before each tick 0.2 k s, except where a gap wider
+    than any before holds a tick whose frame was not retrieved: then the frame after it
+    (documented: one frame late). Here the 300 ms gap (320 -> 620 ms) holds the ticks 0.4
+    and 0.6 s; the widest gap before it is 60 ms, so the 320 ms frame was not retrieved (no
+    tick in 320-380 ms) and the 620 ms frame stands in for it."""
+    path = tmp_path / "vfr.mp4"
+    _write_vfr(path, VFR_MS)
+    kept = [(i, round(t, 6)) for i, t, _ in open_source(path).at_rate(5)]
+    # ticks 0, 0.2, 0.4, 0.6: frames 0 (0 ms), 5 (180 ms), [8 (320 ms) late ->] 9 (620 ms)
+    assert kept == [(0, 0.0), (5, 0.18), (9, 0.62)]
+    # at 10 Hz: ticks 0-0.3 s get their own frames (0, 100, 180, 260 ms), the ticks 0.4-0.6
+    # s in the wide gap the 620 ms frame, the tick 0.7 s the last frame (700 ms)
+    kept10 = [i for i, _, _ in open_source(path).at_rate(10)]
+    assert kept10 == [0, 3, 5, 7, 9, 11]
+
+
+def test_a_constant_rate_video_at_a_rate_keeps_what_it_kept(tmp_path: Path) -> None:
+    """The same frames as the rule before timestamps (a tick in [t, t + 1 / fps)), with
+    the times index / fps exactly, on a 10 fps video at 3 Hz."""
+    path = tmp_path / "clip.avi"
+    _write_video(path, n=25)
+    kept = [(i, t) for i, t, _ in open_source(path).at_rate(3)]
+    fps = 10.0
+    expected = [(i, i / fps) for i in range(25)
+                if math.ceil(i / fps * 3 - 1e-9) / 3 < i / fps + 1 / fps - 1e-9]
+    assert kept == expected
+
+
+def test_shared_variable_rate_clip_times_are_its_timestamps() -> None:
+    """The shared .mov clips mix 30 and 24 fps; their times were index / 26.4 fps (up to
+    0.36 s off). Now they are the timestamps PyAV reads from the same file."""
+    av = pytest.importorskip("av")
+    path = shared("videos", "pyfeat_face_noface.mov")
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        stamps = [float(f.pts * stream.time_base) for f in container.decode(stream)]
+    src = open_source(path)
+    times = [t for _, t, _ in src]
+    assert times == pytest.approx([s - stamps[0] for s in stamps], abs=1e-6)
+    assert max(abs(i / src.fps - t) for i, t in enumerate(times)) > 0.3
+
+
+def test_a_raw_stream_without_timestamps_warns_and_counts_frames(tmp_path: Path) -> None:
+    """A raw H.264 stream has no container timestamps (OpenCV gives 0 ms for every frame):
+    one warning, and the times index / fps."""
+    from fractions import Fraction
+
+    from withme.errors import WithmeWarning
+
+    av = pytest.importorskip("av")
+    path = tmp_path / "raw.h264"
+    with av.open(str(path), "w", format="h264") as container:
+        stream = container.add_stream("libx264", rate=10)
+        stream.width, stream.height, stream.pix_fmt = 64, 48, "yuv420p"
+        for k in range(12):
+            frame = av.VideoFrame.from_ndarray(np.full((48, 64, 3), 20 * k, np.uint8),
+                                               format="bgr24")
+            frame.pts, frame.time_base = k, Fraction(1, 10)
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    src = open_source(path)
+    with pytest.warns(WithmeWarning, match=r"raw\.h264: frame 1 has no timestamp") as caught:
+        times = [t for _, t, _ in src]
+    assert len(caught) == 1
+    assert times == [i / src.fps for i in range(12)]

@@ -3,8 +3,10 @@
 ``open_source(source)`` returns a :class:`FrameSource`: iterate it for
 ``(frame_index, t_seconds, image)`` with ``image`` a BGR ``uint8`` array (OpenCV's order).
 Images give frame 0 at t = 0; a folder gives its images in name order, one per frame index
-(t = index / fps, fps = 1 unless told); a video file t = index / fps; a camera the seconds
-since its first frame. A missing, unreadable, corrupt or truncated file
+(t = index / fps, fps = 1 unless told); a video file the frame's presentation timestamp (so
+that a variable frame rate, common in phone recordings, keeps the times that ELAN and the
+video's players show; ``index / fps`` drifted by up to 0.36 s on the shared ``.mov``
+clips); a camera the seconds since its first frame. A missing, unreadable, corrupt or truncated file
 raises a :class:`~withme.errors.WithmeError` naming it.
 
 ``source.at_rate(hz)`` gives the same source decimated to at most ``hz`` frames per second,
@@ -157,30 +159,134 @@ class FrameSource:
                               f"({_cv2_reason(exc)}).") from None
         if not cap.isOpened():
             raise WithmeError(f"{self.name}: cannot open the {self.kind}.")
-        index = 0
+        counted = [0]  # frames grabbed
         try:
-            start = time.monotonic()
-            keep = self._keeper()
-            while True:
-                if not cap.grab():  # grab + retrieve = read; skipped frames are not retrieved
-                    break
-                # files: frame index / fps; cameras: seconds since the first frame (wall clock)
-                t = index / self.fps if self.kind == "video" else time.monotonic() - start
-                if keep(t):
-                    ok, img = cap.retrieve()
-                    if not ok or img is None:
-                        break
-                    yield index, float(t), np.asarray(img, dtype=np.uint8)
-                index += 1
+            if self.kind == "video" and self.rate is not None:
+                yield from self._decimated_file(cap, self.rate, counted)
+            else:
+                yield from self._every_frame(cap, counted)
         except cv2.error as exc:  # OpenCV's own readers assert on some corrupt files
-            raise WithmeError(f"{self.name}: frame {index} cannot be decoded (corrupt "
+            raise WithmeError(f"{self.name}: frame {counted[0]} cannot be decoded (corrupt "
                               f"video? {_cv2_reason(exc)}).") from None
         finally:
             cap.release()
         if self.kind == "video":
-            if index == 0:
+            if counted[0] == 0:
                 raise WithmeError(f"{self.name}: no frame could be decoded (corrupt video?).")
-            check_frames_read(self.name, index, self.frame_count)
+            check_frames_read(self.name, counted[0], self.frame_count)
+
+    def _every_frame(self, cap: Any, counted: list[int]) -> Iterator[Frame]:
+        """Every frame of a file (times from :class:`_FrameClock`), or a camera's frames at
+        most ``rate`` per second (seconds since its first frame, by the wall clock)."""
+        clock = _FrameClock(self.name, self.fps) if self.kind == "video" else None
+        start = time.monotonic()
+        keep = self._keeper()
+        index = 0
+        while cap.grab():  # grab + retrieve = read; skipped frames are not retrieved
+            t = clock.next(cap, index) if clock else time.monotonic() - start
+            if keep(t):
+                ok, img = cap.retrieve()
+                if not ok or img is None:
+                    break
+                yield index, float(t), np.asarray(img, dtype=np.uint8)
+            index += 1
+            counted[0] = index
+
+    def _decimated_file(self, cap: Any, rate: float, counted: list[int]) -> Iterator[Frame]:
+        """The frame at or just before each tick ``k / rate`` of a video file: a frame is
+        kept when a tick lies between its time and the next frame's, so each frame is
+        decided once the next one is grabbed. Its BGR image is retrieved before that, when a
+        tick lies within the widest frame gap seen so far after it (at a constant frame rate:
+        exactly the frames kept); a wider gap than any before, with a tick in it, keeps the
+        frame after the tick instead (then the sample is one frame late)."""
+        clock = _FrameClock(self.name, self.fps)
+
+        def tick_in(a: float, b: float) -> bool:  # a tick in [a, b)
+            return math.ceil(a * rate - 1e-9) / rate < b - 1e-9
+
+        widest = gap = 1.0 / self.fps
+        pending: tuple[int, float, NDArray[np.uint8] | None] | None = None
+        index = 0
+        while cap.grab():
+            t = clock.next(cap, index)
+            late = False  # the pending frame's tick is owed to this frame
+            if pending is not None:
+                k, tk, img = pending
+                gap = t - tk
+                widest = max(widest, gap)
+                if tick_in(tk, t):
+                    if img is not None:
+                        yield k, tk, img
+                    else:
+                        late = True
+            pending = (index, t, None)
+            if late or tick_in(t, t + widest * (1 + 1e-6)):
+                ok, got = cap.retrieve()
+                if not ok or got is None:
+                    pending = None
+                    break
+                image = np.asarray(got, dtype=np.uint8)
+                if late:
+                    yield index, t, image  # and not again for a tick of its own
+                else:
+                    pending = (index, t, image)
+            index += 1
+            counted[0] = index
+        # the last frame lasts as long as the gap before it
+        if pending is not None and pending[2] is not None and tick_in(
+                pending[1], pending[1] + gap):
+            yield pending[0], pending[1], pending[2]
+
+
+class _FrameClock:
+    """The times of a video file's frames, s: each frame's presentation timestamp
+    (``CAP_PROP_POS_MSEC`` after ``grab``, which FFmpeg gives from the container), shifted
+    so that no time is negative; ``index / fps`` where the two agree within 1 us (a constant
+    frame rate: the timestamps differ from it only by float rounding). A frame without a
+    timestamp, or whose timestamp does not come after the previous frame's, gets
+    ``index / fps`` if that comes after the previous time, else the previous time + 1 / fps
+    (one warning per video); a time beyond :data:`~withme.timeline.MAX_SESSION` is an
+    error (a corrupt container), not a plausible number."""
+
+    def __init__(self, name: str, fps: float) -> None:
+        self.name = name
+        self.fps = fps
+        self.period = 1.0 / fps
+        self.last = -math.inf
+        self.offset: float | None = None
+        self.warned = False
+
+    def next(self, cap: Any, index: int) -> float:
+        import cv2
+
+        from withme.timeline import MAX_SESSION
+
+        stamp = float(cap.get(cv2.CAP_PROP_POS_MSEC)) / 1000.0
+        if self.offset is None:  # the first frame
+            self.offset = min(0.0, stamp) if math.isfinite(stamp) else 0.0
+        t = stamp - self.offset
+        if abs(t - index / self.fps) < 1e-6:
+            t = index / self.fps  # a constant rate: the times withme always gave
+        if not (math.isfinite(t) and t > self.last):
+            by_index = index / self.fps  # a stream without timestamps keeps these times
+            fallback = by_index if by_index > self.last else self.last + self.period
+            if index > 0 and not self.warned:
+                import warnings
+
+                from withme.errors import WithmeWarning
+
+                warnings.warn(f"{self.name}: frame {index} has no timestamp after the "
+                              "previous frame's (a raw stream?); it and any other such frame "
+                              f"get the time index / fps ({self.fps:g} fps), or 1 / fps after "
+                              "the previous frame's where that is later.", WithmeWarning,
+                              stacklevel=2)
+                self.warned = True
+            t = fallback
+        if t > MAX_SESSION:
+            raise WithmeError(f"{self.name}: frame {index} has the timestamp {t:.0f} s, "
+                              "beyond 7 days (corrupt video?).")
+        self.last = t
+        return t
 
 
 def _cv2_reason(exc: Exception) -> str:
