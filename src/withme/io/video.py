@@ -220,7 +220,7 @@ class FrameSource:
                     else:
                         late = True
             pending = (index, t, None)
-            if late or tick_in(t, t + widest * (1 + 1e-6)):
+            if late or tick_in(t, t + widest):
                 ok, got = cap.retrieve()
                 if not ok or got is None:
                     pending = None
