@@ -29,13 +29,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from withme.defaults import DEFAULT_FOV
 from withme.errors import WithmeError
 from withme.scene import Box, SceneView, Shape, Sphere
 
 FloatArray = NDArray[np.float64]
 
-#: Aperture of the field of attention used by default, degrees (the paper's value).
-DEFAULT_FOV: float = 40.0
 
 
 def check_fov(fov: float) -> float:

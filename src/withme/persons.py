@@ -32,12 +32,11 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from withme.defaults import DEFAULT_MAX_PEOPLE
 from withme.errors import WithmeError
 
 FloatArray = NDArray[np.float64]
 
-#: Faces followed at once by default (``withme track --max-people``).
-DEFAULT_MAX_PEOPLE = 4
 
 
 class Appearance(Protocol):

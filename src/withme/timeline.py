@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from withme.defaults import DEFAULT_TICK, GAZE_SHIFT_THRESHOLD, MAX_HOLD
 from withme.errors import WithmeError
 
 if TYPE_CHECKING:
@@ -38,18 +39,6 @@ MAX_TARGETS: int = 62
 #: Longest session the readers accept, seconds (7 days): a larger time is almost always a
 #: clock in the wrong unit (epoch milliseconds), and would not fit in memory as ticks.
 MAX_SESSION: float = 7 * 24 * 3600.0
-#: Runs of focus shorter than this, seconds, between two targets are gaze shifts
-#: (:func:`filter_gaze_shifts`; the HRI 2016 analysis's 0.5 s).
-GAZE_SHIFT_THRESHOLD: float = 0.5
-#: How long a focus sample holds when samples are put on the tick grid, seconds: a tick
-#: whose latest sample is older than this is *unknown*. One value everywhere (the online
-#: W, the focus-log reader, :meth:`FocusTimeline.from_samples`), so that the online and the
-#: offline W agree. 0.5 s is the paper's gaze-shift threshold: a gap in the samples shorter
-#: than a gaze shift keeps the last focus, a longer one is no estimate.
-MAX_HOLD: float = GAZE_SHIFT_THRESHOLD
-#: The analysis tick, seconds: the paper's 0.1 s grid (the default of every ``dt`` and of
-#: the configuration's ``tick``).
-DEFAULT_TICK: float = 0.1
 #: Tolerance, in ticks, when a time falls on a tick boundary (absorbs float error).
 _TICK_EPS = 1e-6
 

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from withme.defaults import DEFAULT_STEP, DEFAULT_WINDOW
 from withme.errors import WithmeError
 
 if TYPE_CHECKING:
@@ -43,11 +44,6 @@ from withme.timeline import (
 )
 
 FloatArray = NDArray[np.float64]
-
-#: The default sliding window of W and its step, seconds (the configuration's
-#: ``[sliding]`` ``window`` and ``step``).
-DEFAULT_WINDOW: float = 30.0
-DEFAULT_STEP: float = 1.0
 
 
 @dataclass(frozen=True)

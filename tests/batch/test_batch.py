@@ -362,3 +362,34 @@ def test_a_worker_spawned_while_the_frames_are_counted_sees_a_clean_sys_path(
     inside, frames = map(int, out.stdout.split())
     assert frames == 7
     assert inside == 0
+
+
+BLAS_PROBE = r"""
+import sys
+
+from withme.batch.session import limit_threads, run_session  # what a worker unpickles
+
+assert "numpy" not in sys.modules, "the worker's module loaded numpy before limit_threads"
+limit_threads()
+import numpy  # noqa: E402,F401
+from threadpoolctl import threadpool_info  # noqa: E402
+
+print(sorted({p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}))
+"""
+
+
+def test_a_worker_runs_numpy_on_one_blas_thread() -> None:
+    """A worker process imports the session module (to unpickle its task), then calls
+    ``limit_threads`` before numpy's first import: numpy's OpenBLAS then starts one thread.
+    Importing numpy with the module (as ``from withme.attention import DEFAULT_FOV`` did
+    for one commit) started one BLAS thread per core in every worker: the descriptors'
+    matrix products then competed with the other worker, and a two-worker batch took
+    about 20 % more CPU."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("threadpoolctl")
+    out = subprocess.run([sys.executable, "-c", BLAS_PROBE], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[1]"

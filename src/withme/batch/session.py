@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from withme.attention import DEFAULT_FOV
 from withme.batch.stamps import InputRecord, write_stamp
+from withme.defaults import DEFAULT_FOV
 from withme.io.manifest import SessionSpec
 
 #: The keyframe intervals of the pose methods, in frames at the video's own rate, scaled

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from withme.attention import DEFAULT_FOV
+from withme.defaults import DEFAULT_FOV
 
 
 def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = False) -> None:

@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from withme.defaults import DEFAULT_MAX_FACES
 from withme.errors import WithmeError
-from withme.pose.base import DEFAULT_MAX_FACES
 
 
 def add_parser(subparsers: Any) -> None:

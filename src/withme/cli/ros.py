@@ -12,8 +12,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from withme.attention import DEFAULT_FOV
-from withme.persons import DEFAULT_MAX_PEOPLE
+from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
 
 DESCRIPTION = """\
 A ROS 1 node (rospy) on the online core of `withme track`: it subscribes to the images of a

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from withme.persons import DEFAULT_MAX_PEOPLE
+from withme.defaults import DEFAULT_MAX_PEOPLE
 
 DESCRIPTION = """\
 Frame by frame, for every face (up to --max-people) with a stable person id: head pose,

@@ -22,15 +22,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.camera import CameraIntrinsics
+from withme.defaults import DEFAULT_MAX_FACES
 from withme.errors import WithmeError, require_module
 from withme.pose.solve import Fit
 from withme.pose.tracking import Box, IdAssigner, Track
 from withme.pose.types import HeadPose
 
 FloatArray = NDArray[np.float64]
-
-#: Faces an estimator returns per frame by default, the best-fitting first.
-DEFAULT_MAX_FACES: int = 4
 
 
 @dataclass
