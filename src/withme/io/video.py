@@ -6,8 +6,8 @@ Images give frame 0 at t = 0; a folder gives its images in name order, one per f
 (t = index / fps, fps = 1 unless told); a video file the frame's presentation timestamp (so
 that a variable frame rate, common in phone recordings, keeps the times that ELAN and the
 video's players show; ``index / fps`` drifted by up to 0.36 s on the shared ``.mov``
-clips); a camera the seconds since its first frame. A missing, unreadable, corrupt or truncated file
-raises a :class:`~withme.errors.WithmeError` naming it.
+clips); a camera the seconds since its first frame. A missing, unreadable, corrupt or
+truncated file raises a :class:`~withme.errors.WithmeError` naming it.
 
 ``source.at_rate(hz)`` gives the same source decimated to at most ``hz`` frames per second,
 each with its own index and time: for a file or folder, the frame at or just before each time
@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.errors import WithmeError, last_line, require_module
+from withme.timeline import MAX_SESSION
 
 IMAGE_SUFFIXES = frozenset({".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".ppm"})
 VIDEO_SUFFIXES = frozenset({".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"})
@@ -109,14 +110,9 @@ class FrameSource:
         if self.rate is None:
             return lambda t: True
         rate = self.rate
-        if self.kind != "camera":
-            period = 1.0 / self.fps  # the next frame comes at t + period
-
-            def keep_file(t: float) -> bool:
-                tick = math.ceil(t * rate - 1e-9) / rate  # the first tick time >= t
-                return tick < t + period - 1e-9  # ... comes before the next frame
-
-            return keep_file
+        if self.kind != "camera":  # a folder: the next image comes at t + 1 / fps
+            period = 1.0 / self.fps
+            return lambda t: _tick_between(t, t + period, rate)
         last = [-1]
 
         def keep_camera(t: float) -> bool:
@@ -200,10 +196,6 @@ class FrameSource:
         exactly the frames kept); a wider gap than any before, with a tick in it, keeps the
         frame after the tick instead (then the sample is one frame late)."""
         clock = _FrameClock(self.name, self.fps)
-
-        def tick_in(a: float, b: float) -> bool:  # a tick in [a, b)
-            return math.ceil(a * rate - 1e-9) / rate < b - 1e-9
-
         widest = gap = 1.0 / self.fps
         pending: tuple[int, float, NDArray[np.uint8] | None] | None = None
         index = 0
@@ -214,13 +206,13 @@ class FrameSource:
                 k, tk, img = pending
                 gap = t - tk
                 widest = max(widest, gap)
-                if tick_in(tk, t):
+                if _tick_between(tk, t, rate):
                     if img is not None:
                         yield k, tk, img
                     else:
                         late = True
             pending = (index, t, None)
-            if late or tick_in(t, t + widest):
+            if late or _tick_between(t, t + widest, rate):
                 ok, got = cap.retrieve()
                 if not ok or got is None:
                     pending = None
@@ -233,9 +225,15 @@ class FrameSource:
             index += 1
             counted[0] = index
         # the last frame lasts as long as the gap before it
-        if pending is not None and pending[2] is not None and tick_in(
-                pending[1], pending[1] + gap):
+        if pending is not None and pending[2] is not None and _tick_between(
+                pending[1], pending[1] + gap, rate):
             yield pending[0], pending[1], pending[2]
+
+
+def _tick_between(a: float, b: float, rate: float) -> bool:
+    """Whether a tick ``k / rate`` lies in ``[a, b)`` (s; 1e-9 s absorbs float error): the
+    frame at ``a``, followed by one at ``b``, is the latest at or before that tick."""
+    return math.ceil(a * rate - 1e-9) / rate < b - 1e-9
 
 
 class _FrameClock:
@@ -249,19 +247,17 @@ class _FrameClock:
     error (a corrupt container), not a plausible number."""
 
     def __init__(self, name: str, fps: float) -> None:
+        import cv2
+
         self.name = name
         self.fps = fps
-        self.period = 1.0 / fps
         self.last = -math.inf
         self.offset: float | None = None
         self.warned = False
+        self._msec = cv2.CAP_PROP_POS_MSEC
 
     def next(self, cap: Any, index: int) -> float:
-        import cv2
-
-        from withme.timeline import MAX_SESSION
-
-        stamp = float(cap.get(cv2.CAP_PROP_POS_MSEC)) / 1000.0
+        stamp = float(cap.get(self._msec)) / 1000.0
         if self.offset is None:  # the first frame
             self.offset = min(0.0, stamp) if math.isfinite(stamp) else 0.0
         t = stamp - self.offset
@@ -269,7 +265,7 @@ class _FrameClock:
             t = index / self.fps  # a constant rate: the times withme always gave
         if not (math.isfinite(t) and t > self.last):
             by_index = index / self.fps  # a stream without timestamps keeps these times
-            fallback = by_index if by_index > self.last else self.last + self.period
+            fallback = by_index if by_index > self.last else self.last + 1.0 / self.fps
             if index > 0 and not self.warned:
                 import warnings
 
