@@ -39,9 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attention import DEFAULT_FOV, AttentionField
+from withme.attention import AttentionField
 from withme.attentionmodels import NO_TARGET, AttentionSettings, PersonAttention, _radius
 from withme.config import StudyConfig
+from withme.defaults import DEFAULT_FOV, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning
 from withme.focusprob import float_sum
 from withme.gazemodel import gaze_rows
@@ -57,7 +58,7 @@ from withme.online import (
 from withme.posetable import PoseTable
 from withme.scene import Box, Scene, SceneView, Sphere
 from withme.softwithmeness import OnlineExpectedWithmeness
-from withme.timeline import MAX_HOLD, FocusTimeline, PhaseTimeline, tick_of
+from withme.timeline import FocusTimeline, PhaseTimeline, tick_of
 from withme.withmeness import TrailingSums, tick_indicators
 
 FloatArray = NDArray[np.float64]

@@ -39,7 +39,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attention import DEFAULT_FOV, AttentionField, Focus, check_fov
+from withme.attention import AttentionField, Focus, check_fov
+from withme.defaults import DEFAULT_FOV
 from withme.errors import WithmeError, collect
 from withme.eyegaze import EyeGazeModel, EyeSettings, eye_direction, fuse
 from withme.focusprob import (

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attention import DEFAULT_FOV
+from withme.defaults import DEFAULT_FOV
 from withme.geometry import Transform
 from withme.scene import Box, Sphere
 

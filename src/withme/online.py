@@ -38,16 +38,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attention import DEFAULT_FOV, AttentionField, Focus
+from withme.attention import AttentionField, Focus
 from withme.attentionmodels import AttentionSettings, PersonAttention, gaze_json
 from withme.config import StudyConfig
+from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning, collect
 from withme.gazemodel import Gaze
-from withme.persons import DEFAULT_MAX_PEOPLE, Appearance, PersonTracker
+from withme.persons import Appearance, PersonTracker
 from withme.phasefeed import PhaseFeed
 from withme.scene import Scene, SceneView, Sphere
 from withme.softwithmeness import OnlineExpectedWithmeness
-from withme.timeline import MAX_HOLD
 from withme.withmeness import OnlineUpdate, OnlineWithmeness
 
 Image = NDArray[np.uint8]

@@ -18,9 +18,8 @@ from pathlib import Path
 from withme import __version__
 from withme.analysis import SUMMARY_COLUMNS, SessionResult, StudySummary, summary_row
 from withme.config import StudyConfig
+from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW
 from withme.evaluation import Correlation
-from withme.timeline import DEFAULT_TICK
-from withme.withmeness import DEFAULT_STEP, DEFAULT_WINDOW
 
 #: Column headers of the summary table.
 COLUMN_TITLES: dict[str, str] = {

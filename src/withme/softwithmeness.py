@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from withme.defaults import MAX_HOLD
 from withme.errors import WithmeError
-from withme.timeline import MAX_HOLD
 from withme.withmeness import OnlineUpdate, OnlineWithmeness
 
 FloatArray = NDArray[np.float64]

@@ -25,12 +25,11 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attention import DEFAULT_FOV
 from withme.config import StudyConfig, check_config
+from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
 from withme.errors import WithmeError, WithmeWarning
 from withme.online import OnlineCore, TrackFrame
 from withme.outputs import FrameSink
-from withme.persons import DEFAULT_MAX_PEOPLE
 from withme.phasefeed import PhaseFeed
 from withme.scene import Scene
 

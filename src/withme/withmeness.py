@@ -25,14 +25,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from withme.defaults import DEFAULT_STEP, DEFAULT_WINDOW
+from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW, MAX_HOLD
 from withme.errors import WithmeError
 
 if TYPE_CHECKING:
     import pandas as pd
 from withme.timeline import (
-    DEFAULT_TICK,
-    MAX_HOLD,
     OTHER,
     UNKNOWN,
     FocusTimeline,

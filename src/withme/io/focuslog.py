@@ -21,10 +21,11 @@ import numpy as np
 
 from withme.analysis import ONE_PERSON
 from withme.config import StudyConfig
+from withme.defaults import MAX_HOLD
 from withme.errors import WithmeError, collect
 from withme.io.files import ClosingWriter, check_grid, parse_seconds, read_csv, shorten
 from withme.io.robotlog import report_unknown_labels
-from withme.timeline import MAX_HOLD, MAX_SESSION, UNKNOWN, FocusTimeline
+from withme.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 
 HEADER = ("t", "targets")
 UNKNOWN_TEXT = "?"

@@ -13,8 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.camera import CameraIntrinsics
+from withme.defaults import DEFAULT_MAX_FACES
 from withme.errors import WithmeError
-from withme.pose.base import DEFAULT_MAX_FACES, Candidate, PoseEstimator, StageTimes, box_of, to_rgb
+from withme.pose.base import Candidate, PoseEstimator, StageTimes, box_of, to_rgb
 from withme.pose.facemesh import DETECTOR_SIZE, NMS_IOU, Detection, FaceLandmarker, Roi
 from withme.pose.flow import FlowTracker
 from withme.pose.headmodel import HEAD_MODEL_MM, MESH_TO_68, model_points_from_mesh

@@ -8,16 +8,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.camera import CameraIntrinsics
+from withme.defaults import DEFAULT_MAX_FACES
 from withme.errors import WithmeError
-from withme.pose.base import (
-    DEFAULT_MAX_FACES,
-    Candidate,
-    PoseEstimator,
-    StageTimes,
-    box_of,
-    to_gray,
-    to_rgb,
-)
+from withme.pose.base import Candidate, PoseEstimator, StageTimes, box_of, to_gray, to_rgb
 from withme.pose.headmodel import model_points_from_68
 from withme.pose.models import load_hog_detector, load_shape_predictor
 from withme.pose.solve import solve_pnp
