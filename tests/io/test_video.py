@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -163,25 +164,29 @@ def test_camera_that_cannot_open() -> None:
 VFR_MS = [0, 20, 80, 100, 160, 180, 240, 260, 320, 620, 640, 700]
 
 
-def _write_vfr(path: Path, times_ms: list[int], size: tuple[int, int] = (64, 48)) -> None:
-    """An MPEG-4 video whose frames have the presentation times ``times_ms`` (PyAV), frame k
-    a flat grey of 20 k."""
-    from fractions import Fraction
-
+def _write_pyav(path: Path, pts: list[int], time_base: Fraction, codec: str = "mpeg4",
+                fmt: str | None = None, size: tuple[int, int] = (64, 48)) -> None:
+    """A video written with PyAV (``codec``, container ``fmt`` or the suffix's) whose frame k
+    has the presentation time ``pts[k] * time_base`` and is a flat grey of 20 k."""
     av = pytest.importorskip("av")
-    with av.open(str(path), "w") as container:
-        stream = container.add_stream("mpeg4", rate=30)
+    with av.open(str(path), "w", format=fmt) as container:
+        stream = container.add_stream(codec, rate=30)
         stream.width, stream.height = size
         stream.pix_fmt = "yuv420p"
-        stream.codec_context.time_base = stream.time_base = Fraction(1, 1000)
-        for k, ms in enumerate(times_ms):
+        stream.codec_context.time_base = stream.time_base = time_base
+        for k, stamp in enumerate(pts):
             frame = av.VideoFrame.from_ndarray(
                 np.full((size[1], size[0], 3), 20 * k, np.uint8), format="bgr24")
-            frame.pts, frame.time_base = ms, Fraction(1, 1000)
+            frame.pts, frame.time_base = stamp, time_base
             for packet in stream.encode(frame):
                 container.mux(packet)
         for packet in stream.encode():
             container.mux(packet)
+
+
+def _write_vfr(path: Path, times_ms: list[int]) -> None:
+    """An MPEG-4 video whose frames have the presentation times ``times_ms``."""
+    _write_pyav(path, times_ms, Fraction(1, 1000))
 
 
 def test_a_variable_frame_rate_video_has_its_frames_timestamps(tmp_path: Path) -> None:
@@ -244,23 +249,10 @@ def test_shared_variable_rate_clip_times_are_its_timestamps() -> None:
 def test_a_raw_stream_without_timestamps_warns_and_counts_frames(tmp_path: Path) -> None:
     """A raw H.264 stream has no container timestamps (OpenCV gives 0 ms for every frame):
     one warning, and the times index / fps."""
-    from fractions import Fraction
-
     from withme.errors import WithmeWarning
 
-    av = pytest.importorskip("av")
     path = tmp_path / "raw.h264"
-    with av.open(str(path), "w", format="h264") as container:
-        stream = container.add_stream("libx264", rate=10)
-        stream.width, stream.height, stream.pix_fmt = 64, 48, "yuv420p"
-        for k in range(12):
-            frame = av.VideoFrame.from_ndarray(np.full((48, 64, 3), 20 * k, np.uint8),
-                                               format="bgr24")
-            frame.pts, frame.time_base = k, Fraction(1, 10)
-            for packet in stream.encode(frame):
-                container.mux(packet)
-        for packet in stream.encode():
-            container.mux(packet)
+    _write_pyav(path, list(range(12)), Fraction(1, 10), codec="libx264", fmt="h264")
     src = open_source(path)
     with pytest.warns(WithmeWarning, match=r"raw\.h264: frame 1 has no timestamp") as caught:
         times = [t for _, t, _ in src]
