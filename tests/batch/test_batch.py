@@ -320,6 +320,18 @@ def test_quiet_batch_prints_only_its_failures(first_run: tuple[Path, Path, float
     assert "skipped single" in (out / "batch.log").read_text()  # the events are in the log
 
 
+def _fresh_python(code: str, *args: str) -> str:
+    """The standard output of ``code`` run by a fresh interpreter (nothing imported yet),
+    which must exit 0."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
 OPENCV_PATH_PROBE = r"""
 import sys, types
 from pathlib import Path
@@ -345,8 +357,6 @@ def test_a_worker_spawned_while_the_frames_are_counted_sees_a_clean_sys_path(
     example failed so once). The main thread samples sys.path as often as it can while the
     thread counts a real video's frames: without the import before the thread starts, about
     1 % of the samples held the folder."""
-    import subprocess
-    import sys
 
     import cv2
     import numpy as np
@@ -356,10 +366,7 @@ def test_a_worker_spawned_while_the_frames_are_counted_sees_a_clean_sys_path(
     for k in range(7):
         writer.write(np.full((48, 64, 3), 30 * k, dtype=np.uint8))
     writer.release()
-    out = subprocess.run([sys.executable, "-c", OPENCV_PATH_PROBE, str(video)],
-                         capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    inside, frames = map(int, out.stdout.split())
+    inside, frames = map(int, _fresh_python(OPENCV_PATH_PROBE, str(video)).split())
     assert frames == 7
     assert inside == 0
 
@@ -385,11 +392,6 @@ def test_a_worker_runs_numpy_on_one_blas_thread() -> None:
     for one commit) started one BLAS thread per core in every worker: the descriptors'
     matrix products then competed with the other worker, and a two-worker batch took
     about 20 % more CPU."""
-    import subprocess
-    import sys
 
     pytest.importorskip("threadpoolctl")
-    out = subprocess.run([sys.executable, "-c", BLAS_PROBE], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[1]"
+    assert _fresh_python(BLAS_PROBE).strip() == "[1]"
