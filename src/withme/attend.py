@@ -40,7 +40,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.attention import AttentionField
-from withme.attentionmodels import NO_TARGET, AttentionSettings, PersonAttention, _radius
+from withme.attentionmodels import (
+    FILTERED_MODELS,
+    NO_TARGET,
+    AttentionSettings,
+    PersonAttention,
+    _radius,
+    with_scene_gaze,
+)
 from withme.config import StudyConfig
 from withme.defaults import DEFAULT_FOV, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning
@@ -121,7 +128,7 @@ def attend(
     seconds (default: the configuration's); ``attention``: the attention model (a name or
     settings; ``None``: the default model, ``probabilistic``).
     """
-    settings = attention_settings(attention, fov, use_size, occlusion)
+    settings = with_scene_gaze(attention_settings(attention, fov, use_size, occlusion), scene)
     if settings.model != "paper":
         return _attend_models(table, scene, config, phases, settings, window, max_hold)
     config = default_config(scene) if config is None else config
@@ -296,7 +303,7 @@ def _attend_online(
     return AttendResult(np.asarray(out_t, dtype=np.float64), np.asarray(out_p, dtype=np.int64),
                         names, targets, row_phases, np.asarray(w, dtype=np.float64), probs,
                         np.asarray(w_expected, dtype=np.float64)
-                        if settings.model == "probabilistic" else None)
+                        if settings.model in FILTERED_MODELS else None)
 
 
 def _occluding(
@@ -437,9 +444,11 @@ def _attend_models(
     unique_ids = not n or np.unique(fi * (int(pid.max()) - int(pid.min()) + 1)
                                     + (pid - pid.min())).size == n
     if (not n or not ordered or not unique_ids or settings.prior_weight != 1.0
-            or settings.eyes or scene._pushed):
-        # the core's own errors (time order), the phase prior and the eyes (the iris points
-        # of a pose, which a pose table does not carry): frame by frame
+            or settings.eyes or scene._pushed or settings.model == "adaptive"
+            or settings.people):
+        # the core's own errors (time order), the phase prior, the eyes (the iris points of a
+        # pose, which a pose table does not carry), the adaptive model (each sample
+        # changes the next one's gaze) and fitted lines per person: frame by frame
         return _attend_online(table, scene, config, phases, settings, window, max_hold)
     config = default_config(scene) if config is None else config
     targets_of = target_map(scene, config)

@@ -12,13 +12,18 @@ order; :func:`make_attention` builds it from :class:`AttentionSettings`):
     tolerance per target: a target is in focus when the gaze misses its sphere (a box: its
     bounding sphere) by less than the target's ``tolerance`` degrees. With ``head_share = 1``
     and every tolerance ``fov / 2`` this is the paper's cone on spheres.
-``probabilistic`` (the default)
+``probabilistic``
     The same gaze; a probability per target and for *no target* from the likelihoods of
     :mod:`withme.focusprob` (a target's Gaussian tolerance is ``tolerance /
     unfocused_at``, so that, one frame alone and with flat priors, a single target wins
     over *no target* exactly inside the cone), an optional prior for the phase's expected
     targets, and the forward filter of the documented transition model (mean episode
     ``dwell`` seconds). The focus is the most probable state.
+``adaptive`` (the default)
+    ``probabilistic``, with each target's direction as each person's gaze shows it (an
+    offset per person and target) learnt online from their own head poses by
+    expectation-maximisation over the filter's states (:mod:`withme.gazeadapt`); with no
+    data yet it is ``probabilistic`` exactly.
 
 Eyes (``eyes=True``, ``--eyes``; ``eyehead`` and ``probabilistic``): where the face mesh
 gives iris points and they can be trusted, the gaze is blended toward the eyes' own
@@ -33,7 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -49,6 +54,7 @@ from withme.focusprob import (
     FocusFilter,
     check_positive,
 )
+from withme.gazeadapt import AdaptSettings, PersonGaze, TargetOffsets
 from withme.gazemodel import (
     DEFAULT_REFERENCE_WINDOW,
     OPTICAL_UP,
@@ -57,15 +63,21 @@ from withme.gazemodel import (
     angles_rad,
     check_share,
     check_window,
+    direction,
+    pan_tilt,
+    person_frame,
+    wrap,
 )
 from withme.scene import Box, SceneView, Sphere
 
 FloatArray = NDArray[np.float64]
 
 #: The attention models, by name (``--attention``).
-ATTENTION_MODELS: tuple[str, ...] = ("paper", "eyehead", "probabilistic")
+ATTENTION_MODELS: tuple[str, ...] = ("paper", "eyehead", "probabilistic", "adaptive")
 #: The model used unless one is asked for.
-DEFAULT_ATTENTION: str = "probabilistic"
+DEFAULT_ATTENTION: str = "adaptive"
+#: The models with a probability per state (the forward filter of :mod:`withme.focusprob`).
+FILTERED_MODELS: frozenset[str] = frozenset({"probabilistic", "adaptive"})
 #: Key of the *no target* probability in :attr:`FocusEstimate.probabilities`.
 NO_TARGET: str = "none"
 #: The head's share of gaze shifts of the default models (pan, tilt): Stiefelhagen & Zhu
@@ -84,7 +96,11 @@ class AttentionSettings:
     makes every target a point; ``occlusion`` is used by the ``paper`` model only;
     ``eyes``: blend the gaze toward the iris-based eye direction where it can be trusted
     (``eye_settings``: :class:`~withme.eyegaze.EyeSettings`; needs poses with ``mesh`` and
-    ``iris``, the ``mesh`` method with ``iris=True``).
+    ``iris``, the ``mesh`` method with ``iris=True``); ``adapt``: how the ``adaptive``
+    model learns each person's target offsets (:class:`~withme.gazeadapt.AdaptSettings`);
+    ``people``: fitted target offsets and tolerances by person name (``withme scene
+    fit``, :class:`~withme.gazeadapt.PersonGaze`), used by every model but ``paper``: the
+    ``adaptive`` model starts from them, the others keep them.
     """
 
     model: str = DEFAULT_ATTENTION
@@ -101,6 +117,8 @@ class AttentionSettings:
     up: tuple[float, float, float] = OPTICAL_UP
     eyes: bool = False
     eye_settings: EyeSettings = field(default_factory=EyeSettings)
+    adapt: AdaptSettings = field(default_factory=AdaptSettings)
+    people: Mapping[str, PersonGaze] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -190,12 +208,20 @@ class PersonAttention:
     probabilistic model starts with the share of a uniform distribution.
     """
 
-    def __init__(self, settings: AttentionSettings | None = None) -> None:
-        self.settings = settings or AttentionSettings()
-        s = self.settings
+    def __init__(self, settings: AttentionSettings | None = None,
+                 person: str | None = None) -> None:
+        s = settings or AttentionSettings()
+        fitted = s.people.get(person) if person is not None else None
+        if fitted is not None and fitted.tolerance is not None and s.tolerance is None:
+            s = replace(s, tolerance=fitted.tolerance)  # the person's fitted tolerance
+        self.settings = s
         self._field = AttentionField(s.fov, s.use_size, s.occlusion)
         self._eyes = EyeHeadModel(s.head_share, s.reference_window, s.up)
         self._iris = EyeGazeModel(s.eye_settings) if s.eyes else None
+        #: The person's target offsets: learnt (``adaptive``), or fitted and kept.
+        self._offsets = (TargetOffsets(s.adapt, fitted, learn=s.model == "adaptive")
+                         if s.model == "adaptive" or (fitted is not None and s.model != "paper")
+                         else None)
         self._filter: FocusFilter | None = None
         self._names: tuple[str, ...] = ()
         self._cache: dict[tuple[object, ...], _Geometry] = {}
@@ -257,7 +283,7 @@ class PersonAttention:
             return FocusEstimate(self._field.focus(head, view, skip=skip))
         g = self._geometry(view, skip)
         filt = self._filter
-        if s.model == "probabilistic" and (filt is None or g.names != self._names):
+        if s.model in FILTERED_MODELS and (filt is None or g.names != self._names):
             filt = self._reindex(g.names, t)
         if head is None:
             if filt is not None:
@@ -277,9 +303,12 @@ class PersonAttention:
         if not n:
             if filt is not None:
                 filt.update(t, np.ones(1))
-            probs = {NO_TARGET: 1.0} if s.model == "probabilistic" else None
+            probs = {NO_TARGET: 1.0} if s.model in FILTERED_MODELS else None
             return FocusEstimate(Focus(), probs, gaze)
         positions = view.positions if g.keep is None else view.positions[g.keep]
+        misses: dict[str, tuple[float, float]] | None = None
+        if self._offsets is not None:
+            positions, misses = self._offset_positions(gaze, positions, g.names)
         centre, miss = angles_rad(gaze, positions, g.radii)
         if s.model == "eyehead":
             hits = np.flatnonzero(miss < np.radians(g.tol))
@@ -300,6 +329,18 @@ class PersonAttention:
                     prior[k] = s.prior_weight
         post = filt.update(t, lik, prior)
         assert post is not None
+        if misses is not None and self._offsets is not None:  # the E step's weights
+            if s.adapt.assign == "nearest":
+                raw = [math.hypot(*misses[nm]) for nm in g.names]
+                k = int(np.argmin(raw))
+                gate = 2.0 * float(g.tol[k])
+                weights = {nm: (1.0 if j == k and raw[k] < gate + math.degrees(
+                    math.asin(min(1.0, g.radii[j] / max(1e-9, float(np.linalg.norm(
+                        view.positions[j if g.keep is None else g.keep[j]] - gaze.origin))))))
+                    else 0.0) for j, nm in enumerate(g.names)}
+            else:
+                weights = dict(zip(g.names, post[:n].tolist(), strict=True))
+            self._offsets.learn(t, misses, weights)
         best = int(np.argmax(post))
         if best == n:
             focus = Focus()
@@ -307,6 +348,35 @@ class PersonAttention:
             focus = Focus((g.names[best],), (g.labels[best],), (math.degrees(centre[best]),))
         probs = dict(zip((*g.names, NO_TARGET), post.tolist(), strict=True))
         return FocusEstimate(focus, probs, gaze)
+
+
+    def _offset_positions(
+        self, gaze: Gaze, positions: FloatArray, names: tuple[str, ...]
+    ) -> tuple[FloatArray, dict[str, tuple[float, float]]]:
+        """The targets where this person's gaze goes when they look at them (each turned by
+        its offset, at its distance), and each target's miss vector (gaze minus target,
+        pan and tilt in degrees, the offset not included: what the M step learns)."""
+        assert self._offsets is not None
+        frame = person_frame(gaze.origin, gaze.up)
+        rel = positions - gaze.origin
+        dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+        angles = pan_tilt(rel, frame)
+        g_pan, g_tilt = pan_tilt(gaze.direction, frame).tolist()
+        out = np.array(positions, dtype=np.float64, copy=True)
+        misses: dict[str, tuple[float, float]] = {}
+        for k, name in enumerate(names):
+            pan, tilt = float(angles[k, 0]), float(angles[k, 1])
+            misses[name] = (wrap(g_pan - pan), g_tilt - tilt)
+            o_pan, o_tilt = self._offsets.offset(name)
+            if o_pan or o_tilt:
+                shifted = (pan + o_pan, min(max(tilt + o_tilt, -89.0), 89.0))
+                out[k] = gaze.origin + dist[k] * direction(shifted, frame)
+        return out, misses
+
+    def offset(self, name: str) -> tuple[float, float] | None:
+        """The current offset (pan, tilt; degrees) of target ``name`` for this person
+        (learnt or fitted), ``None`` for a model without offsets."""
+        return None if self._offsets is None else self._offsets.offset(name)
 
 
 def gaze_json(gaze: Gaze | None) -> dict[str, object] | None:
@@ -328,6 +398,16 @@ def gaze_json(gaze: Gaze | None) -> dict[str, object] | None:
     }
 
 
-def make_attention(settings: AttentionSettings | None = None) -> PersonAttention:
-    """A fresh per-person attention model."""
-    return PersonAttention(settings)
+def make_attention(settings: AttentionSettings | None = None,
+                   person: str | None = None) -> PersonAttention:
+    """A fresh attention model of the person named ``person``."""
+    return PersonAttention(settings, person)
+
+
+def with_scene_gaze(settings: AttentionSettings, scene: object) -> AttentionSettings:
+    """``settings`` with the fitted gaze of a scene file's people (``[attention.people]``,
+    :attr:`withme.scene.Scene.fitted_gaze`) for those it does not name itself."""
+    fitted = getattr(scene, "fitted_gaze", None)
+    if not fitted:
+        return settings
+    return replace(settings, people={**fitted, **settings.people})

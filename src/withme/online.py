@@ -39,7 +39,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.attention import AttentionField, Focus
-from withme.attentionmodels import AttentionSettings, PersonAttention, gaze_json
+from withme.attentionmodels import (
+    FILTERED_MODELS,
+    AttentionSettings,
+    PersonAttention,
+    gaze_json,
+    with_scene_gaze,
+)
 from withme.config import StudyConfig
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning, collect
@@ -274,7 +280,8 @@ class OnlineCore:
         self.scene = scene
         self.config = default_config(scene) if config is None else config
         self.targets_of = target_map(self.scene, self.config)
-        self.attention_settings = attention_settings(attention, fov, use_size, occlusion)
+        self.attention_settings = with_scene_gaze(
+            attention_settings(attention, fov, use_size, occlusion), scene)
         a = self.attention_settings
         self.attention = AttentionField(a.fov, a.use_size, a.occlusion)
         self._models: dict[int, PersonAttention] = {}  # person id -> attention model
@@ -334,7 +341,7 @@ class OnlineCore:
             if self._phase is not None:  # the current phase, from when it started
                 online.set_phase(self._phase_asked, self._phase)
             self._online[person] = online
-            if self.attention_settings.model == "probabilistic":
+            if self.attention_settings.model in FILTERED_MODELS:
                 expected = OnlineExpectedWithmeness(
                     self.config.targets, self.config.phases, window=self.window,
                     dt=self.config.tick, max_hold=self.max_hold)
@@ -474,7 +481,8 @@ class OnlineCore:
             return self.attention.focus(pose, view, skip=skip), None, None
         model = self._models.get(pid)
         if model is None:
-            model = self._models[pid] = PersonAttention(settings)
+            model = self._models[pid] = PersonAttention(
+                settings, person_name(pid, self._roles.get(pid)))
         expected: tuple[str, ...] = ()
         if settings.prior_weight != 1.0 and self._phase is not None:
             wanted = set(self.config.phases.get(self._phase, ()))

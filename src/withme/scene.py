@@ -238,6 +238,11 @@ class Scene:
             raise collect(problems, f"Invalid scene {self.source}")
         #: The line of each frame in its scene file, when read from one (for messages).
         self.lines: dict[str, int] = {}
+        #: Fitted gaze by person name (``[attention.people]`` of a scene file written by
+        #: ``withme scene fit``): :class:`withme.gazeadapt.PersonGaze`.
+        self.fitted_gaze: dict[str, object] = {}
+        #: What a fitted scene was fitted on (its ``[fit]`` table), else empty.
+        self.fit_record: dict[str, object] = {}
         self._pushed: dict[str, Transform] = {}
         self._static: dict[str, Transform] = {}
         self._static_views: dict[str, SceneView] = {}
@@ -248,6 +253,12 @@ class Scene:
         overlaps = self._overlapping_seats()
         if overlaps:
             raise collect(overlaps, f"Invalid scene {self.source}")
+
+    @property
+    def is_static(self) -> bool:
+        """Whether every frame keeps its pose (no trajectory, nothing pushed at run time):
+        :meth:`view` is then the same at every time."""
+        return not self._moving and not self._pushed
 
     def _cycles(self) -> list[str]:
         problems = []

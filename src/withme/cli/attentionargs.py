@@ -53,7 +53,9 @@ def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False)
     parser.add_argument("--attention", choices=ATTENTION_MODELS, default=DEFAULT_ATTENTION,
                         help="attention model: 'paper' = the paper's cone exactly; 'eyehead' "
                         "= a cone about the gaze of an eye-head model; 'probabilistic' = "
-                        "probabilities per target over time (default %(default)s)")
+                        "probabilities per target over time; 'adaptive' = 'probabilistic' "
+                        "with each person's eye-head mapping learnt online from their own "
+                        "head poses (default %(default)s)")
     parser.add_argument("--tolerance", action="append", default=[], metavar="[NAME=]DEG",
                         help="eyehead/probabilistic: the angle by which the gaze may miss a "
                         "target (default: half the --fov); NAME=DEG for one target (by name "

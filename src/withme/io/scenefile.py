@@ -67,7 +67,9 @@ else:  # pragma: no cover
 #: Names of the scenes shipped with withme.
 BUILTIN_SCENES: tuple[str, ...] = ("hri2016",)
 
-_TOP = {"name", "root", "camera", "frames", "targets", "seats"}
+_TOP = {"name", "root", "camera", "frames", "targets", "seats", "attention", "fit"}
+_PERSON_KEYS = {"tolerance", "targets", "frames"}
+_TARGET_FIT_KEYS = {"offset", "seconds", "offset_sd", "frames"}
 _FRAME_KEYS = {"parent", "position", "look_at", "rpy", "quaternion", "trajectory"}
 _TARGET_KEYS = _FRAME_KEYS | {"radius", "box", "label", "tf_frame"}
 _SEAT_KEYS = _FRAME_KEYS | {"radius", "box", "role"}
@@ -340,15 +342,67 @@ def scene_from_dict(
         if f.parent not in known:
             problems.append(f"{_key(f)}.parent: unknown frame {f.parent!r}")
     name = data.get("name", Path(source).stem)
+    fitted = _fitted_gaze(data.get("attention", {}), problems)
+    fit = data.get("fit", {})
+    if not isinstance(fit, Mapping):
+        problems.append(f"[fit]: expected a table, but got {type(fit).__name__}")
     if problems:
         raise collect(problems, f"Invalid scene {source}")
     scene = Scene(frames, root=root, name=str(name), source=source)
+    scene.fitted_gaze.update(fitted)
+    scene.fit_record.update(fit)
     for f in frames:  # where each seat and target is written, for later messages
         section = "seats" if f.is_seat else "targets" if f.is_target else "frames"
         line = _line_of(text, section, f.name)
         if line is not None:
             scene.lines[f.name] = line
     return scene
+
+
+def _fitted_gaze(section: Any, problems: list[str]) -> dict[str, object]:
+    """The ``[attention.people.NAME]`` tables (``withme scene fit``): per person a
+    tolerance and, per target, an offset: :class:`withme.gazeadapt.PersonGaze`."""
+    from withme.gazeadapt import PersonGaze
+
+    if not isinstance(section, Mapping):
+        problems.append(f"[attention]: expected a table, but got {type(section).__name__}")
+        return {}
+    for k in sorted(set(section) - {"people"}):
+        problems.append(f"attention.{k}: unknown key; expected 'people'")
+    people = section.get("people", {})
+    if not isinstance(people, Mapping):
+        problems.append("[attention.people]: expected a table of people")
+        return {}
+    out: dict[str, object] = {}
+    for person, body in people.items():
+        where = f"attention.people.{person}"
+        if not isinstance(body, Mapping):
+            problems.append(f"[{where}]: expected a table")
+            continue
+        for k in sorted(set(body) - _PERSON_KEYS):
+            problems.append(f"{where}.{k}: unknown key; expected some of {sorted(_PERSON_KEYS)}")
+        targets = body.get("targets", {})
+        if not isinstance(targets, Mapping):
+            problems.append(f"[{where}.targets]: expected a table of targets")
+            continue
+        offsets: dict[str, Any] = {}
+        seconds: dict[str, Any] = {}
+        for name, t in targets.items():
+            tw = f"{where}.targets.{name}"
+            if not isinstance(t, Mapping) or "offset" not in t:
+                problems.append(f"[{tw}]: expected a table with an offset = [pan, tilt]")
+                continue
+            for k in sorted(set(t) - _TARGET_FIT_KEYS):
+                problems.append(f"{tw}.{k}: unknown key; expected some of "
+                                f"{sorted(_TARGET_FIT_KEYS)}")
+            offsets[name] = t["offset"]
+            if "seconds" in t:
+                seconds[name] = t["seconds"]
+        try:
+            out[str(person)] = PersonGaze(offsets, seconds, body.get("tolerance"))
+        except WithmeError as exc:
+            problems.append(f"[{where}]: {exc}")
+    return out
 
 
 def scene_from_toml(text: str, source: str = "<toml>") -> Scene:

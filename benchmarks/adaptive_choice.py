@@ -1,0 +1,114 @@
+"""How the ``adaptive`` attention model's defaults were chosen: on generated people only.
+
+Usage: python benchmarks/adaptive_choice.py [--recordings N] [--first-seed S] [--duration S]
+
+Generates ``N`` recordings (:func:`withme.synthetic_gaze.generate_recording`: a robot's head
+camera, two or three seated people with eye-head shares drawn from 0.35 to 0.95 in pan and
+0.5 to 1 in tilt, tilt biases, seats, noise, optionally an object on the table), runs the
+``paper``, ``probabilistic`` and ``adaptive`` models (the latter over a grid of
+``prior_seconds`` and ``forget``), and prints, per setting, the mean agreement with the
+generated focus over every person, its 10th percentile, and the mean over the people whose
+pan share is below 0.6 (the people the fixed model does worst on). No coded recording is
+read: the defaults of :mod:`withme.gazeadapt` are the grid's best mean, read off this table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+import numpy as np
+
+from withme.attentionmodels import AttentionSettings
+from withme.gazeadapt import AdaptSettings
+from withme.synthetic_gaze import agreement, generate_recording, run_attention
+
+
+def settings_grid() -> list[tuple[str, AttentionSettings]]:
+    """The models compared: the two fixed ones, then ``adaptive`` over the grid."""
+    grid: list[tuple[str, AttentionSettings]] = [
+        ("paper", AttentionSettings("paper")),
+        ("probabilistic", AttentionSettings("probabilistic")),
+    ]
+    for prior in (2.0, 8.0, 32.0):
+        for forget in (120.0, math.inf):
+            grid.append((f"adaptive prior {prior:g} s, forget {forget:g} s",
+                         AttentionSettings("adaptive", adapt=AdaptSettings(prior, forget))))
+    return grid
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--recordings", type=int, default=24)
+    ap.add_argument("--first-seed", type=int, default=1000)
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--fit-only", action="store_true", help="only the scene-fit protocol")
+    args = ap.parse_args(argv)
+    recordings = [generate_recording(args.first_seed + i, duration=args.duration,
+                                     n_people=2 + (i % 3 == 2))
+                  for i in range(args.recordings)]
+    shares = [p.share[0] for rec in recordings for p in rec.people]
+    low = np.array(shares) < 0.6
+    print(f"{args.recordings} generated recordings (seeds {args.first_seed}-"
+          f"{args.first_seed + args.recordings - 1}), {len(shares)} people, "
+          f"{int(low.sum())} with a pan share below 0.6, {args.duration:g} s each")
+    print(f"{'model':<42} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
+    if not args.fit_only:
+        for label, settings in settings_grid():
+            scores = np.array([a for rec in recordings
+                               for a in agreement(rec, run_attention(rec, settings)).values()])
+            print(f"{label:<42} {scores.mean():>6.3f} {np.percentile(scores, 10):>6.3f} "
+                  f"{scores[low].mean():>9.3f}", flush=True)
+    fit_protocol(recordings, low)
+    return 0
+
+
+def fit_protocol(recordings: list, low: np.ndarray) -> None:  # type: ignore[type-arg]
+    """``withme scene fit`` as a researcher uses it: fit on the first third of each
+    person's frames with the generated focus as the coding, score the other two thirds;
+    and the unsupervised fit on the whole recording, scored on the same two thirds."""
+    from withme.scenefit import fit_supervised, fit_unsupervised, focus_codes, person_samples
+    from withme.synthetic_gaze import (
+        recording_config,
+        recording_scene,
+        recording_table,
+        truth_codes,
+    )
+    from withme.timeline import UNKNOWN
+
+    default = AttentionSettings()
+    rows: dict[str, list[float]] = {"default (adaptive), no fit": [],
+                                    "fit on the first third (coding)": [],
+                                    "unsupervised fit (no coding)": []}
+    config = recording_config()
+    for rec in recordings:
+        samples = person_samples(recording_table(rec), recording_scene(rec), config)
+        for person in rec.people:
+            s = samples[person.name]
+            truth = truth_codes(rec, person).astype(np.float64)
+            third = len(truth) // 3
+            train = truth.copy()
+            train[third:] = UNKNOWN
+            rest = slice(third, None)
+            fits = {"default (adaptive), no fit": None}
+            try:
+                fits["fit on the first third (coding)"] = fit_supervised(
+                    s, train, None, "", min_frames=1).gaze
+            except Exception as exc:
+                print(f"  {person.name} of a recording: no supervised fit: {exc}")
+                fits["fit on the first third (coding)"] = None
+            fits["unsupervised fit (no coding)"] = fit_unsupervised(s).gaze
+            for label, gaze in fits.items():
+                est = focus_codes(s, gaze, default)
+                rows[label].append(float(np.mean(est[rest] == truth[rest])))
+    print("\nthe last two thirds of each person's frames:")
+    print(f"{'fit':<42} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
+    for label, values in rows.items():
+        v = np.array(values)
+        print(f"{label:<42} {v.mean():>6.3f} {np.percentile(v, 10):>6.3f} "
+              f"{v[low].mean():>9.3f}", flush=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,175 @@
+"""Where each person looks when they look at a target, learnt from their own head poses.
+
+The eye-head model of :mod:`withme.gazemodel` maps a head pose to a gaze with the
+literature's share of head turning (0.69 in pan) and a reference, the mean head direction.
+That holds for an average person. It does not hold for a person who turns the head less
+(Freedman & Sparks 1997 measured the head's share of a gaze shift growing from near 0 to
+near 1 with the amplitude of the shift, and people differ widely), who looks down at the
+robot, or whose head pose the tracker reads with a bias: their estimated gaze misses a
+target they look at by the same angle, look after look.
+
+So each person has, per target, an **offset** (pan and tilt, degrees, in the person frame
+of :mod:`withme.gazemodel`): the angle by which their estimated gaze misses that target
+when they look at it. A target is then where the person's gaze goes when they look at it,
+its direction plus the offset: "the target's direction as this person's head shows it".
+The offsets are learnt online by expectation-maximisation over the attention model's own
+states, as the adaptive VFOA models adapt the head-pose mean of each target by MAP (Ba &
+Odobez 2009, IEEE TSMC-B 39(1), "Recognizing visual focus of attention from head pose in
+natural meetings"; Gauvain & Lee 1994 for MAP adaptation):
+
+* **E step**: the filter's posterior ``w_k`` that the person looks at target ``k`` (the
+  states of :mod:`withme.focusprob`; *no target* takes its share away);
+* **M step**: the offset of ``k`` is the weighted mean of the gaze's miss vectors on the
+  target (gaze minus target direction, pan and tilt), each sample weighted by ``w_k`` and
+  by its duration (seconds, so the frame rate does not matter; at most
+  :data:`MAX_SAMPLE_WEIGHT`), with exponential forgetting (time constant ``forget`` s) and
+  a prior: ``prior_seconds`` of pseudo-observations at no offset. With no data the adapted
+  model is the fixed one exactly.
+
+An offset is kept within :data:`MAX_OFFSET` degrees. Targets are known by name: a moving
+target keeps its offset, a person who leaves the view keeps theirs. Fitted offsets
+(``withme scene fit``) are a :class:`PersonGaze`; the adaptive model starts from them. Only
+the standard library: no file or image library.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from withme.errors import WithmeError
+
+#: Seconds of pseudo-observations at no offset (see the module). Chosen on generated
+#: people (``benchmarks/adaptive_choice.py``), not on a coded recording.
+DEFAULT_PRIOR_SECONDS: float = 8.0
+#: Time constant (s) of the forgetting of old samples (posture changes over a session).
+#: Chosen with :data:`DEFAULT_PRIOR_SECONDS`.
+DEFAULT_FORGET: float = 120.0
+#: The largest offset learnt, degrees per axis (beyond, a "target" is another place).
+MAX_OFFSET: float = 45.0
+#: The longest a single sample counts for, seconds (a gap in the tracking is not a look).
+MAX_SAMPLE_WEIGHT: float = 0.25
+
+
+def _finite_positive(value: object, name: str, allow_inf: bool = False) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0 and (
+        math.isfinite(value) or allow_inf)
+    if not ok:
+        raise WithmeError(f"Expected '{name}' to be a positive number of seconds"
+                          f"{' (inf for none)' if allow_inf else ''}, but got {value!r}.")
+    return float(value)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class AdaptSettings:
+    """How a person's target offsets are learnt (see the module): ``prior_seconds`` (s,
+    > 0) and ``forget`` (s, > 0; ``math.inf`` keeps every sample)."""
+
+    prior_seconds: float = DEFAULT_PRIOR_SECONDS
+    forget: float = DEFAULT_FORGET
+    assign: str = "posterior"
+
+    def __post_init__(self) -> None:
+        _finite_positive(self.prior_seconds, "prior_seconds")
+        _finite_positive(self.forget, "forget", allow_inf=True)
+        if self.assign not in ("posterior", "nearest"):
+            raise WithmeError(f"Expected 'assign' posterior or nearest, got {self.assign!r}.")
+
+
+def check_offset(value: object, where: str) -> tuple[float, float]:
+    """A ``[pan, tilt]`` offset in degrees, each within :data:`MAX_OFFSET`."""
+    try:
+        pan, tilt = (float(v) for v in value)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        raise WithmeError(f"{where}: expected [pan, tilt] in degrees, but got {value!r}"
+                          ) from None
+    if not all(math.isfinite(v) and abs(v) <= MAX_OFFSET for v in (pan, tilt)):
+        raise WithmeError(f"{where}: expected [pan, tilt] within {MAX_OFFSET:g} degrees, but "
+                          f"got {value!r}")
+    return pan, tilt
+
+
+@dataclass(frozen=True)
+class PersonGaze:
+    """A person's fitted gaze (``withme scene fit``; ``[attention.people.NAME]`` of a scene
+    file): per target name its ``offsets`` (pan, tilt degrees, see the module) and the
+    ``seconds`` of looks each was fitted on (its weight as the adaptive model's prior),
+    and the person's angular ``tolerance`` (degrees, ``None``: the model's)."""
+
+    offsets: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    seconds: Mapping[str, float] = field(default_factory=dict)
+    tolerance: float | None = None
+
+    def __post_init__(self) -> None:
+        offsets = {str(k): check_offset(v, f"offset of {k!r}") for k, v in self.offsets.items()}
+        seconds = {str(k): _finite_positive(v, f"seconds of {k!r}")
+                   for k, v in self.seconds.items()}
+        if self.tolerance is not None and not (
+                isinstance(self.tolerance, (int, float)) and 0 < self.tolerance < 180):
+            raise WithmeError(f"tolerance: expected degrees above 0 and below 180, but got "
+                              f"{self.tolerance!r}")
+        object.__setattr__(self, "offsets", offsets)
+        object.__setattr__(self, "seconds", seconds)
+
+
+class TargetOffsets:
+    """A person's target offsets, learnt online (see the module). :meth:`offset` gives a
+    target's current offset; :meth:`learn` adds one sample's E-step weights."""
+
+    def __init__(self, settings: AdaptSettings | None = None, start: PersonGaze | None = None,
+                 learn: bool = True) -> None:
+        self.settings = settings or AdaptSettings()
+        self.learning = learn
+        self._prior: dict[str, tuple[float, float, float]] = {}  # name -> pan, tilt, seconds
+        if start is not None:
+            for name, (pan, tilt) in start.offsets.items():
+                n0 = max(start.seconds.get(name, 0.0), self.settings.prior_seconds)
+                self._prior[name] = (pan, tilt, n0)
+        self._sums: dict[str, list[float]] = {}  # name -> [seconds, pan * s, tilt * s]
+        self._t: float | None = None
+
+    def offset(self, name: str) -> tuple[float, float]:
+        """The offset (pan, tilt; degrees) of target ``name`` now."""
+        p_pan, p_tilt, n0 = self._prior.get(name, (0.0, 0.0, self.settings.prior_seconds))
+        s = self._sums.get(name)
+        if s is None:
+            return p_pan, p_tilt
+        total = s[0] + n0
+        return (s[1] + n0 * p_pan) / total, (s[2] + n0 * p_tilt) / total
+
+    def learnt_seconds(self, name: str) -> float:
+        """Seconds of looks at target ``name`` learnt so far (forgetting included)."""
+        s = self._sums.get(name)
+        return 0.0 if s is None else s[0]
+
+    def learn(self, t: float, misses: Mapping[str, tuple[float, float]],
+              weights: Mapping[str, float]) -> None:
+        """Add the sample at ``t`` (s): per target, the gaze's miss vector (gaze minus the
+        target's direction, pan and tilt, degrees, the offset not included) and its E-step
+        weight (the posterior; they sum to at most 1)."""
+        if not self.learning:
+            return
+        dt = 0.0 if self._t is None else t - self._t
+        if dt < 0:
+            raise WithmeError(f"Samples must come in time order, but got t={t} after "
+                              f"t={self._t}.")
+        if dt > 0 and math.isfinite(self.settings.forget):
+            f = math.exp(-dt / self.settings.forget)
+            for s in self._sums.values():
+                s[0] *= f
+                s[1] *= f
+                s[2] *= f
+        self._t = t
+        span = min(dt, MAX_SAMPLE_WEIGHT) if dt > 0 else MAX_SAMPLE_WEIGHT / 5.0
+        for name, w in weights.items():
+            if w <= 0:
+                continue
+            pan, tilt = misses[name]
+            pan = min(max(pan, -MAX_OFFSET), MAX_OFFSET)
+            tilt = min(max(tilt, -MAX_OFFSET), MAX_OFFSET)
+            s = self._sums.setdefault(name, [0.0, 0.0, 0.0])
+            ws = w * span
+            s[0] += ws
+            s[1] += ws * pan
+            s[2] += ws * tilt
