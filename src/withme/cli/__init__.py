@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "pose": "withme.cli.pose",
     "ros": "withme.cli.ros",
     "ros-play": "withme.cli.rosplay",
+    "scene": "withme.cli.scene",
     "track": "withme.cli.track",
 }
 

@@ -58,10 +58,11 @@ def run(args: argparse.Namespace) -> int:
     elif args.config is not None:
         config = check_config(args.config)
     start = time.perf_counter()
-    result, files = attend_file(args.poses, scene, config, args.out, phases=args.phases,
-                                fov=args.fov, use_size=not args.points,
-                                occlusion=args.occlusion,
-                                attention=attention_from_args(args))
+    settings = attention_from_args(args)
+    result, files, check = attend_file(args.poses, scene, config, args.out,
+                                       phases=args.phases, fov=args.fov,
+                                       use_size=not args.points, occlusion=args.occlusion,
+                                       attention=settings, check=True)
     seconds = time.perf_counter() - start
     people = ", ".join(dict.fromkeys(result.names)) or "nobody"
     from withme.cli.common import count
@@ -69,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"{count(len(result), 'row')} ({people}) in {seconds:.2f} s -> "
               + ", ".join(str(f) for f in files), file=sys.stderr)
+    from withme.cli.scene import report_check
+
+    report_check(check, args.quiet)
     return 0
 
 
@@ -78,9 +82,11 @@ def attend_file(
     config: Any,
     out: Path,
     phases: Path | None = None,
+    check: bool = False,
     **options: Any,
-) -> tuple[Any, list[Path]]:
-    """Read the pose table, compute, and write the session folder ``out``."""
+) -> tuple[Any, list[Path], Any]:
+    """Read the pose table, compute, and write the session folder ``out``; with ``check``
+    also the scene check (:mod:`withme.scenecheck`; returned last, else ``None``)."""
     from withme.attend import attend
     from withme.io.files import make_folder
     from withme.io.focustable import format_probabilities
@@ -114,4 +120,16 @@ def attend_file(
 
         span = (float(result.t[0]), float(result.t[-1])) if len(result) else (0.0, 0.0)
         files.append(write_phases_csv(folder / "phases.csv", without_phase(intervals, *span)))
-    return result, files
+    scene_check = None
+    if check and len(table):
+        from withme.defaults import DEFAULT_FOV
+        from withme.online import attention_settings
+        from withme.scenecheck import check_pose_table
+
+        settings = attention_settings(options.get("attention"),
+                                      options.get("fov", DEFAULT_FOV),
+                                      options.get("use_size", True),
+                                      options.get("occlusion", False))
+        scene_check = check_pose_table(table, scene, config, settings, result=result)
+        files += scene_check.write(folder)
+    return result, files, scene_check

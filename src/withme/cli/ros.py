@@ -121,6 +121,12 @@ def run(args: argparse.Namespace) -> int:
         rospy.spin()
     finally:
         node.close()
+    from withme.cli.scene import report_check
+    from withme.scenecheck import SceneCheckSink
+
+    for sink in node.sinks:  # the scene check of the session folder (with --out)
+        if isinstance(sink, SceneCheckSink):
+            report_check(sink.check)
     return 0
 
 
@@ -170,11 +176,17 @@ def build_node(settings: dict[str, Any]) -> Any:
                       appearance=default_appearance(), cuts=ShotCutDetector(), fov=fov,
                       use_size=not s["points"], occlusion=bool(s["occlusion"]),
                       phases=PhaseFeed(), attention=attention)
-    sinks = []
+    sinks: list[Any] = []
     if s["out"]:
         from withme.outputs.session import SessionWriter
 
         sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
+        from withme.online import attention_settings
+        from withme.scenecheck import SceneCheckSink
+
+        sinks.append(SceneCheckSink(scene, attention_settings(attention, fov, not s["points"],
+                                                              bool(s["occlusion"])),
+                                    camera, s["out"]))
     described = {k: v for k, v in s.items() if k not in ("tf_targets",)}
     return WithmeNode(core, image_topic=s["image_topic"],
                       camera_info_topic=s["camera_info_topic"], phase_topic=s["phase_topic"],

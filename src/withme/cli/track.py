@@ -112,6 +112,11 @@ def run(args: argparse.Namespace) -> int:
     from withme.cli.bagargs import bag_input, bag_summary
 
     source, camera, sinks = bag_input(args, scene, config, camera)
+    from withme.scenecheck import SceneCheckSink
+
+    attention = attention_from_args(args)
+    checker = SceneCheckSink(scene, attention, camera, args.out)
+    sinks = [*sinks, checker]
     is_camera = args.source.isdigit()
     show = is_camera if args.show is None else args.show
     summary = run_tracker(
@@ -125,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         fov=args.fov,
         use_size=not args.points,
         occlusion=args.occlusion,
-        attention=attention_from_args(args),
+        attention=attention,
         camera=camera,
         method=args.method,
         show=show,
@@ -138,6 +143,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(format_summary(summary, args.out, args.annotate) + bag_summary(sinks),
               file=sys.stderr)
+    from withme.cli.scene import report_check
+
+    report_check(checker.check, args.quiet)
     return 0
 
 
