@@ -46,17 +46,10 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
-    from withme.cli.attentionargs import attention_from_args
-    from withme.config import check_config
-    from withme.io.scenefile import load_scene
+    from withme.cli.attentionargs import attention_from_args, study_from_args
 
     check_fov(args.fov)
-    scene = load_scene(args.scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
+    scene, config = study_from_args(args)
     start = time.perf_counter()
     settings = attention_from_args(args)
     result, files, check = attend_file(args.poses, scene, config, args.out,

@@ -29,6 +29,20 @@ def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = Fal
                             help="phases CSV (start,end,phase, seconds)")
 
 
+def study_from_args(args: argparse.Namespace) -> tuple[Any, Any]:
+    """``(scene, configuration or None)`` of ``--scene`` and ``--preset`` / ``--config``."""
+    from withme.config import check_config
+    from withme.io.scenefile import load_scene
+
+    scene = load_scene(args.scene)
+    config = None
+    if args.preset is not None:
+        config = check_config(args.preset)
+    elif args.config is not None:
+        config = check_config(args.config)
+    return scene, config
+
+
 def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) -> None:
     """``--fov``, ``--points``, ``--occlusion``: the field of attention (see
     withme.attention). ``defaults=False`` leaves them None when not given (the ROS node

@@ -105,17 +105,10 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
     """(scene, config, attention settings, camera) of the options."""
     from withme.attention import check_fov
     from withme.camera import read_camera_info
-    from withme.cli.attentionargs import attention_from_args
-    from withme.config import check_config
-    from withme.io.scenefile import load_scene
+    from withme.cli.attentionargs import attention_from_args, study_from_args
 
     check_fov(args.fov)
-    scene = load_scene(args.scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
+    scene, config = study_from_args(args)
     camera = read_camera_info(args.camera_info) if args.camera_info else None
     return scene, config, attention_from_args(args), camera
 

@@ -79,10 +79,8 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.camera import read_camera_info
-    from withme.cli.attentionargs import attention_from_args
-    from withme.config import check_config
+    from withme.cli.attentionargs import attention_from_args, study_from_args
     from withme.errors import WithmeError
-    from withme.io.scenefile import load_scene
     from withme.phasefeed import PhaseFeed
     from withme.pose import METHODS
     from withme.tracker import run_tracker
@@ -94,12 +92,7 @@ def run(args: argparse.Namespace) -> int:
         raise WithmeError(
             f"Unknown head-pose method {args.method!r}; expected one of {', '.join(METHODS)}."
         )
-    scene = load_scene(args.scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
+    scene, config = study_from_args(args)
     camera = read_camera_info(args.camera_info) if args.camera_info else None
     phases: Any = None
     if args.phases == "-":
