@@ -178,3 +178,54 @@ def test_angular_maps_are_drawn_with_labels_inside_and_apart(tmp_path):
             for b in layer.placements[i + 1:]:
                 assert not boxes_intersect(a.box, b.box)
     assert (tmp_path / "scene_check.csv").read_text().startswith("target,label,person,rows")
+
+
+def test_people_looking_at_each_other_are_not_outside_every_target():
+    n = MIN_ROWS_FOR_NEVER
+    left, right = np.array([1.0, 0.3, 0.0]), np.array([1.0, -0.3, 0.0])
+    table = PoseTable(
+        frame=np.repeat(np.arange(n, dtype=np.int64), 2), t=np.repeat(np.arange(n) / 25, 2),
+        person=np.tile(np.array([1, 2], dtype=np.int64), n),
+        rotation=np.array([_face(right - left), _face(left - right)] * n),
+        translation=np.array([_optical(left), _optical(right)] * n),
+        lines=np.arange(2, 2 * n + 2, dtype=np.int64), source="two.csv")
+    check = check_pose_table(table, scene_from_toml(SCENE), None, PAPER, CAMERA)
+    assert [p.outside for p in check.persons] == [0.0, 0.0]
+    assert not any("misses every target" in w for w in check.warnings)
+    # the same two looking away from each other (straight up) miss everything
+    up = np.array([_face(np.array([0.0, 0.0, 1.0]), (-1.0, 0.0, 0.0))] * (2 * n))
+    away = PoseTable(table.frame, table.t, table.person, up, table.translation, table.lines,
+                     "two.csv")
+    check = check_pose_table(away, scene_from_toml(SCENE), None, PAPER, CAMERA)
+    assert [p.outside for p in check.persons] == [1.0, 1.0]
+
+
+def test_preview_of_the_generated_scene(tmp_path):
+    """Projected centres, a target hidden behind the head drawn dashed, one behind the
+    camera marked at the border; the labels inside their panels and apart."""
+    from withme.scenepreview import preview
+
+    table = _table([_towards((0.5, 0.2, 0.0))] * 3)
+    (frame,) = preview(None, scene_from_toml(SCENE), tmp_path, table, CAMERA, PAPER, count=1,
+                       image_size=(640, 480))
+    assert frame.path is not None and frame.path.name == "preview.png"
+    f = CAMERA.fx
+    a = frame.targets["A"]
+    assert a.in_image and np.allclose(a.centre, [320 - f * 0.2 / 0.5, 240], atol=1e-6)
+    c = frame.targets["C"]  # straight ahead, 2 m away, behind the head at 1 m
+    assert c.in_image and np.allclose(c.centre, [320, 240], atol=1e-6)
+    assert c.outline and all(hidden for _, hidden in c.outline)
+    assert a.outline and not any(hidden for _, hidden in a.outline)
+    d = frame.targets["D"]  # behind the camera
+    assert d.centre is None and not d.in_image and d.border is not None
+    assert d.off_axis == pytest.approx(180.0)
+    camera_layer = next(layer for layer in frame.layers if layer.panel == "camera")
+    assert any(t.startswith("D: behind the camera") for t in camera_layer.texts)
+    # the head looks at A: A's tolerance holds the ray from above, not B's
+    assert frame.accepted[("person_1", "A", "top")]
+    assert not frame.accepted[("person_1", "B", "top")]
+    for layer in frame.layers:
+        for i, p in enumerate(layer.placements):
+            assert p.clear and box_inside(p.box, layer.bounds), (layer.panel, layer.texts[i])
+            for q in layer.placements[i + 1:]:
+                assert not boxes_intersect(p.box, q.box)

@@ -12,6 +12,7 @@ from conftest import shared_path
 from withme.cli import main
 from withme.io.posetable import read_pose_table
 from withme.io.scenefile import load_scene
+from withme.io.video import read_image
 from withme.labels import box_inside, boxes_intersect
 from withme.scenepreview import preview
 
@@ -92,6 +93,18 @@ def test_preview_of_an_image_without_poses(tmp_path):
     assert [f.path.name for f in frames] == ["preview.png"]
     assert frames[0].rays == {}
     _labels_inside_and_apart(frames[0].layers)
+    # with the head-pose estimator: one forward ray per face it finds, each from the face
+    from withme.tracker import make_estimator
+
+    estimator = make_estimator(None, None, 4)
+    found = estimator.estimate(read_image(pics[0]), 0.0)
+    (frame,) = preview(pics[0], load_scene("hri2016"), tmp_path / "faces", estimator=estimator)
+    assert found and len(frame.rays) == len(found)
+    for k, pose in enumerate(found):
+        x, y, w, h = pose.box
+        start = frame.rays[f"face {k + 1}"][0]
+        assert x - w <= start[0] <= x + 2 * w and y - h <= start[1] <= y + 2 * h
+    _labels_inside_and_apart(frame.layers)
 
 
 @pytest.mark.parametrize(

@@ -21,7 +21,8 @@ Per person (:class:`PersonCheck`): the head's (and gaze's) pan and tilt (degrees
 person frame of :mod:`withme.gazemodel` (x from the head horizontally toward the camera,
 z up), each target's direction and tolerance (the model's tolerance plus the angular
 radius) in the same frame, and the share of rows whose gaze (the head's axis for the
-paper's model) misses every target by more than its tolerance.
+paper's model) misses every target by more than its tolerance (the other people of the
+frame count as targets, with the default tolerance).
 
 Warnings (:func:`SceneCheck.warnings`), each with what to do:
 
@@ -374,6 +375,30 @@ def _holds(shape: object, rot: FloatArray, centre: FloatArray, points: FloatArra
     return np.zeros(len(points), dtype=bool)
 
 
+def _on_someone(frame: NDArray[np.int64], position: FloatArray, gaze: FloatArray,
+                centres: FloatArray, tolerance: float) -> NDArray[np.bool_]:
+    """(n,) whether each row's gaze is on another person of its frame (their head a sphere
+    of :data:`~withme.online.HEAD_RADIUS` m, the default ``tolerance`` in degrees): people
+    are targets for each other."""
+    out = np.zeros(len(frame), dtype=bool)
+    if not len(frame):
+        return out
+    order = np.argsort(frame, kind="stable")
+    cuts = np.flatnonzero(np.diff(frame[order])) + 1
+    for group in np.split(order, cuts):
+        if len(group) < 2:
+            continue
+        d = centres[group][None, :, :] - position[group][:, None, :]  # row -> other head
+        dist = np.linalg.norm(d, axis=2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos = np.einsum("abj,aj->ab", d, gaze[group]) / dist
+            size = np.degrees(np.arcsin(np.minimum(1.0, HEAD_RADIUS / dist)))
+        on = np.degrees(np.arccos(np.clip(cos, -1, 1))) <= tolerance + size
+        np.fill_diagonal(on, False)
+        out[group] = on.any(axis=1)
+    return out
+
+
 def check_rows(
     rows: CheckRows,
     scene: Scene,
@@ -447,6 +472,7 @@ def check_rows(
     facing = np.degrees(np.arccos(np.clip(np.einsum("nkj,nj->nk", unit, head), -1, 1)))
     outside = np.all(miss > tol[None, :] + ang_r, axis=1)
     centres = rows.position - HEAD_CENTRE_BEHIND * head
+    outside &= ~_on_someone(rows.frame, rows.position, gaze, centres, s.tolerance_of("", ""))
     holds = np.zeros((n, k), dtype=bool)
     for j in range(k):
         sell = _holds(shapes[j], trot[:, j], tpos[:, j], rows.position)

@@ -544,11 +544,14 @@ def preview(
     settings: AttentionSettings | None = None,
     count: int = PREVIEW_FRAMES,
     image_size: tuple[int, int] | None = None,
+    estimator: Any = None,
 ) -> list[PreviewFrame]:
     """Draw the preview of ``source`` (an image or a video; ``None``: a blank image of
     ``image_size``) into ``out``: ``preview.png`` for one frame, else ``preview_<k>.png``
     for ``count`` frames (those of the pose table's, evenly spread, when ``poses`` are
-    given). Returns the frames drawn."""
+    given). Without ``poses``, a head-pose ``estimator`` (``estimate(image, t)``; e.g.
+    :func:`withme.tracker.make_estimator`) gives the people of each frame drawn (their
+    head axes, without a gaze model: one frame has no history). Returns the frames drawn."""
     from withme.camera import CameraIntrinsics
 
     s = settings or AttentionSettings()
@@ -578,6 +581,10 @@ def preview(
             if len(hit):
                 t = float(poses.t[hit[0]])
         people = _people(poses, index, gaze)
+        if poses is None and estimator is not None and image is not None:
+            people = [_Person(f"face {k + 1}", np.asarray(h.rotation, dtype=np.float64),
+                              np.asarray(h.translation, dtype=np.float64), None)
+                      for k, h in enumerate(estimator.estimate(image, t))]
         fig, frame = draw_preview(scene, t, index, image, size, people, cam, s)
         name = "preview.png" if len(frames) == 1 else f"preview_{k + 1}.png"
         frame.path = save_png(fig, folder / name)

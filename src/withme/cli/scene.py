@@ -20,8 +20,9 @@ The scene's targets drawn into the camera image (outline and name; hidden parts 
 targets outside the image marked at its border with their way), a top view and a side view
 (camera, targets, seats, people and their head and gaze rays), a legend. INPUT: an image,
 a video or a session folder of `withme track` (its pose.csv gives the people; its video,
-when the file named in pose.csv is there, the image). Writes DIR/preview.png for an image,
-DIR/preview_1.png ... for a few frames of a video.
+when the file named in pose.csv is there, the image); the people of an image or a video
+without --poses are found by the head-pose estimator on the frames drawn. Writes
+DIR/preview.png for an image, DIR/preview_1.png ... for a few frames of a video.
 """
 
 CHECK_HELP = """\
@@ -62,6 +63,12 @@ def add_preview(sub: Any) -> None:
                         help="pose table of the people (default: the session folder's)")
     parser.add_argument("--frames", type=int, default=None, metavar="N",
                         help="frames drawn from a video (default 4)")
+    parser.add_argument("--method", default=None, metavar="NAME",
+                        help="head-pose method for the faces of an image or video given "
+                        "without poses (default: as withme track)")
+    parser.add_argument("--no-faces", action="store_true",
+                        help="an image or video without poses: draw no people (do not "
+                        "look for faces)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     parser.set_defaults(run=run_preview)
 
@@ -161,7 +168,12 @@ def run_preview(args: argparse.Namespace) -> int:
             raise WithmeError(f"{args.input}: the video named in pose.csv is not there; give "
                               "--camera-info with the image size to draw on a blank image.")
         size = (camera.width, camera.height)
-    frames = preview(source, scene, args.out, poses, camera, settings, count, size)
+    estimator = None
+    if poses is None and source is not None and not args.no_faces:
+        from withme.tracker import make_estimator
+
+        estimator = make_estimator(args.method, camera, 4)
+    frames = preview(source, scene, args.out, poses, camera, settings, count, size, estimator)
     print(f"{len(frames)} preview frame{'s' if len(frames) != 1 else ''} -> "
           + ", ".join(str(f.path) for f in frames), file=sys.stderr)
     return 0
