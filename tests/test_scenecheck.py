@@ -229,3 +229,13 @@ def test_preview_of_the_generated_scene(tmp_path):
             assert p.clear and box_inside(p.box, layer.bounds), (layer.panel, layer.texts[i])
             for q in layer.placements[i + 1:]:
                 assert not boxes_intersect(p.box, q.box)
+
+
+def test_angular_map_of_a_head_that_never_moves(tmp_path):
+    """Every gaze in one cell (the contour levels coincide): drawn without the contours."""
+    check = _check([_towards((0.5, 0.2, 0.0))] * 20,
+                   settings=AttentionSettings("eyehead", fov=30.0))
+    assert check.persons[0].gaze is not None
+    assert np.ptp(check.persons[0].gaze, axis=0).max() < 1e-9
+    ((path, layers),) = write_check_figures(check, tmp_path)
+    assert path.is_file() and all(p.clear for p in layers[0].placements)

@@ -179,10 +179,10 @@ def angular_map(check: SceneCheck, person: PersonCheck,
     cb.ax.tick_params(labelsize=7)
     if person.gaze is not None:
         g, _, _ = np.histogram2d(person.gaze[:, 0], person.gaze[:, 1], bins=bins)
-        if g.max() > 0:
+        levels = np.unique(np.quantile(g[g > 0], [0.5, 0.9])) if g.max() > 0 else np.zeros(0)
+        if len(levels) and min(g.shape) >= 2:
             ax.contour((xe[:-1] + xe[1:]) / 2, (ye[:-1] + ye[1:]) / 2, g.T,
-                       levels=np.quantile(g[g > 0], [0.5, 0.9]), colors="darkorange",
-                       linewidths=0.8)
+                       levels=levels, colors="darkorange", linewidths=0.8)
     anchors, texts, colours = [], [], []
     for name, (p, t) in person.targets.items():
         edge = cone_edge(direction((p, t), person.frame), person.tolerance[name], person.frame)

@@ -92,3 +92,24 @@ def test_track(tmp_path: Path) -> None:
 
     assert_no_findings(fuzz_command("command track", count(25), tmp_path / "run", files, argv,
                                     binary=frozenset({"v.mp4"})))
+
+
+def test_scene(tmp_path: Path) -> None:
+    """``scene check`` (now and then with its figures) and ``scene preview`` on a blank
+    image, with the poses, scene, configuration and camera file mutated."""
+    files = {"poses.csv": POSE_CSV.encode(), "scene.toml": h.SCENE.encode(),
+             "tablet.csv": h.TRAJECTORY.encode(), "study.toml": h.CONFIG.encode(),
+             "cam.yml": h.OPENCV_CAMERA.encode(), "a.png": h.png_bytes()}
+
+    def argv(folder: Path, k: int) -> list[str]:
+        common = ["--scene", str(folder / "scene.toml"), "--config", str(folder / "study.toml"),
+                  "--camera-info", str(folder / "cam.yml")]
+        if k % 4 == 3:
+            return ["scene", "preview", str(folder / "a.png"), "--poses",
+                    str(folder / "poses.csv"), *common, "--out", str(folder / "out")]
+        figures = [] if k % 4 == 0 else ["--no-figures"]
+        return ["scene", "check", str(folder / "poses.csv"), *common, "--out",
+                str(folder / "out"), "--quiet", *figures]
+
+    assert_no_findings(fuzz_command("command scene", count(24), tmp_path / "run", files, argv,
+                                    binary=frozenset({"a.png"})))
