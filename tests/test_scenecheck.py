@@ -192,6 +192,13 @@ def test_people_looking_at_each_other_are_not_outside_every_target():
     check = check_pose_table(table, scene_from_toml(SCENE), None, PAPER, CAMERA)
     assert [p.outside for p in check.persons] == [0.0, 0.0]
     assert not any("misses every target" in w for w in check.warnings)
+    # on each one's angular map, the other sits where the head points (the head centre is
+    # 10 cm behind the sellion, on the line they look along)
+    one, two = check.persons
+    assert np.allclose(one.people["person_2"], one.head[0], atol=1e-6)
+    assert np.allclose(two.people["person_1"], two.head[0], atol=1e-6)
+    size = math.degrees(math.asin(0.1 / 0.7))  # 0.6 m apart, plus the 0.1 m behind
+    assert one.people_tolerance["person_2"] == pytest.approx(15 + size)
     # the same two looking away from each other (straight up) miss everything
     up = np.array([_face(np.array([0.0, 0.0, 1.0]), (-1.0, 0.0, 0.0))] * (2 * n))
     away = PoseTable(table.frame, table.t, table.person, up, table.translation, table.lines,

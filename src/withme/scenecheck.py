@@ -219,7 +219,9 @@ class PersonCheck:
     ``head`` and ``gaze`` (rows, 2) pan and tilt (degrees; ``gaze`` ``None`` without a gaze
     model); ``targets``: each target's median (pan, tilt); ``tolerance``: each target's
     tolerance plus angular radius, degrees; ``outside``: the share of rows whose gaze (the
-    head's axis without a gaze model) misses every target; ``uses``: ``"gaze"`` or ``"head"``."""
+    head's axis without a gaze model) misses every target; ``uses``: ``"gaze"`` or ``"head"``;
+    ``people`` and ``people_tolerance``: the same for the other people's heads (median over
+    the frames they share)."""
 
     name: str
     rows: int
@@ -230,6 +232,8 @@ class PersonCheck:
     tolerance: Mapping[str, float]
     outside: float
     uses: str
+    people: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    people_tolerance: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -288,6 +292,8 @@ class SceneCheck:
                 "name": p.name, "rows": p.rows, "outside": p.outside, "uses": p.uses,
                 "targets_pan_tilt_deg": {k: list(v) for k, v in p.targets.items()},
                 "tolerance_deg": dict(p.tolerance),
+                "people_pan_tilt_deg": {k: list(v) for k, v in p.people.items()},
+                "people_tolerance_deg": dict(p.people_tolerance),
             } for p in self.persons],
             "warnings": list(self.warnings),
         })
@@ -399,6 +405,34 @@ def _on_someone(frame: NDArray[np.int64], position: FloatArray, gaze: FloatArray
     return out
 
 
+def _others(rows: CheckRows, centres: FloatArray, person: str, frame: FloatArray,
+            tolerance: float) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    """The median pan and tilt (degrees, in ``frame``) of the other people's heads seen from
+    ``person``, over the frames they share, and their tolerance plus angular radius."""
+    by_frame: dict[int, dict[str, int]] = {}
+    for i, (f, name) in enumerate(zip(rows.frame.tolist(), rows.person, strict=True)):
+        by_frame.setdefault(f, {})[name] = i
+    pairs: dict[str, list[tuple[int, int]]] = {}
+    for members in by_frame.values():
+        me = members.get(person)
+        if me is None:
+            continue
+        for name, i in members.items():
+            if name != person:
+                pairs.setdefault(name, []).append((me, i))
+    where, tol = {}, {}
+    for name, ij in pairs.items():
+        a = np.array([x[0] for x in ij])
+        b = np.array([x[1] for x in ij])
+        d = centres[b] - rows.position[a]
+        dist = np.linalg.norm(d, axis=1)
+        pt = pan_tilt(np.median(d / dist[:, None], axis=0), frame)
+        where[name] = (float(pt[0]), float(pt[1]))
+        size = np.degrees(np.arcsin(np.minimum(1.0, HEAD_RADIUS / np.median(dist))))
+        tol[name] = float(tolerance + size)
+    return where, tol
+
+
 def check_rows(
     rows: CheckRows,
     scene: Scene,
@@ -488,11 +522,12 @@ def check_rows(
         for j, nm in enumerate(names):
             pt = pan_tilt(np.median(unit[ix, j], axis=0), frame)
             tdir[nm] = (float(pt[0]), float(pt[1]))
+        others, others_tol = _others(rows, centres, p, frame, s.tolerance_of("", ""))
         persons.append(PersonCheck(
             p, len(ix), frame, pan_tilt(head[ix], frame),
             pan_tilt(rows.gaze[ix], frame) if has_gaze else None,
             tdir, {nm: float(tol[j] + _median(ang_r[ix, j])) for j, nm in enumerate(names)},
-            float(outside[ix].mean()), "gaze" if has_gaze else "head"))
+            float(outside[ix].mean()), "gaze" if has_gaze else "head", others, others_tol))
     targets = []
     for j, nm in enumerate(names):
         targets.append(TargetCheck(

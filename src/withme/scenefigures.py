@@ -161,8 +161,8 @@ def angular_map(check: SceneCheck, person: PersonCheck,
     head = person.head
     pans = [head[:, 0]]
     tilts = [head[:, 1]]
-    for name, (p, t) in person.targets.items():
-        r = person.tolerance[name]
+    for name, (p, t) in [*person.targets.items(), *person.people.items()]:
+        r = person.tolerance.get(name, person.people_tolerance.get(name, 0.0))
         pans.append(np.array([p - r, p + r]))
         tilts.append(np.array([t - r, t + r]))
     lo_p = max(-180.0, float(np.nanmin(np.concatenate(pans))) - 5)
@@ -173,9 +173,12 @@ def angular_map(check: SceneCheck, person: PersonCheck,
     hist, xe, ye = np.histogram2d(head[:, 0], head[:, 1], bins=bins)
     share = hist / max(1, len(head))
     masked = np.ma.masked_where(share <= 0, share)
-    mesh = ax.pcolormesh(xe, ye, masked.T, cmap="Blues", shading="flat")
+    from matplotlib.colors import PowerNorm
+
+    mesh = ax.pcolormesh(xe, ye, masked.T, cmap="Blues", shading="flat",
+                         norm=PowerNorm(0.5, vmin=0.0, vmax=max(float(share.max()), 1e-9)))
     cb = fig.colorbar(mesh, cax=cax)
-    cb.set_label("share of rows per 2-degree cell (head)", fontsize=8)
+    cb.set_label("share of rows per 2-degree cell (head; square-root scale)", fontsize=8)
     cb.ax.tick_params(labelsize=7)
     if person.gaze is not None:
         g, _, _ = np.histogram2d(person.gaze[:, 0], person.gaze[:, 1], bins=bins)
@@ -196,6 +199,16 @@ def angular_map(check: SceneCheck, person: PersonCheck,
         anchors.append((p, t))
         texts.append(f"{name} ({100 * focus:.0f} % in focus)")
         colours.append(colour)
+    for name, (p, t) in person.people.items():  # the other people: targets too
+        centre = direction((p, t), person.frame)
+        edge = cone_edge(centre, person.people_tolerance[name], person.frame)
+        breaks = np.flatnonzero(np.abs(np.diff(edge[:, 0])) > 90) + 1
+        for piece in np.split(edge, breaks):
+            ax.plot(piece[:, 0], piece[:, 1], color="tab:purple", lw=1.0, ls="--")
+        ax.plot([p], [t], marker="x", color="tab:purple", ms=8, mew=1.5)
+        anchors.append((p, t))
+        texts.append(f"{name} (a person)")
+        colours.append("tab:purple")
     ax.set_xlim(lo_p, hi_p)
     ax.set_ylim(lo_t, hi_t)
     ax.set_aspect("equal", adjustable="box")
@@ -213,7 +226,9 @@ def angular_map(check: SceneCheck, person: PersonCheck,
                       label="target, its tolerance's edge\n(in focus > 50 %)"),
                Line2D([], [], color="tab:olive", marker="+", lw=1,
                       label="target in focus 0-50 %"),
-               Line2D([], [], color="tab:red", marker="+", lw=1, label="target never in focus")]
+               Line2D([], [], color="tab:red", marker="+", lw=1, label="target never in focus"),
+               Line2D([], [], color="tab:purple", marker="x", lw=1, ls="--",
+                      label="another person (median),\nthe default tolerance")]
     if person.gaze is not None:
         handles.insert(1, Line2D([], [], color="darkorange", lw=0.8,
                                  label="gaze directions\n(50 %, 90 % of peak)"))
