@@ -51,6 +51,9 @@ PREVIEW_FRAMES = 4
 #: Length of the drawn forward and gaze rays, metres.
 RAY_LENGTH = 1.0
 HIDDEN_EPS = 1e-6
+#: Outline points are drawn when z > FRONT * sqrt(x^2 + y^2) (optical frame): within
+#: about 80 degrees of the optical axis.
+FRONT = 0.18
 VIEWS = ("top", "side")
 
 
@@ -245,7 +248,9 @@ def _project_targets(scene: Scene, t: float, people: list[_Person], camera: Came
         inside = bool(centre is not None and 0 <= centre[0] < w and 0 <= centre[1] < h)
         drawing = TargetDrawing(name, centre, inside)
         for curve in _outline_3d(shape, pos, rot):
-            front = curve[:, 2] > 0.02
+            # in front of the camera and within about 80 degrees of its axis (beyond, a
+            # lens model folds points back into the image)
+            front = curve[:, 2] > FRONT * np.hypot(curve[:, 0], curve[:, 1]) + 0.02
             for a, b, ok in _runs(front):
                 if not ok or b - a < 1:
                     continue
@@ -417,11 +422,12 @@ def _draw_image(ax: Axes, image: NDArray[np.uint8] | None, size: tuple[int, int]
                 drawings: dict[str, TargetDrawing], people: list[_Person],
                 camera: CameraIntrinsics) -> tuple[LabelLayer, dict[str, FloatArray]]:
     w, h = size
+    from matplotlib.patches import Rectangle
+
     if image is not None:
         ax.imshow(image[:, :, ::-1], extent=(-0.5, w - 0.5, h - 0.5, -0.5))
     else:
-        ax.add_patch(__import__("matplotlib.patches", fromlist=["Rectangle"]).Rectangle(
-            (0, 0), w, h, fc="#333333"))
+        ax.add_patch(Rectangle((-0.5, -0.5), w, h, fc="#333333"))
     ax.set_xlim(-0.5, w - 0.5)
     ax.set_ylim(h - 0.5, -0.5)
     ax.set_aspect("equal", adjustable="box")
