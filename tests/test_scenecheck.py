@@ -14,7 +14,7 @@ from withme.errors import WithmeError, WithmeWarning
 from withme.io.scenefile import scene_from_toml
 from withme.labels import box_inside, boxes_intersect
 from withme.posetable import PoseTable
-from withme.scenecheck import MIN_ROWS_FOR_NEVER, check_pose_table
+from withme.scenecheck import MIN_ROWS_TO_WARN, check_pose_table
 from withme.scenefigures import write_check_figures
 
 # the camera at the root's origin looking along +x; a person 1 m in front of it, facing it
@@ -120,20 +120,23 @@ def test_without_an_image_size_in_view_is_unknown_not_zero():
 
 def test_a_target_around_the_head_is_reported_twice():
     scene = SCENE + '[targets.Room]\nposition = [0.7, 0.0, 0.0]\nradius = 0.8\n'
-    rows = [_towards((0.5, 0.2, 0.0))] * MIN_ROWS_FOR_NEVER
+    rows = [_towards((0.5, 0.2, 0.0))] * MIN_ROWS_TO_WARN
     check = _check(rows, scene)
     text = "\n".join(check.warnings)
     assert "target 'Room' is in focus on nearly every frame: 100 of 100 rows" in text
     assert "target 'Room' holds person_1's head on 100 %" in text
+    few = "\n".join(_check(rows[: MIN_ROWS_TO_WARN - 1], scene).warnings)
+    assert "nearly every frame" not in few  # too short a run to say
+    assert "target 'Room' holds person_1's head" in few  # but a head inside a target is wrong
 
 
 def test_a_person_looking_where_no_target_is():
-    rows = [np.array([0.0, 0.0, 1.0])] * MIN_ROWS_FOR_NEVER  # straight up
+    rows = [np.array([0.0, 0.0, 1.0])] * MIN_ROWS_TO_WARN  # straight up
     check = _check(rows)
     assert check.persons[0].outside == 1
     assert any("person_1's head direction misses every target on 100 %" in w
                for w in check.warnings)
-    few = _check(rows[: MIN_ROWS_FOR_NEVER - 1])  # too few rows to say
+    few = _check(rows[: MIN_ROWS_TO_WARN - 1])  # too few rows to say
     assert not any("misses every target" in w for w in few.warnings)
 
 
@@ -181,7 +184,7 @@ def test_angular_maps_are_drawn_with_labels_inside_and_apart(tmp_path):
 
 
 def test_people_looking_at_each_other_are_not_outside_every_target():
-    n = MIN_ROWS_FOR_NEVER
+    n = MIN_ROWS_TO_WARN
     left, right = np.array([1.0, 0.3, 0.0]), np.array([1.0, -0.3, 0.0])
     table = PoseTable(
         frame=np.repeat(np.arange(n, dtype=np.int64), 2), t=np.repeat(np.arange(n) / 25, 2),

@@ -27,10 +27,10 @@ frame count as targets, with the default tolerance).
 Warnings (:func:`SceneCheck.warnings`), each with what to do:
 
 * a target in focus on more than :data:`ALWAYS_IN_FOCUS` of the rows with a face (a scene
-  that answers the same whatever people do), or on none of at least
-  :data:`MIN_ROWS_FOR_NEVER` rows;
+  that answers the same whatever people do), or on none, once there are at least
+  :data:`MIN_ROWS_TO_WARN` rows;
 * a person whose gaze misses every target on more than :data:`MOSTLY_OUTSIDE` of their
-  rows (at least :data:`MIN_ROWS_FOR_NEVER` rows);
+  rows (at least :data:`MIN_ROWS_TO_WARN` rows);
 * a target behind the camera's image plane that is also behind every person (more than
   90 degrees from their median head direction): nobody can look at it without turning round;
 * a target that holds a person's head (the sellion inside its shape, or its origin inside
@@ -72,9 +72,9 @@ FloatArray = NDArray[np.float64]
 ALWAYS_IN_FOCUS = 0.90
 #: A person whose gaze misses every target on more than this share of rows is reported.
 MOSTLY_OUTSIDE = 0.50
-#: "Never in focus" and "mostly outside" need at least this many rows with a face (about
-#: four seconds at 25 fps): on a shorter run a target nobody looked at says little.
-MIN_ROWS_FOR_NEVER = 100
+#: "Nearly always", "never in focus" and "mostly outside" need at least this many rows
+#: with a face (four seconds at 25 fps): a shorter run says little about a scene.
+MIN_ROWS_TO_WARN = 100
 #: A target holding a person's head on more than this share of their rows is reported.
 INSIDE_SHARE = 0.5
 #: The files of a check in a session folder.
@@ -279,7 +279,7 @@ class SceneCheck:
         return clean({
             "scene": self.scene, "model": self.model, "frames": self.frames, "rows": self.rows,
             "thresholds": {"always_in_focus": ALWAYS_IN_FOCUS, "mostly_outside": MOSTLY_OUTSIDE,
-                           "min_rows_for_never": MIN_ROWS_FOR_NEVER,
+                           "min_rows_to_warn": MIN_ROWS_TO_WARN,
                            "inside_share": INSIDE_SHARE},
             "targets": [{
                 "name": t.name, "label": t.label, "rows": t.rows, "focus": t.focus,
@@ -550,7 +550,7 @@ def _warnings(check: SceneCheck) -> list[str]:
     if not n:
         return ["scene check: no row with a face, nothing to check"]
     for t in check.targets:
-        if t.focus > ALWAYS_IN_FOCUS:
+        if t.focus > ALWAYS_IN_FOCUS and n >= MIN_ROWS_TO_WARN:
             near = min(check.persons, key=lambda p: t.distance.get(p.name, math.inf))
             out.append(
                 f"target {t.name!r} is in focus on nearly every frame: "
@@ -561,12 +561,12 @@ def _warnings(check: SceneCheck) -> list[str]:
                 f"{t.tolerance[near.name]:.0f} degrees of the gaze), whatever they look at: "
                 "check its position and size against the video with `withme scene preview`")
     never = [t.name for t in check.targets if t.focus == 0.0]
-    if never and n >= MIN_ROWS_FOR_NEVER:
+    if never and n >= MIN_ROWS_TO_WARN:
         out.append(f"never in focus in {n} rows with a face: {', '.join(never)}; if people "
                    "do look at them, their positions are off (see `withme scene preview` "
                    "and the angular maps of `withme scene check`)")
     for p in check.persons:
-        if p.rows >= MIN_ROWS_FOR_NEVER and p.outside > MOSTLY_OUTSIDE:
+        if p.rows >= MIN_ROWS_TO_WARN and p.outside > MOSTLY_OUTSIDE:
             out.append(f"{p.name}'s {p.uses} direction misses every target on "
                        f"{100 * p.outside:.0f} % of their {p.rows} rows (more than "
                        f"{100 * MOSTLY_OUTSIDE:.0f} %): the scene has no target where "
