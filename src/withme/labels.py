@@ -7,11 +7,12 @@ top-left corner. A box is ``(x0, y0, x1, y1)`` with ``x0 <= x1`` and ``y0 <= y1`
 :func:`place_labels` is greedy: labels are taken by priority (highest first, ties in the
 given order) and each takes the first free position among candidates around its anchor:
 the eight positions of cartographic practice (above-right, above-left, below-right,
-below-left, right, left, above, below) at growing distances, then every position of a grid
-over the whole image, nearest to the anchor first. A label that ends up away from its
-anchor gets a leader line (from the anchor to the nearest point of its box). When no free
-position exists, the label takes the in-bounds position that overlaps least and is marked
-``clear=False``. Pure NumPy: usable by OpenCV and Matplotlib drawing alike.
+below-left, right, left, above, below) at growing distances, then the free position nearest
+to the anchor on a grid over the whole image (searched in windows growing around the
+anchor). A label that ends up away from its anchor gets a leader line (from the anchor to
+the nearest point of its box). When no free position exists, the label takes the in-bounds
+position that overlaps least and is marked ``clear=False``. Pure NumPy: usable by OpenCV
+and Matplotlib drawing alike.
 """
 
 from __future__ import annotations
@@ -124,22 +125,60 @@ def _ring_candidates(
 
 
 def _grid_candidates(
-    ax: float, ay: float, w: float, h: float, bounds: NDArray[np.float64], step: float
-) -> NDArray[np.float64]:
-    """Every in-bounds box on a grid of ``step`` pixels (plus the far edges), nearest to
-    the anchor first."""
-    xs = np.arange(bounds[0], bounds[2] - w + 1e-9, step)
-    ys = np.arange(bounds[1], bounds[3] - h + 1e-9, step)
-    xs = np.unique(np.append(xs, bounds[2] - w)) if bounds[2] - w >= bounds[0] else xs
-    ys = np.unique(np.append(ys, bounds[3] - h)) if bounds[3] - h >= bounds[1] else ys
+    ax: float, ay: float, w: float, h: float, bounds: NDArray[np.float64], step: float,
+    reach: float = math.inf,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The in-bounds boxes on a grid of ``step`` pixels from the bounds' corner (plus the far
+    edges) near enough to have their nearest point within ``reach`` of the anchor (all:
+    ``inf``), with those distances (in grid order)."""
+    x_hi, y_hi = bounds[2] - w, bounds[3] - h
+    if x_hi < bounds[0] or y_hi < bounds[1]:
+        return np.zeros((0, 4)), np.zeros(0)
+
+    def axis(lo: float, hi: float, a: float, size: float) -> NDArray[np.float64]:
+        first, last = lo, hi
+        if math.isfinite(reach):  # the grid's own points between a - reach - size, a + reach
+            first = max(lo, lo + math.floor((a - reach - size - lo) / step) * step)
+            last = min(hi, a + reach)
+        pts = np.arange(first, last + 1e-9, step) if last >= first else np.zeros(0)
+        if hi <= last + 1e-9 and (not len(pts) or pts[-1] < hi - 1e-9):
+            pts = np.append(pts, hi)
+        return pts
+
+    xs = axis(bounds[0], x_hi, ax, w)
+    ys = axis(bounds[1], y_hi, ay, h)
     if not len(xs) or not len(ys):
-        return np.zeros((0, 4))
+        return np.zeros((0, 4)), np.zeros(0)
     gx, gy = np.meshgrid(xs, ys)
     x0, y0 = gx.ravel(), gy.ravel()
     cx = np.clip(ax, x0, x0 + w)  # nearest point of each box to the anchor
     cy = np.clip(ay, y0, y0 + h)
-    order = np.argsort(np.hypot(cx - ax, cy - ay), kind="stable")
-    return np.column_stack([x0, y0, x0 + w, y0 + h])[order]
+    return np.column_stack([x0, y0, x0 + w, y0 + h]), np.hypot(cx - ax, cy - ay)
+
+
+def _nearest_free(
+    ax: float, ay: float, w: float, h: float, bounds: NDArray[np.float64], step: float,
+    taken: NDArray[np.float64],
+) -> NDArray[np.float64] | None:
+    """The free grid box nearest to the anchor: searched in windows growing fourfold (a
+    free box within a window's reach is the nearest of the whole grid), then everywhere."""
+    outside = math.hypot(max(bounds[0] - ax, 0.0, ax - bounds[2]),
+                         max(bounds[1] - ay, 0.0, ay - bounds[3]))
+    reach = outside + 4.0 * (w + h + step)
+    span = float(np.hypot(bounds[2] - bounds[0], bounds[3] - bounds[1]))
+    far = float(np.hypot(max(abs(ax - bounds[0]), abs(ax - bounds[2])),
+                         max(abs(ay - bounds[1]), abs(ay - bounds[3]))))
+    while True:
+        whole = reach >= far + span
+        cands, dist = _grid_candidates(ax, ay, w, h, bounds, step,
+                                       math.inf if whole else reach)
+        if len(cands):
+            ok = ~_blocked(cands, taken) & (dist <= reach)
+            if ok.any():  # the nearest free box (the first of equals in grid order)
+                return cands[int(np.argmin(np.where(ok, dist, np.inf)))]
+        if whole:
+            return None
+        reach *= 4.0
 
 
 def _leader(box: NDArray[np.float64], ax: float, ay: float) -> tuple[float, float]:
@@ -201,15 +240,13 @@ def place_labels(
             k = int(np.argmax(ok))
             box, moved = ring[k], bool(away[k])
         else:
-            cands = _grid_candidates(ax, ay, w, h, area, step)
-            free = np.flatnonzero(~_blocked(cands, taken)) if len(cands) else np.zeros(0, int)
-            if len(free):
-                box, moved = cands[free[0]], True
+            box = _nearest_free(ax, ay, w, h, area, step, taken)
+            moved = box is not None
         clear = box is not None
         if box is None:  # no free place: the least overlapping in-bounds one
-            cands = _grid_candidates(ax, ay, w, h, area, step)
-            if len(cands):
-                box = cands[int(np.argmin(_overlap_area(cands, taken)))]
+            cands, dist = _grid_candidates(ax, ay, w, h, area, step)
+            if len(cands):  # the least overlap, the nearest of equals
+                box = cands[int(np.lexsort((dist, _overlap_area(cands, taken)))[0])]
             else:  # the label is larger than the image: top-left, clipped by the drawer
                 box = np.array([area[0], area[1], area[0] + w, area[1] + h])
             moved = True
