@@ -249,3 +249,27 @@ def test_angular_map_of_a_head_that_never_moves(tmp_path):
     assert np.ptp(check.persons[0].gaze, axis=0).max() < 1e-9
     ((path, layers),) = write_check_figures(check, tmp_path)
     assert path.is_file() and all(p.clear for p in layers[0].placements)
+
+
+def test_the_sink_checks_the_frames_of_a_run(tmp_path):
+    """What track and ros do: the online core's frames into SceneCheckSink, then the files."""
+    from withme.online import OnlineCore
+    from withme.pose.types import HeadPose
+    from withme.scenecheck import CHECK_CSV, CHECK_JSON, SceneCheckSink
+
+    scene = scene_from_toml(SCENE)
+    core = OnlineCore(scene, None, appearance=None, attention=PAPER)
+    sink = SceneCheckSink(scene, PAPER, CAMERA, tmp_path)
+    table = _table([_towards((0.5, 0.2, 0.0))] * 30 + [_towards((0.5, -0.2, 0.0))] * 20)
+    for i in range(len(table)):
+        pose = HeadPose(0, table.rotation[i], table.translation[i], (300, 220, 40, 40),
+                        np.zeros((68, 2)), 1.0)
+        sink.write(core.step([pose], float(table.t[i]), i, ids=[1]))
+    sink.close()
+    assert sink.check is not None and sink.files == [tmp_path / CHECK_CSV, tmp_path / CHECK_JSON]
+    t = {x.name: x for x in sink.check.targets}
+    assert t["A"].focus == pytest.approx(0.6) and t["B"].focus == pytest.approx(0.4)
+    assert t["C"].occluded == 1 and t["A"].in_view == 1
+    # the same numbers as the check of the pose table itself
+    again = check_pose_table(table, scene, None, PAPER, CAMERA)
+    assert sink.check.table() == again.table()

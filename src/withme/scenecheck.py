@@ -673,6 +673,12 @@ class SceneCheckSink:
     def close(self) -> None:
         if self.check is not None or not self.recorder._frames:
             return
-        self.check = check_rows(self.recorder.rows(), self.scene, self.settings, self.camera)
+        try:
+            self.check = check_rows(self.recorder.rows(), self.scene, self.settings,
+                                    self.camera)
+        except WithmeError as exc:  # the run's own files are complete: say so, go on
+            warnings.warn(f"the scene check could not be made: {exc}", WithmeWarning,
+                          stacklevel=2)
+            return
         if self.out_dir is not None and self.out_dir.is_dir():
             self.files = self.check.write(self.out_dir)
