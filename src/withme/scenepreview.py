@@ -518,7 +518,7 @@ def draw_preview(scene: Scene, t: float, index: int, image: NDArray[np.uint8] | 
     w, h = size
     cam_w = 960
     cam_h = round(cam_w * h / w)
-    body = max(cam_h, 600)
+    body = max(cam_h, 760)
     fig_w, fig_h = cam_w + 560, body + 200
     fig = new_figure(fig_w, fig_h)
     ax_img = fig.add_axes((10 / fig_w, (160 + body - cam_h) / fig_h, cam_w / fig_w,
