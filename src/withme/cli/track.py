@@ -79,10 +79,8 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.camera import read_camera_info
-    from withme.cli.attentionargs import attention_from_args
-    from withme.config import check_config
+    from withme.cli.attentionargs import attention_from_args, study_from_args
     from withme.errors import WithmeError
-    from withme.io.scenefile import load_scene
     from withme.phasefeed import PhaseFeed
     from withme.pose import METHODS
     from withme.tracker import run_tracker
@@ -94,12 +92,7 @@ def run(args: argparse.Namespace) -> int:
         raise WithmeError(
             f"Unknown head-pose method {args.method!r}; expected one of {', '.join(METHODS)}."
         )
-    scene = load_scene(args.scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
+    scene, config = study_from_args(args)
     camera = read_camera_info(args.camera_info) if args.camera_info else None
     phases: Any = None
     if args.phases == "-":
@@ -112,6 +105,11 @@ def run(args: argparse.Namespace) -> int:
     from withme.cli.bagargs import bag_input, bag_summary
 
     source, camera, sinks = bag_input(args, scene, config, camera)
+    from withme.scenecheck import SceneCheckSink
+
+    attention = attention_from_args(args)
+    checker = SceneCheckSink(scene, attention, camera, args.out)
+    sinks = [*sinks, checker]
     is_camera = args.source.isdigit()
     show = is_camera if args.show is None else args.show
     summary = run_tracker(
@@ -125,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         fov=args.fov,
         use_size=not args.points,
         occlusion=args.occlusion,
-        attention=attention_from_args(args),
+        attention=attention,
         camera=camera,
         method=args.method,
         show=show,
@@ -138,6 +136,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(format_summary(summary, args.out, args.annotate) + bag_summary(sinks),
               file=sys.stderr)
+    from withme.cli.scene import report_check
+
+    report_check(checker.check, args.quiet)
     return 0
 
 
