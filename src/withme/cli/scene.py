@@ -1,7 +1,7 @@
-"""``withme scene preview|check``: see a scene in the camera's view, check it against a run.
+"""``withme scene preview|check|fit``: see a scene in the camera's view, check it against a
+run, fit it to data (:mod:`withme.cli.scene_fit`).
 
-Each sub-command is a ``(add_parser, run)`` pair in :data:`SUBCOMMANDS`; another (e.g.
-``fit``) is added there.
+Each sub-command is a ``(add_parser, run)`` pair in :data:`SUBCOMMANDS`.
 """
 
 from __future__ import annotations
@@ -89,13 +89,20 @@ def add_check(sub: Any) -> None:
 
 
 #: ``withme scene`` sub-commands: name -> the function adding its parser.
-SUBCOMMANDS: dict[str, Callable[[Any], None]] = {"preview": add_preview, "check": add_check}
+def add_fit(sub: Any) -> None:
+    from withme.cli import scene_fit
+
+    scene_fit.add_parser(sub)
+
+
+SUBCOMMANDS: dict[str, Callable[[Any], None]] = {"preview": add_preview, "check": add_check,
+                                                 "fit": add_fit}
 
 
 def add_parser(subparsers: Any) -> None:
-    parser = subparsers.add_parser("scene", help="see and check a scene (preview, check)",
-                                   description="See a scene in the camera's view and check "
-                                   "it against the people of a run.")
+    parser = subparsers.add_parser("scene", help="see, check and fit a scene (preview, check, "
+                                   "fit)", description="See a scene in the camera's view, "
+                                   "check it against the people of a run, fit it to data.")
     sub = parser.add_subparsers(dest="scene_command", metavar="SUBCOMMAND",
                                 help=", ".join(SUBCOMMANDS))
     for add in SUBCOMMANDS.values():
