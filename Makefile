@@ -4,13 +4,13 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test lint bench fuzz install-test clean ros test-ros ros-demo
+.PHONY: setup demo test lint docs bench fuzz install-test clean ros test-ros ros-demo
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade "pip>=23" "setuptools>=77,<81" wheel
-	$(BIN)/python -m pip install --quiet -e '.[pose,dev,bags,batch]'
+	$(BIN)/python -m pip install --quiet -e '.[pose,dev,bags,batch,docs]'
 	touch $(STAMP)
 
 setup: $(STAMP)
@@ -19,12 +19,17 @@ demo: $(STAMP)
 	$(BIN)/withme demo --out demo-out
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks docs
 	$(BIN)/mypy
 
-test: lint
+test: lint docs
 	$(BIN)/pytest -q
 	$(MAKE) --no-print-directory test-ros
+
+# the documentation site (docs/*.md, the API from the docstrings, the command reference from
+# the parsers) into docs/_build/html; a warning is an error
+docs: $(STAMP)
+	$(BIN)/sphinx-build -q -W --keep-going -b html docs docs/_build/html
 
 # ROS 1 Noetic from Debian's packages, and a venv of Debian's python3 that sees them
 ROS_VENV := .venv-ros
@@ -57,4 +62,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/analysis.py
 
 clean:
-	rm -rf $(VENV) $(ROS_VENV) demo-out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(ROS_VENV) demo-out docs/_build docs/_api docs/_generated .pytest_cache .mypy_cache .ruff_cache

@@ -156,8 +156,9 @@ def _ramp(x: float, lo: float, hi: float) -> float:
 
 def openness(points: ArrayLike) -> float:
     """The eye aspect ratio of 6 points p1..p6 (pixels; corner, two upper-lid points,
-    corner, two lower-lid points, Soukupová & Čech 2016): (|p2 - p6| + |p3 - p5|) /
-    (2 |p1 - p4|); about 0.3 for an open eye, below 0.2 for a closing one."""
+    corner, two lower-lid points, Soukupová & Čech 2016):
+    ``(|p2 - p6| + |p3 - p5|) / (2 |p1 - p4|)``; about 0.3 for an open eye, below 0.2 for a
+    closing one."""
     return _openness(np.asarray(points, dtype=np.float64).reshape(6, 2).tolist())
 
 

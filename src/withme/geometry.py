@@ -174,7 +174,7 @@ def aflw_angles_from_rotation(rotation: ArrayLike) -> tuple[float, float, float]
 def rotation_from_aflw_angles(yaw: float, pitch: float, roll: float) -> FloatArray:
     """The ``T_camera_face`` rotation of (yaw, pitch, roll) degrees in AFLW2000-3D signs.
 
-    Inverse of :func:`aflw_angles_from_rotation` (for |yaw| < 90 degrees).
+    Inverse of :func:`aflw_angles_from_rotation` (for ``|yaw| < 90`` degrees).
     """
     m = Rotation.from_euler("XYZ", [-pitch, -yaw, -roll], degrees=True).as_matrix()
     m_face = _P_VIEWER_FROM_FACE.T @ m @ _P_VIEWER_FROM_FACE

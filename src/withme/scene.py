@@ -297,7 +297,8 @@ class Scene:
         return problems
 
     def where(self, name: str) -> str:
-        """``file:line: `` of a frame when known, else ``file: ``, for messages."""
+        """``file:line:`` and a space for a frame when known, else ``file:`` and a space, for
+        messages."""
         line = self.lines.get(name)
         return f"{self.source}:{line}: " if line is not None else f"{self.source}: "
 

@@ -262,16 +262,16 @@ def _turn(r_from: np.ndarray, r_to: np.ndarray, s: float) -> np.ndarray:
 def two_person_video(fps: float = 15.0, size: tuple[int, int] = (640, 480)) -> TwoPersonVideo:
     """Two people side by side, 0.45 m in front of the camera and 0.8 m apart, for 16 s:
 
-    ====== ====================== ======================
+    ====== ======================= ==============================
     time s Child (left, astronaut) Facilitator (right, G. Hopper)
-    ====== ====================== ======================
+    ====== ======================= ==============================
     0-3    robot                   robot
     3-6    other                   other
     6-8    away                    robot
     8-10   robot                   (absent: left the view)
     10-13  other                   other
     13-16  robot                   away
-    ====== ====================== ======================
+    ====== ======================= ==============================
 
     "robot" = the camera; "other" = the other's head centre (48 degrees from the camera as
     seen from each head); "away" = 40 degrees outward, about the vertical (47 degrees from the

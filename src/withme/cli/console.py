@@ -1,6 +1,6 @@
 """The terminal side of every command: warnings that do not glue onto a progress bar,
 SIGTERM (and SIGHUP) stopping a run the way Ctrl-C does, and a reader that goes away
-(``withme ... | head``) ending the command quietly instead of with a traceback.
+(a pipe into ``head``) ending the command quietly instead of with a traceback.
 """
 
 from __future__ import annotations

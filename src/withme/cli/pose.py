@@ -1,4 +1,4 @@
-"""``withme pose INPUT... --out FILE.csv``: head poses of every face in images or videos."""
+"""``withme pose INPUTS --out FILE.csv``: head poses of every face in images or videos."""
 
 from __future__ import annotations
 

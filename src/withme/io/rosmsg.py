@@ -3,21 +3,21 @@
 The ROS interface (REP-155 / ROS4HRI where it defines the thing, ``/withme/...`` where it
 does not); stamps are the image's, ``frame_id`` the image's (the camera's optical frame):
 
-=====================================  =========================================  =========
-topic / TF frame                       type                                       per
-=====================================  =========================================  =========
-TF ``face_<id>`` (parent: the image's  ``tf2_msgs/TFMessage`` on ``/tf``          person in
-frame): REP-155's face frame                                                      view
-TF ``gaze_<id>`` (parent ``face_<id>``, ``tf2_msgs/TFMessage`` on ``/tf``
-z along the face's x, x right, y down)
-``/humans/faces/tracked``              ``hri_msgs/IdsList``                       image
-``/humans/faces/<id>/roi``             ``hri_msgs/NormalizedRegionOfInterest2D``  person in
-                                                                                  view
-``/withme/focus``                      ``withme_msgs/Focus``                      person
-``/withme/withmeness``                 ``withme_msgs/WithMeness``                 person
-``/withme/phase`` (bags only)          ``std_msgs/String`` (``phase NAME``)       change
-``/withme/description`` (latched)      ``std_msgs/String`` (JSON)                 run
-=====================================  =========================================  =========
+=======================================  =========================================  =========
+topic / TF frame                         type                                       per
+=======================================  =========================================  =========
+TF ``face_<id>`` (parent: the image's    ``tf2_msgs/TFMessage`` on ``/tf``          person in
+frame): REP-155's face frame                                                        view
+TF ``gaze_<id>`` (parent ``face_<id>``,  ``tf2_msgs/TFMessage`` on ``/tf``          person in
+z along the face's x, x right, y down)                                              view
+``/humans/faces/tracked``                ``hri_msgs/IdsList``                       image
+``/humans/faces/<id>/roi``               ``hri_msgs/NormalizedRegionOfInterest2D``  person in
+                                                                                    view
+``/withme/focus``                        ``withme_msgs/Focus``                      person
+``/withme/withmeness``                   ``withme_msgs/WithMeness``                 person
+``/withme/phase`` (bags only)            ``std_msgs/String`` (``phase NAME``)       change
+``/withme/description`` (latched)        ``std_msgs/String`` (JSON)                 run
+=======================================  =========================================  =========
 
 ``<id>`` is the person's id (an integer, stable over a session). ``hri_msgs`` is not packaged
 by Debian: withme carries the two definitions it needs (``withme/msg/hri_msgs``, written from

@@ -11,11 +11,12 @@ if TYPE_CHECKING:
 
 
 class AnnotatedVideo:
-    """A :class:`~withme.outputs.FrameSink` drawing each frame (:func:`withme.draw.
-    draw_track_frame`) into a video at ``fps`` frames per second, written so that a killed
-    run leaves it playable up to its last half second (:class:`withme.io.video.VideoWriter`:
-    fragmented MP4 / MOV, MKV, or MJPEG AVI). Frames without an image are skipped.
-    ``fov`` (degrees) is the cone drawn. The path is checked when the sink is made."""
+    """A :class:`~withme.outputs.FrameSink` drawing each frame
+    (:func:`withme.draw.draw_track_frame`) into a video at ``fps`` frames per second, written
+    so that a killed run leaves it playable up to its last half second
+    (:class:`withme.io.video.VideoWriter`: fragmented MP4 / MOV, MKV, or MJPEG AVI). Frames
+    without an image are skipped. ``fov`` (degrees) is the cone drawn. The path is checked
+    when the sink is made."""
 
     def __init__(self, path: str | Path, fps: float, scene: Scene, fov: float) -> None:
         from withme.io.video import VideoWriter

@@ -1,0 +1,50 @@
+"""Sphinx configuration of withme's documentation site: Markdown pages (MyST), the API
+reference from the docstrings (autodoc, autosummary, napoleon), the command reference from
+the argparse parsers (``_ext/withme_cli.py``) and figures drawn by withme's own code at build
+time (``_ext/withme_figures.py``). Build: ``make docs`` (warnings are errors)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE / "_ext"))
+
+import withme  # noqa: E402
+
+project = "withme"
+author = "withme developers"
+copyright = "withme developers, BSD 3-Clause licence"
+release = version = withme.__version__
+
+extensions = [
+    "myst_parser",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "withme_figures",
+]
+
+source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
+exclude_patterns = ["_build", "_ext", "Thumbs.db", ".DS_Store"]
+root_doc = "index"
+
+myst_enable_extensions = ["colon_fence", "deflist", "dollarmath"]
+myst_heading_anchors = 3
+
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_default_options = {"members": True, "show-inheritance": True}
+autodoc_member_order = "bysource"
+autodoc_typehints = "description"
+autodoc_typehints_format = "short"
+napoleon_google_docstring = True
+napoleon_numpy_docstring = True
+
+html_theme = "alabaster"
+html_theme_options = {"description": "focus of attention and with-me-ness", "fixed_sidebar": True}
+html_title = f"withme {release}"
+html_static_path: list[str] = []
+# a class re-exported by its package (withme.pose.HeadPose) is one object, not two
+suppress_warnings = ["ref.python"]
