@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
@@ -49,3 +50,26 @@ html_title = f"withme {release}"
 html_static_path: list[str] = []
 # a class re-exported by its package (withme.pose.HeadPose) is one object, not two
 suppress_warnings = ["ref.python"]
+
+
+#: The index's toctree ends with its last named page; every other docs/*.md page follows it,
+#: in name order (so a new page appears without editing the index; an empty glob would be
+#: a warning while no such page exists).
+LAST_NAMED_PAGE = "development"
+
+
+def _list_every_page(app: Any, docname: str, source: list[str]) -> None:
+    if docname != "index":
+        return
+    text = source[0]
+    start = text.index("```{toctree}")
+    end = text.index("```", start + 3)
+    named = {line.strip() for line in text[start:end].splitlines()}
+    others = [p.stem for p in sorted(HERE.glob("*.md")) if p.stem not in named | {"index"}]
+    anchor = f"\n{LAST_NAMED_PAGE}\n"
+    cut = text.index(anchor, start) + len(anchor)
+    source[0] = text[:cut] + "".join(f"{name}\n" for name in others) + text[cut:]
+
+
+def setup(app: Any) -> None:
+    app.connect("source-read", _list_every_page)

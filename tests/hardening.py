@@ -1,7 +1,7 @@
 """Small inputs for the hardening tests and the fuzz suite, generated here (no ../shared):
 a session folder (robot log + ELAN), a hand-written ELAN document with a reference tier,
 configurations, scenes, camera files, images and videos, and the check that a command
-ended the way the README promises (exit 2 and one ``error:`` line, or success)."""
+ended the way the documentation promises (exit 2 and one ``error:`` line, or success)."""
 
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ TIME_ALIGNABLE="false"/>
 #: A robot log of the same 5 s (50 ticks of 0.1 s, ``hri2016`` labels).
 ROBOT_LOG = "".join(f"{i}:{'robot' if i % 10 < 7 else 'tablet'}\n" for i in range(50))
 
-#: A study configuration in the shape of the README's.
+#: A study configuration in the shape of docs/study.md's.
 CONFIG = """\
 name = "fuzz-study"
 tick = 0.1

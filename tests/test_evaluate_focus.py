@@ -194,5 +194,5 @@ def test_vfoa_idiap_person_1_default_beats_the_paper_cone(tmp_path: Path, capsys
         out = capsys.readouterr().out
         assert "person person_1: 1067 frames compared" in out
         agreement[model] = float(out.split("agreement ")[1].split(",")[0])
-    assert agreement["paper"] == pytest.approx(0.856, abs=0.0005)  # the README's figure
+    assert agreement["paper"] == pytest.approx(0.856, abs=0.0005)  # docs/attention.md's figure
     assert agreement["probabilistic"] == pytest.approx(0.874, abs=0.0005)

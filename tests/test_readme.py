@@ -1,8 +1,9 @@
-"""Every example of the README runs as written: each ```sh``` command (synopses, which show
-options in brackets, and `make`/`pip` lines excepted) and each ```python``` block, copied
-out of the README and run in a folder holding the files they name (a short video
-``clip.mp4``/``video.mp4``, ``cam.yaml``, ``phases.csv``, ``photos/``, and
-``path/to/subject_1`` and ``../shared`` pointing at the shared HRI 2016 data)."""
+"""Every example of the README and of the documentation's pages (``docs/*.md``) runs as
+written: each ```sh``` command (synopses, which show options in brackets, and `make`/`pip`
+lines excepted) and each ```python``` block, copied out of its page and run in a folder
+holding the files they name (a short video ``clip.mp4``/``video.mp4``, ``cam.yaml``,
+``phases.csv``, ``photos/``, and ``path/to/subject_1`` and ``../shared`` pointing at the
+shared HRI 2016 data)."""
 
 from __future__ import annotations
 
@@ -17,19 +18,26 @@ import pytest
 from conftest import SHARED_DATA
 
 ROOT = Path(__file__).resolve().parents[1]
-README = (ROOT / "README.md").read_text(encoding="utf-8")
+#: The pages whose examples run: the README and every page of the documentation site.
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BLOCK = re.compile(r"```(sh|python)\n(.*?)```", re.S)
 
 
-def _blocks(lang: str) -> list[tuple[int, str]]:
-    return [
-        (README[: m.start()].count("\n") + 1, m.group(2))
-        for m in BLOCK.finditer(README)
-        if m.group(1) == lang
-    ]
+def _blocks(lang: str) -> list[tuple[str, str]]:
+    """``(page:line, code)`` of every ``lang`` block of every page."""
+    out = []
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        name = page.relative_to(ROOT).as_posix()
+        out += [
+            (f"{name}:{text[: m.start()].count(chr(10)) + 1}", m.group(2))
+            for m in BLOCK.finditer(text)
+            if m.group(1) == lang
+        ]
+    return out
 
 
-def _commands() -> list[tuple[int, str]]:
+def _commands() -> list[tuple[str, str]]:
     """Each sh block's runnable lines as one script: its variable assignments and its
     `withme` commands (synopses and `make`/`pip` lines left out)."""
     out = []
@@ -41,8 +49,9 @@ def _commands() -> list[tuple[int, str]]:
                 kept.append(cmd)  # a variable the next commands use
             elif cmd.startswith("withme ") and not ("[" in cmd or "..." in cmd or "|" in cmd):
                 kept.append(cmd)
-        if any(c.startswith("withme ") for c in kept):
-            out.append((line, "set -e\n" + "\n".join(kept)))
+        script = "set -e\n" + "\n".join(kept)
+        if any(c.startswith("withme ") for c in kept) and script not in {s for _, s in out}:
+            out.append((line, script))  # an example shown on two pages runs once
     return out
 
 
@@ -87,31 +96,33 @@ def _env() -> dict[str, str]:
     return env
 
 
-def test_the_readme_has_examples() -> None:
-    assert len(_commands()) >= 2 and len(_blocks("python")) >= 3
+def test_the_readme_and_the_pages_have_examples() -> None:
+    readme = [c for where, c in _commands() if where.startswith("README.md:")]
+    assert len(readme) >= 2 and len(_commands()) >= 6 and len(_blocks("python")) >= 6
+    assert any("withme demo" in c for c in readme)  # the quick start is in the README
 
 
 @pytest.mark.parametrize(
-    ("line", "cmd"), _commands(), ids=[f"README.md:{line}" for line, _ in _commands()]
+    ("where", "cmd"), _commands(), ids=[where for where, _ in _commands()]
 )
-def test_sh_example_runs_as_written(workdir: Path, line: int, cmd: str) -> None:
+def test_sh_example_runs_as_written(workdir: Path, where: str, cmd: str) -> None:
     proc = subprocess.run(
         ["bash", "-c", cmd], cwd=workdir, env=_env(), capture_output=True, text=True,
         timeout=600,
     )
-    assert proc.returncode == 0, f"README.md:{line}: {cmd}\n{proc.stdout}\n{proc.stderr}"
+    assert proc.returncode == 0, f"{where}: {cmd}\n{proc.stdout}\n{proc.stderr}"
     assert "Traceback" not in proc.stderr
 
 
 @pytest.mark.parametrize(
-    ("line", "code"), _blocks("python"), ids=[f"README.md:{line}" for line, _ in _blocks("python")]
+    ("where", "code"), _blocks("python"), ids=[where for where, _ in _blocks("python")]
 )
-def test_python_example_runs_as_written(workdir: Path, line: int, code: str) -> None:
+def test_python_example_runs_as_written(workdir: Path, where: str, code: str) -> None:
     # as a user runs it: saved to a file (a batch's worker processes start by importing it)
-    script = workdir / f"readme_example_{line}.py"
+    script = workdir / f"example_{where.replace('/', '_').replace('.md:', '_')}.py"
     script.write_text(code, encoding="utf-8")
     proc = subprocess.run(
         [sys.executable, str(script)], cwd=workdir, env=_env(), capture_output=True, text=True,
         timeout=600,
     )
-    assert proc.returncode == 0, f"README.md:{line}:\n{code}\n{proc.stdout}\n{proc.stderr}"
+    assert proc.returncode == 0, f"{where}:\n{code}\n{proc.stdout}\n{proc.stderr}"

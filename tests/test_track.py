@@ -2,7 +2,7 @@
 
 The multi-person logs are checked against the core functions (FocusTimeline.from_samples,
 trailing_withmeness) rather than through ``withme analyze``, whose multi-person reader is
-built apart (see the README's file formats)."""
+built apart (see docs/formats.md)."""
 
 from __future__ import annotations
 

@@ -25,8 +25,9 @@ gives iris points and they can be trusted, the gaze is blended toward the eyes' 
 direction (:mod:`withme.eyegaze`: eye-in-head angles from the iris, weighted by the eye's
 size, openness and visibility); with the eyes off it is the model's gaze unchanged.
 
-Defaults and their sources: see the README section "Attention models" and the modules
-:mod:`withme.gazemodel` and :mod:`withme.focusprob`. Only numpy: no file library.
+Defaults and their sources: see the documentation's page "Attention models"
+(docs/attention.md) and the modules :mod:`withme.gazemodel` and :mod:`withme.focusprob`.
+Only numpy: no file library.
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ DEFAULT_ATTENTION: str = "probabilistic"
 NO_TARGET: str = "none"
 #: The head's share of gaze shifts of the default models (pan, tilt): Stiefelhagen & Zhu
 #: (2002) measured 68.9 per cent of horizontal gaze carried by the head in meetings; tilt is
-#: left to the head alone (see the README for why, and for Idiap's 0.6 / 0.4).
+#: left to the head alone (see docs/attention.md for why, and for Idiap's 0.6 / 0.4).
 DEFAULT_SHARE: tuple[float, float] = (0.69, 1.0)
 
 

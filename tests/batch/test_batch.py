@@ -353,7 +353,7 @@ def test_a_worker_spawned_while_the_frames_are_counted_sees_a_clean_sys_path(
         tmp_path: Path) -> None:
     """OpenCV's loader puts its own folder on sys.path while it imports: were the counting
     thread the first to import it, a worker process spawned in that moment would get that
-    sys.path, where ``typing`` is OpenCV's ``cv2/typing`` (the README's ``run_batch``
+    sys.path, where ``typing`` is OpenCV's ``cv2/typing`` (the batch page's ``run_batch``
     example failed so once). The main thread samples sys.path as often as it can while the
     thread counts a real video's frames: without the import before the thread starts, about
     1 % of the samples held the folder."""

@@ -1,4 +1,4 @@
-"""The README's main command: ``withme demo`` on its built-in inputs."""
+"""The quick start's main command: ``withme demo`` on its built-in inputs."""
 
 from __future__ import annotations
 

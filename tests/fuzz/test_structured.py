@@ -196,8 +196,9 @@ def edited(base: dict[str, Any], edits: list[tuple[tuple[str, ...], Any]]) -> di
 @given(st.lists(st.tuples(st.sampled_from(CONFIG_PATHS), plausible | plausible | toml_values),
                 max_size=3))
 def test_configurations(edits: list[tuple[tuple[str, ...], Any]]) -> None:
-    """The README's configuration with up to three keys set to generated values (plausible
-    ones more often than not): a configuration within its ranges, or a WithmeError."""
+    """The documentation's study configuration (docs/study.md) with up to three keys set to
+    generated values (plausible ones more often than not): a configuration within its
+    ranges, or a WithmeError."""
     import hardening as h
     from withme.config import tomllib  # tomli on Python 3.10
 

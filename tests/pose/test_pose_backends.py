@@ -40,7 +40,8 @@ def clean_registry(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))
 
 
-# The README's "Adding a backend" example, as written there (test_readme checks they agree).
+# The "Adding a backend" example of docs/headpose.md, as written there (a test below checks
+# that they agree).
 # --- backend example start ---
 from withme.camera import CameraIntrinsics  # noqa: E402
 from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE, Transform  # noqa: E402
@@ -83,13 +84,13 @@ def test_a_minimal_backend_registers_and_runs(clean_registry: None) -> None:
     assert create_estimator("centre2").name == "centre"
 
 
-def test_the_readme_backend_runs_as_written(
+def test_the_documented_backend_runs_as_written(
     clean_registry: None, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("### Adding a backend") :]
+    page = (ROOT / "docs" / "headpose.md").read_text()
+    section = page[page.index("## Adding a backend") :]
     code = section[section.index("```python\n") + 10 : section.index("```\n", 20)]
-    exec(compile(code, "README.md", "exec"), {"__name__": "readme_example"})
+    exec(compile(code, "docs/headpose.md", "exec"), {"__name__": "readme_example"})
     assert capsys.readouterr().out == "1.0\n"
     assert "centre" in methods()
     # the same class as this module's copy

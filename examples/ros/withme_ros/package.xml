@@ -1,6 +1,5 @@
 <?xml version="1.0"?>
-<!-- A minimal ROS 1 package, so that roslaunch finds the withme executables (see the README,
-     "withme on ROS"): put examples/ros on ROS_PACKAGE_PATH. -->
+<!-- A minimal ROS 1 package, so that roslaunch finds the withme executables (see docs/ros.md): put examples/ros on ROS_PACKAGE_PATH. -->
 <package format="2">
   <name>withme_ros</name>
   <version>0.2.0</version>

@@ -127,7 +127,7 @@ def import_opencv() -> None:
     it starts: OpenCV's loader puts its own folder on ``sys.path`` while it imports, and a
     worker process spawned in that moment (``multiprocessing``'s spawn, Dask's nanny) gets
     that ``sys.path``, where ``typing`` is ``cv2/typing``: the worker dies on its first
-    import (seen once in a test of the README's ``run_batch`` example)."""
+    import (seen once in a test of the ``run_batch`` example of the documentation's batch page)."""
     try:
         import cv2  # noqa: F401
     except ImportError:  # pragma: no cover - the pose extra is needed to track anyway

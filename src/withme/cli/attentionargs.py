@@ -68,7 +68,7 @@ def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False)
         parser.add_argument("--eyes", action="store_true",
                             help="eyehead/probabilistic: turn the gaze with the eyes where the "
                             "iris can be trusted (face mesh with iris points; method mesh; "
-                            "see README 'Eye gaze'; default: off, the head alone)")
+                            "see docs/attention.md, 'Eye gaze'; default: off, the head alone)")
 
 
 def attention_from_args(args: argparse.Namespace) -> Any:

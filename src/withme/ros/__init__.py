@@ -17,5 +17,5 @@ def require_rospy() -> None:
         raise WithmeError(
             "This command needs rospy (ROS 1), which comes from Debian's python3-rospy and "
             "imports only in Debian's python3: run `make ros` and use .venv-ros/bin/withme "
-            "(see the README, 'withme on ROS')."
+            "(see docs/ros.md, 'Setup')."
         )
