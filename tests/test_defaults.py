@@ -13,6 +13,7 @@ from typing import Any
 import withme
 from withme.attention import DEFAULT_FOV
 from withme.config import StudyConfig
+from withme.focusprob import DEFAULT_DWELL
 from withme.persons import DEFAULT_MAX_PEOPLE
 from withme.pose.base import DEFAULT_MAX_FACES
 from withme.timeline import DEFAULT_TICK, GAZE_SHIFT_THRESHOLD, MAX_HOLD
@@ -29,6 +30,7 @@ SHARED = {
     "max_faces": DEFAULT_MAX_FACES,
     "max_people": DEFAULT_MAX_PEOPLE,
     "gaze_shift_threshold": GAZE_SHIFT_THRESHOLD,
+    "dwell": DEFAULT_DWELL,
 }
 
 

@@ -424,10 +424,11 @@ def test_warnings_do_not_glue_onto_the_progress_bar(tmp_path: Path, study: Path)
                 for k in range(3)]
     proc = subprocess.run(
         [sys.executable, "-m", "withme", "analyze", *map(str, sessions), "--config", str(study),
-         "--out", str(tmp_path / "out"), "--no-report"],
+         "--out", str(tmp_path / "out"), "--no-report", "--progress"],  # a bar off a terminal
         capture_output=True, text=True, timeout=120,
     )
     assert proc.returncode == 0, proc.stderr
+    assert "sessions:" in proc.stderr
     assert proc.stderr.count("warning:") == 3
     for piece in proc.stderr.replace("\r", "\n").split("\n"):
         if "warning:" in piece:

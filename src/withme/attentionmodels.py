@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.attention import AttentionField, Focus, check_fov
-from withme.defaults import DEFAULT_FOV
+from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_FOV
 from withme.errors import WithmeError, collect
 from withme.eyegaze import EyeGazeModel, EyeSettings, eye_direction, fuse
 from withme.focusprob import (
@@ -63,10 +63,6 @@ from withme.scene import Box, SceneView, Sphere
 
 FloatArray = NDArray[np.float64]
 
-#: The attention models, by name (``--attention``).
-ATTENTION_MODELS: tuple[str, ...] = ("paper", "eyehead", "probabilistic")
-#: The model used unless one is asked for.
-DEFAULT_ATTENTION: str = "probabilistic"
 #: Key of the *no target* probability in :attr:`FocusEstimate.probabilities`.
 NO_TARGET: str = "none"
 #: The head's share of gaze shifts of the default models (pan, tilt): Stiefelhagen & Zhu

@@ -38,12 +38,29 @@ DEFAULT_MAX_FACES: int = 4
 #: Faces followed at once (``withme track --max-people``).
 DEFAULT_MAX_PEOPLE: int = 4
 
+#: Default largest time difference between a coded frame and its row of the focus table,
+#: seconds (the logs keep times to 0.1 ms; ``withme evaluate-focus --time-tolerance``).
+DEFAULT_TIME_TOLERANCE: float = 0.0005
+
+#: The attention models, by name (``--attention``), and the one used unless one is asked
+#: for (:mod:`withme.attentionmodels`).
+ATTENTION_MODELS: tuple[str, ...] = ("paper", "eyehead", "probabilistic")
+DEFAULT_ATTENTION: str = "probabilistic"
+
+#: Mean duration of a focus episode in the probabilistic model's transitions, seconds
+#: (:mod:`withme.focusprob`; the gaze-shift threshold: a shorter episode is a glance).
+DEFAULT_DWELL: float = GAZE_SHIFT_THRESHOLD
+
 __all__ = [
+    "ATTENTION_MODELS",
+    "DEFAULT_ATTENTION",
+    "DEFAULT_DWELL",
     "DEFAULT_FOV",
     "DEFAULT_MAX_FACES",
     "DEFAULT_MAX_PEOPLE",
     "DEFAULT_STEP",
     "DEFAULT_TICK",
+    "DEFAULT_TIME_TOLERANCE",
     "DEFAULT_WINDOW",
     "GAZE_SHIFT_THRESHOLD",
     "MAX_HOLD",

@@ -25,9 +25,6 @@ from withme.timeline import OTHER, UNKNOWN, mask_from_names
 
 IntArray = NDArray[np.int64]
 
-#: Default largest time difference between a coded frame and its row of the focus table,
-#: seconds (the logs keep times to 0.1 ms).
-DEFAULT_TIME_TOLERANCE = 0.0005
 
 
 def resolve(config: StudyConfig, name: str) -> tuple[str, ...] | None:

@@ -42,6 +42,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from withme.defaults import DEFAULT_DWELL
 from withme.errors import WithmeError
 
 FloatArray = NDArray[np.float64]
@@ -52,8 +53,6 @@ FloatArray = NDArray[np.float64]
 DEFAULT_TOLERANCE: float = 12.5
 #: Tolerances by which a target is missed where *no target* becomes as likely (sqrt(2)).
 DEFAULT_UNFOCUSED_AT: float = math.sqrt(2.0)
-#: Mean duration of a focus episode in the transition model, seconds.
-DEFAULT_DWELL: float = 0.5
 
 
 def check_positive(value: float, name: str) -> float:

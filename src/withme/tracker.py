@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import signal
-import sys
 import threading
 import time
 import warnings
@@ -232,7 +231,7 @@ def run_tracker(
     appearance: Any = "auto",
     cuts: Any = "auto",
     show: bool = False,
-    progress: bool = True,
+    progress: bool | None = None,
     fps: float | None = None,
     realtime: bool = False,
     max_frames: int | None = None,
@@ -311,11 +310,11 @@ def run_tracker(
         raise
     outputs.extend(sinks)
     bar: Any = None
-    if progress and is_file:
-        from tqdm import tqdm
+    if is_file:
+        from withme.progress import bar as progress_bar
 
         label = "frames" if name.startswith("<") else Path(name).name  # not "<frames>"
-        bar = tqdm(total=count, desc=label, unit="frame", file=sys.stderr, leave=False)
+        bar = progress_bar(total=count, label=label, unit="frame", show=progress)
     try:
         source_frames = paced(frames) if realtime and is_file else frames
         summary = run_frames(source_frames, core, outputs, max_frames=max_frames,

@@ -8,7 +8,8 @@ import argparse
 import pytest
 
 from withme.cli import build_parser, main
-from withme.cli.common import count, plain, progress, summary
+from withme.cli.common import count, plain, summary
+from withme.progress import NoBar, bar
 
 
 def _commands() -> dict[str, argparse.ArgumentParser]:
@@ -54,10 +55,23 @@ def test_one_wording_for_counts() -> None:
 
 
 def test_progress_bar_is_named(capsys: pytest.CaptureFixture[str]) -> None:
-    bar = progress(range(3), 3, "/some/dir/clip.mp4")
-    assert bar.desc == "clip.mp4"
-    assert list(bar) == [0, 1, 2]
-    assert progress(None, 2, "").desc == "frames"
+    named = bar(range(3), 3, "/some/dir/clip.mp4", show=True)
+    assert named.desc == "clip.mp4"
+    assert list(named) == [0, 1, 2]
+    assert bar(None, 2, "", show=True).desc == "frames"
+
+
+def test_no_bar_off_a_terminal_unless_asked(capsys: pytest.CaptureFixture[str]) -> None:
+    """stderr is not a terminal under pytest: by default no bar, and no tqdm output."""
+    quiet = bar(range(3), 3, "clip.mp4")
+    assert isinstance(quiet, NoBar) and list(quiet) == [0, 1, 2]
+    quiet.update(3)
+    quiet.close()
+    forced = bar(range(3), 3, "clip.mp4", show=True)
+    assert not isinstance(forced, NoBar)
+    assert list(forced) == [0, 1, 2]
+    forced.close()
+    assert "clip.mp4" in capsys.readouterr().err
 
 
 def test_unknown_preset_lists_the_built_in_ones(

@@ -186,7 +186,7 @@ def run_batch(
     dask: str | None = None,
     force: bool = False,
     report: bool = True,
-    progress: bool = True,
+    progress: bool | None = None,
     console: IO[str] | Literal["stderr"] | None = "stderr",
     on_progress: ProgressCallback | None = None,
     connect_timeout: float = 10.0,
@@ -235,7 +235,7 @@ def run_batch(
 
 
 def _run(man: Manifest, out: Path, settings: BatchSettings, engine: Engine, force: bool,
-         report: bool, progress: bool, log: _Log,
+         report: bool, progress: bool | None, log: _Log,
          on_progress: ProgressCallback | None) -> BatchResult:
     result = BatchResult(out)
     sessions = out / "sessions"
@@ -312,18 +312,18 @@ def _recorded(path: Path, key: str) -> list[Path] | None:
     return files
 
 
-def _run_tasks(tasks: Sequence[SessionTask], engine: Engine, progress: bool, log: _Log,
+def _run_tasks(tasks: Sequence[SessionTask], engine: Engine, progress: bool | None, log: _Log,
                on_progress: ProgressCallback | None, result: BatchResult,
                status: dict[str, str], checked: dict[str, SessionCheck]) -> None:
     """Run the tasks on the engine; each session done is analysed alone at once
     (:func:`~withme.batch.study.check_session`, into ``checked``) while the others run."""
-    from tqdm import tqdm
+    from withme.progress import bar as progress_bar
 
     counts = _FrameCounts(tasks)
     finished: set[str] = set()
     pids: dict[str, int] = {}
-    bar = tqdm(total=None, unit="frame", desc="batch", file=sys.stderr,
-               disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    bar = progress_bar(total=None, label="batch", unit="frame", show=progress,
+                       dynamic_ncols=True, smoothing=0.1)
     log.bar = bar
     by_name = {t.spec.name: t for t in tasks}
 

@@ -87,7 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with console.terminate_as_interrupt():  # SIGTERM / SIGHUP stop a run like Ctrl-C
             return int(args.run(args))
     except WithmeError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        console.say(f"error: {exc}")
         return 2
     except KeyboardInterrupt as exc:
         return console.exit_status_of_interrupt(exc)

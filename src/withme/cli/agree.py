@@ -18,11 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from withme.errors import WithmeError
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from withme.config import StudyConfig
     from withme.io.elan import Annotation
     from withme.timeline import FocusTimeline, PhaseTimeline
@@ -84,6 +84,8 @@ def _read_coding(
 
 def compare(a: FocusTimeline, b: FocusTimeline, phases: PhaseTimeline | None) -> list[AgreementRow]:
     """Agreement of two codings of one grid: overall, per target, per phase."""
+    import numpy as np  # here, not at parser time: `withme --help` imports this module
+
     from withme.evaluation import compared_ticks
     from withme.statistics import cohen_kappa_labels, krippendorff_alpha_nominal
 

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from withme.errors import WithmeError
 
@@ -32,11 +31,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--strict", action="store_true", help="unknown labels are errors, not warnings")
     p.add_argument("--no-report", action="store_true", help="write the CSV tables only")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
+    from withme.cli.common import add_progress_options
+
+    add_progress_options(p, "no progress bar, no table on stdout")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from withme.cli.common import progress_choice
     from withme.config import check_config
 
     config = check_config(args.preset if args.preset else args.config)
@@ -46,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         strict=args.strict,
         report=not args.no_report,
-        progress=not args.quiet,
+        progress=progress_choice(args),
     )
     if not args.quiet:
         print(format_table(summary))
@@ -61,13 +63,15 @@ def analyze_folders(
     out: Path,
     strict: bool = False,
     report: bool = True,
-    progress: bool = True,
+    progress: bool | None = None,
 ) -> tuple[StudySummary, list[Path]]:
-    """Analyse session folders into ``out``; the summary and the main files written."""
+    """Analyse session folders into ``out``; the summary and the main files written.
+    ``progress``: a bar on stderr (None: only when it is a terminal)."""
     from withme.analysis import analyze_session, summarize
     from withme.io.files import make_folder
     from withme.io.session import load_people
     from withme.io.tables import write_confusion, write_phases_table, write_summary, write_ticks
+    from withme.progress import bar as progress_bar
     from withme.report import figure_stem
 
     names = [f.resolve().name for f in folders]
@@ -79,7 +83,7 @@ def analyze_folders(
     make_folder(out / "sessions")
     results = []
     used: set[str] = set()
-    bar = _bar(progress, folders, desc="sessions", unit="session")
+    bar = progress_bar(folders, label="sessions", unit="session", show=progress)
     for folder in folders:
         bar.set_postfix_str(folder.name)
         session = load_people(folder, config, strict=strict)
@@ -98,7 +102,8 @@ def analyze_folders(
     if report:
         from withme.report import write_report
 
-        with _bar(progress, total=len(results), desc="figures", unit="session") as fig_bar:
+        with progress_bar(total=len(results), label="figures", unit="session",
+                          show=progress) as fig_bar:
             written.append(
                 write_report(
                     results,
@@ -113,35 +118,6 @@ def analyze_folders(
                 )
             )
     return summary, written
-
-
-class _NoBar:
-    """What the commands use of a tqdm bar, doing nothing (``--quiet``: tqdm is not even
-    imported, about 45 ms of the command)."""
-
-    def set_postfix_str(self, _text: str) -> None:
-        pass
-
-    def update(self, _n: int = 1) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-    def __enter__(self) -> _NoBar:
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        pass
-
-
-def _bar(progress: bool, iterable: object = None, **options: Any) -> Any:
-    """A tqdm progress bar on stderr, or nothing when ``progress`` is off."""
-    if not progress:
-        return _NoBar()
-    from tqdm import tqdm
-
-    return tqdm(iterable, file=sys.stderr, **options)
 
 
 def check_outputs(out: Path, names: list[str], report: bool) -> None:

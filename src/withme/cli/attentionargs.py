@@ -47,8 +47,7 @@ def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) 
 def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False) -> None:
     """``--attention`` and the parameters of the models (see withme.attentionmodels);
     ``eyes``: also ``--eyes`` (for commands that run the face mesh on images)."""
-    from withme.attentionmodels import ATTENTION_MODELS, DEFAULT_ATTENTION
-    from withme.focusprob import DEFAULT_DWELL
+    from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_DWELL
 
     parser.add_argument("--attention", choices=ATTENTION_MODELS, default=DEFAULT_ATTENTION,
                         help="attention model: 'paper' = the paper's cone exactly; 'eyehead' "

@@ -49,16 +49,17 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--strict", action="store_true",
                         help="unknown labels are errors in the analysis")
     parser.add_argument("--no-report", action="store_true", help="no report.html")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--quiet", action="store_true",
-                        help="no progress bar, no events on stderr (they stay in "
-                        "OUT/batch.log) and no closing summary; failures are still printed")
+    from withme.cli.common import add_progress_options
+
+    add_progress_options(parser, "no progress bar, no events on stderr (they stay in "
+                         "OUT/batch.log) and no closing summary; failures are still printed")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.batch import BatchSettings, run_batch
+    from withme.cli.common import progress_choice
     from withme.errors import WithmeError
     from withme.pose import METHODS
 
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
                              strict=args.strict)
     result = run_batch(args.manifest, args.out, settings, workers=args.workers, dask=args.dask,
                        force=args.force, report=not args.no_report,
-                       progress=not (args.no_progress or args.quiet),
+                       progress=progress_choice(args),
                        console=None if args.quiet else "stderr")
     n = len(set(result.done) | set(result.skipped) | {f.session for f in result.failures})
     if not args.quiet:

@@ -1,11 +1,12 @@
-"""What every command shares: the help layout, the progress bar, the closing summary.
+"""What every command shares: the help layout, the progress options, the closing summary.
 
 * :class:`HelpFormatter` (set on every sub-command by :func:`withme.cli.build_parser`):
   descriptions keep their line breaks, reStructuredText markup is shown as plain text
   (````code```` -> ``code``, ``:mod:`x``` -> ``x``), and every option with a default
   other than None/False says ``(default: ...)`` unless its help already does;
-* :func:`progress`: one tqdm bar on stderr, named after what it counts (a file name,
-  ``camera 0``, ``sessions``);
+* :func:`add_progress_options`: ``--progress``, ``--no-progress`` and ``--quiet``, and
+  :func:`progress_choice` what they ask of :func:`withme.progress.bar` (a bar only on a
+  terminal unless ``--progress``);
 * :func:`summary`: the closing line, ``N things, M others -> OUT`` with singulars right.
 """
 
@@ -13,10 +14,8 @@ from __future__ import annotations
 
 import argparse
 import re
-import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 _ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
 _LITERAL = re.compile(r"``([^`]+)``")
@@ -79,24 +78,20 @@ def summary(parts: Sequence[tuple[int, str]], out: str | Path | None = None) -> 
     return f"{line} -> {out}" if out is not None else line
 
 
-def progress(
-    iterable: Iterable[Any] | None = None,
-    total: int | None = None,
-    label: str = "",
-    unit: str = "frame",
-    enabled: bool = True,
-) -> Any:
-    """A progress bar on stderr named ``label`` (a file's name for a path), counting
-    ``unit``s; a no-op bar when not ``enabled``."""
-    from tqdm import tqdm
+def add_progress_options(parser: argparse.ArgumentParser, quiet: str) -> None:
+    """``--progress`` / ``--no-progress`` (a bar on stderr: by default only when it is a
+    terminal) and ``--quiet`` (helped by ``quiet``: what else it silences)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--progress", dest="progress", action="store_true", default=None,
+                       help="a progress bar on stderr even when it is not a terminal (default: "
+                       "a bar only on a terminal)")
+    group.add_argument("--no-progress", dest="progress", action="store_false",
+                       help="no progress bar")
+    parser.add_argument("--quiet", action="store_true", help=quiet)
 
-    name = Path(label).name if label and ("/" in label or "\\" in label) else label
-    return tqdm(
-        iterable,
-        total=total,
-        desc=name or f"{unit}s",
-        unit=unit,
-        file=sys.stderr,
-        leave=False,
-        disable=not enabled,
-    )
+
+def progress_choice(args: argparse.Namespace) -> bool | None:
+    """The ``show`` of :func:`withme.progress.bar` for the options of
+    :func:`add_progress_options`: False with ``--quiet``, else True, False or None (on a
+    terminal only)."""
+    return False if args.quiet else args.progress

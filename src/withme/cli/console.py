@@ -1,6 +1,7 @@
-"""The terminal side of every command: warnings that do not glue onto a progress bar,
-SIGTERM (and SIGHUP) stopping a run the way Ctrl-C does, and a reader that goes away
-(a pipe into ``head``) ending the command quietly instead of with a traceback.
+"""The terminal side of every command: warnings and errors that do not glue onto a progress
+bar (:mod:`withme.progress`), SIGTERM (and SIGHUP) stopping a run the way Ctrl-C does, and a
+reader that goes away (a pipe into ``head``) ending the command quietly instead of with a
+traceback.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import threading
 import warnings
 from collections.abc import Iterator
 from types import FrameType
+
+from withme.progress import close_bars, line_start
 
 
 class Terminated(KeyboardInterrupt):
@@ -47,18 +50,13 @@ def terminate_as_interrupt() -> Iterator[None]:
             signal.signal(signum, handler)
 
 
-def _line_start() -> str:
-    """What takes a warning off a progress bar's line: nothing when no bar is drawn; on a
-    terminal a carriage return and erase-line (tqdm redraws the bar at its next update),
-    elsewhere (a log file) a newline after the bar's last text."""
-    bars = getattr(getattr(sys.modules.get("tqdm"), "tqdm", None), "_instances", None)
-    if not bars:
-        return ""
-    try:
-        tty = sys.stderr is not None and sys.stderr.isatty()
-    except (AttributeError, ValueError):
-        tty = False
-    return "\r\x1b[K" if tty else "\n"
+def say(message: str) -> None:
+    """Print a command's last message (an error, ``interrupted``) on stderr, on a line of
+    its own: the progress bars are closed first (each erases itself), so that none is
+    redrawn after it."""
+    start = line_start()
+    close_bars()
+    print(start + message, file=sys.stderr, flush=True)
 
 
 def install_warning_printer() -> None:
@@ -74,7 +72,7 @@ def install_warning_printer() -> None:
         lineno: int,
         line: str | None = None,
     ) -> str:
-        return _line_start() + fmt(message, category, filename, lineno, line)
+        return line_start() + fmt(message, category, filename, lineno, line)
 
     warnings.formatwarning = formatwarning
 
@@ -82,7 +80,7 @@ def install_warning_printer() -> None:
 def exit_status_of_interrupt(exc: KeyboardInterrupt) -> int:
     """Print what stopped the run; the shell's status for it (130 for Ctrl-C, 128 + n)."""
     if isinstance(exc, Terminated):
-        print(f"terminated ({signal.Signals(exc.signum).name})", file=sys.stderr)
+        say(f"terminated ({signal.Signals(exc.signum).name})")
         return 128 + exc.signum
-    print("interrupted", file=sys.stderr)
+    say("interrupted")
     return 130

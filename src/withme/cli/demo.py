@@ -32,7 +32,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=methods(), default=None,
                    help="head-pose method of the tracker part (default: the first that can "
                    "run here, mesh where it can)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (by default a bar only on a terminal)")
     p.set_defaults(run=run)
 
 
@@ -44,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     session, known = make_session(out / "input")
     print(f"generated session: {session} (robot log + ELAN coding, hri2016 preset)")
-    summary, written = analyze_folders([session], load_preset("hri2016"), out / "analysis")
+    summary, written = analyze_folders([session], load_preset("hri2016"), out / "analysis",
+                                       progress=False if args.quiet else None)
     print(format_table(summary))
     row = summary.rows[session.name]
     checks = [
@@ -61,11 +63,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"{name:<30} {value:7.2f}   {row[name]:7.2f}  {'ok' if good else 'DIFFERS'}")
     print("\nwrote " + ", ".join(str(p) for p in written))
     if not args.no_track:
-        ok &= run_tracker_demo(out, args.method, not args.quiet)
+        ok &= run_tracker_demo(out, args.method, False if args.quiet else None)
     return 0 if ok else 1
 
 
-def run_tracker_demo(out: Path, method: str | None = None, progress: bool = True) -> bool:
+def run_tracker_demo(out: Path, method: str | None = None,
+                     progress: bool | None = None) -> bool:
     """The tracker on the two-person video; per-person checks against the known answers."""
     import csv
     import math

@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    from withme.focuseval import DEFAULT_TIME_TOLERANCE
+    from withme.defaults import DEFAULT_TIME_TOLERANCE
 
     p = sub.add_parser(
         "evaluate-focus",

@@ -64,22 +64,20 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument(
         "--no-smoothing", action="store_true", help="disable the one-euro smoothing on videos"
     )
-    parser.add_argument(
-        "--no-progress", action="store_true", help="no progress bar on stderr for videos"
-    )
-    parser.add_argument(
-        "--quiet", action="store_true", help="no progress bar and no closing summary"
-    )
+    from withme.cli.common import add_progress_options
+
+    add_progress_options(parser, "no progress bar and no closing summary")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from withme.camera import read_camera_info
-    from withme.cli.common import progress, summary
+    from withme.cli.common import progress_choice, summary
     from withme.io.files import check_output_file, check_output_folder
     from withme.io.posecsv import PoseCsvWriter
     from withme.io.video import open_source
     from withme.pose import create_estimator
+    from withme.progress import bar
 
     check_output_file(args.out, "pose table")  # where it writes, before any work
     if args.annotate is not None:
@@ -101,8 +99,9 @@ def run(args: argparse.Namespace) -> int:
             estimator.reset()
             iterator: Any = source
             crowded: list[str] = []
-            if source.is_video and not (args.no_progress or args.quiet):
-                iterator = progress(source, source.frame_count, source.name)
+            if source.is_video:
+                iterator = bar(source, source.frame_count, source.name,
+                               show=progress_choice(args))
             for index, t, image in iterator:
                 poses = estimator.estimate(image, t if source.is_video else None)
                 # an image of a folder is a source of its own: its path, frame 0, t 0

@@ -67,9 +67,9 @@ def add_parser(subparsers: Any) -> None:
     show.add_argument("--show", dest="show", action="store_true", default=None,
                       help="live window (default: for a camera, when a display exists)")
     show.add_argument("--no-show", dest="show", action="store_false", help="no live window")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    parser.add_argument("--quiet", action="store_true",
-                        help="no progress bar and no closing summary")
+    from withme.cli.common import add_progress_options
+
+    add_progress_options(parser, "no progress bar and no closing summary")
     from withme.cli.bagargs import add_bag_arguments
 
     add_bag_arguments(parser)
@@ -80,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.camera import read_camera_info
     from withme.cli.attentionargs import attention_from_args
+    from withme.cli.common import progress_choice
     from withme.config import check_config
     from withme.errors import WithmeError
     from withme.io.scenefile import load_scene
@@ -129,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         camera=camera,
         method=args.method,
         show=show,
-        progress=not (args.no_progress or args.quiet),
+        progress=progress_choice(args),
         fps=args.fps,
         max_people=args.max_people,
         realtime=args.realtime,

@@ -30,7 +30,7 @@ reference implementation's published errors to 0.01 degree (pitch 6.99, yaw 3.83
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from withme.pose.models import mesh_unavailable, paper_unavailable
 from withme.pose.registry import (
@@ -41,7 +41,9 @@ from withme.pose.registry import (
     summaries,
     unavailable_reason,
 )
-from withme.pose.types import HeadPose
+
+if TYPE_CHECKING:
+    from withme.pose.types import HeadPose
 
 register_estimator(
     "mesh",
@@ -67,6 +69,10 @@ def __getattr__(name: str) -> Any:
         from withme.pose import base
 
         return getattr(base, name)
+    if name == "HeadPose":  # on first use: its module imports SciPy (withme.geometry)
+        from withme.pose.types import HeadPose
+
+        return HeadPose
     raise AttributeError(f"module 'withme.pose' has no attribute {name!r}")
 
 
