@@ -34,6 +34,8 @@ root_doc = "index"
 
 myst_enable_extensions = ["colon_fence", "deflist", "dollarmath"]
 myst_heading_anchors = 3
+# option names stay as typed (--out, not an en dash)
+smartquotes = False
 
 autosummary_generate = True
 autosummary_imported_members = False

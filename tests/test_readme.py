@@ -96,6 +96,24 @@ def _env() -> dict[str, str]:
     return env
 
 
+def test_the_readme_is_a_front_door() -> None:
+    """At most 200 lines, the pip quick start in its first 60, the two make commands, and a
+    link to every page of the documentation (each link to a page that exists)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    lines = readme.splitlines()
+    assert len(lines) <= 200
+    head = "\n".join(lines[:60])
+    assert "pip install 'withme[pose]'" in head and "withme demo" in head
+    assert "make demo" in readme and "make test" in readme
+    linked = set(re.findall(r"\]\((docs/[^)#]+\.md)", readme))
+    assert all((ROOT / link).is_file() for link in linked), linked
+    pages = {f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md")}
+    own = {"docs/index.md", "docs/quickstart.md", "docs/study.md", "docs/tracking.md",
+           "docs/headpose.md", "docs/attention.md", "docs/analysis.md", "docs/formats.md",
+           "docs/batch.md", "docs/ros.md", "docs/performance.md", "docs/cli.md", "docs/api.md"}
+    assert own <= pages and own <= linked
+
+
 def test_the_readme_and_the_pages_have_examples() -> None:
     readme = [c for where, c in _commands() if where.startswith("README.md:")]
     assert len(readme) >= 2 and len(_commands()) >= 6 and len(_blocks("python")) >= 6

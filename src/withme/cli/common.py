@@ -85,7 +85,7 @@ def add_progress_options(parser: argparse.ArgumentParser, quiet: str) -> None:
     group.add_argument("--progress", dest="progress", action="store_true", default=None,
                        help="a progress bar on stderr even when it is not a terminal (default: "
                        "a bar only on a terminal)")
-    group.add_argument("--no-progress", dest="progress", action="store_false",
+    group.add_argument("--no-progress", dest="progress", action="store_false", default=None,
                        help="no progress bar")
     parser.add_argument("--quiet", action="store_true", help=quiet)
 
