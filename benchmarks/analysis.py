@@ -226,7 +226,9 @@ def main() -> int:
             base = ["analyze", *map(str, folders), "--preset", "hri2016", "--quiet", "--out"]
             report = run_command([*base, f"{tmp}/a"], 5)
             tables = run_command([*base, f"{tmp}/b", "--no-report"], 5)
-            chatty = run_command([a for a in base if a != "--quiet"] + [f"{tmp}/c"], 5)
+            # as typed on a terminal: the bars drawn (--progress, stderr being a pipe here)
+            chatty = run_command([("--progress" if a == "--quiet" else a) for a in base]
+                                 + [f"{tmp}/c"], 5)
         pinned = "pinned to core 0" if shutil.which("taskset") else "not pinned"
         load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
         print(f"\nwhole command, one process each ({pinned}), {len(folders)} sessions, "
