@@ -30,8 +30,9 @@ gives iris points and they can be trusted, the gaze is blended toward the eyes' 
 direction (:mod:`withme.eyegaze`: eye-in-head angles from the iris, weighted by the eye's
 size, openness and visibility); with the eyes off it is the model's gaze unchanged.
 
-Defaults and their sources: see the README section "Attention models" and the modules
-:mod:`withme.gazemodel` and :mod:`withme.focusprob`. Only numpy: no file library.
+Defaults and their sources: see the documentation's page "Attention models"
+(docs/attention.md) and the modules :mod:`withme.gazemodel` and :mod:`withme.focusprob`.
+Only numpy: no file library.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.attention import AttentionField, Focus, check_fov
-from withme.defaults import DEFAULT_FOV
+from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_FOV
 from withme.errors import WithmeError, collect
 from withme.eyegaze import EyeGazeModel, EyeSettings, eye_direction, fuse
 from withme.focusprob import (
@@ -72,17 +73,13 @@ from withme.scene import Box, SceneView, Sphere
 
 FloatArray = NDArray[np.float64]
 
-#: The attention models, by name (``--attention``).
-ATTENTION_MODELS: tuple[str, ...] = ("paper", "eyehead", "probabilistic", "adaptive")
-#: The model used unless one is asked for.
-DEFAULT_ATTENTION: str = "adaptive"
 #: The models with a probability per state (the forward filter of :mod:`withme.focusprob`).
 FILTERED_MODELS: frozenset[str] = frozenset({"probabilistic", "adaptive"})
 #: Key of the *no target* probability in :attr:`FocusEstimate.probabilities`.
 NO_TARGET: str = "none"
 #: The head's share of gaze shifts of the default models (pan, tilt): Stiefelhagen & Zhu
 #: (2002) measured 68.9 per cent of horizontal gaze carried by the head in meetings; tilt is
-#: left to the head alone (see the README for why, and for Idiap's 0.6 / 0.4).
+#: left to the head alone (see docs/attention.md for why, and for Idiap's 0.6 / 0.4).
 DEFAULT_SHARE: tuple[float, float] = (0.69, 1.0)
 
 

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from withme.attentionmodels import AttentionSettings, PersonAttention
 from withme.config import StudyConfig
+from withme.defaults import DEFAULT_MIN_FRAMES
 from withme.errors import WithmeError
 from withme.focuseval import code_of, resolve
 from withme.focusprob import forward, forward_backward
@@ -58,8 +59,6 @@ TOLERANCES: tuple[float, ...] = tuple(float(v) for v in range(6, 41))
 CONVERGED: float = 0.01
 #: The most iterations of the unsupervised fit.
 MAX_ITERATIONS: int = 200
-#: The fewest coded frames a coded target needs (``--min-frames``).
-DEFAULT_MIN_FRAMES: int = 20
 
 
 @dataclass

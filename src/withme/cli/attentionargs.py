@@ -61,8 +61,7 @@ def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) 
 def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False) -> None:
     """``--attention`` and the parameters of the models (see withme.attentionmodels);
     ``eyes``: also ``--eyes`` (for commands that run the face mesh on images)."""
-    from withme.attentionmodels import ATTENTION_MODELS, DEFAULT_ATTENTION
-    from withme.focusprob import DEFAULT_DWELL
+    from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_DWELL
 
     parser.add_argument("--attention", choices=ATTENTION_MODELS, default=DEFAULT_ATTENTION,
                         help="attention model: 'paper' = the paper's cone exactly; 'eyehead' "
@@ -84,7 +83,7 @@ def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False)
         parser.add_argument("--eyes", action="store_true",
                             help="eyehead/probabilistic: turn the gaze with the eyes where the "
                             "iris can be trusted (face mesh with iris points; method mesh; "
-                            "see README 'Eye gaze'; default: off, the head alone)")
+                            "see docs/attention.md, 'Eye gaze'; default: off, the head alone)")
 
 
 def attention_from_args(args: argparse.Namespace) -> Any:

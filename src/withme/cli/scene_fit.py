@@ -27,7 +27,7 @@ its inputs (paths, sizes, SHA-256) and settings.
 
 
 def add_parser(subparsers: Any) -> None:
-    from withme.scenefit import DEFAULT_MIN_FRAMES
+    from withme.defaults import DEFAULT_MIN_FRAMES
 
     p = subparsers.add_parser(
         "fit", help="fit each person's gaze to a pose table (and a coding): a fitted scene",
