@@ -13,6 +13,7 @@ if [ "${1:-}" = "--or-skip" ]; then OR_SKIP=1; shift; fi
 VENV=${1:-.venv-ros}
 # roscore/rosmaster, rospy, tf2 and the message packages the node publishes and reads
 DEBS=${ROS_DEBS:-"ros-core python3-rospy python3-tf2-ros python3-tf2-msgs python3-sensor-msgs \
+python3-diagnostic-msgs \
 python3-geometry-msgs python3-std-msgs python3-genpy"}
 PY=/usr/bin/python3
 

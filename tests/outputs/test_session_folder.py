@@ -125,11 +125,16 @@ def test_killed_at_a_random_time(tmp_path: Path, video: Path, signum: int) -> No
         from withme.synthetic import demo_frames
         from withme.tracker import run_tracker
 
+        killed_rows = (out / "focus.csv").read_text(encoding="utf-8")
         with pytest.warns(WithmeWarning, match=rf"the run of pid {proc.pid} ended without "
-                                                r"closing this folder"):
+                                                r"closing this folder \(killed\?\); its "
+                                                r"files were moved to .*\.killed-"):
             summary = run_tracker(demo_frames(3, FPS, (320, 240)), "hri2016", "hri2016", out,
                                   progress=False)
         assert summary.frames == 3 and len(set(focus_times(out / "focus.csv"))) == 3
+        kept = out.with_name(f"{out.name}.killed-{proc.pid}")  # the killed run's data, intact
+        assert (kept / "focus.csv").read_text(encoding="utf-8") == killed_rows
+        assert not (kept / LOCK_NAME).exists() and not (out / LOCK_NAME).exists()
 
 
 def test_two_runs_on_one_folder(tmp_path: Path, video: Path, capsys) -> None:

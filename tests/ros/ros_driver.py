@@ -11,7 +11,11 @@ Plan keys: ``clip``; ``frames`` (how many of the clip); ``topic``; ``compressed`
 ``phases`` (lines published before the first frame); ``camera`` (fx, fy, cx, cy of the
 camera_info published; default: withme's uncalibrated default); ``extra``: a list of steps after the
 clip, each ``{"encoding": E, "count": N, "gap": S}`` (N more frames, S seconds apart, not
-waited for if ``"wait": false``) or ``{"pause": S}``, for the bad-input tests.
+waited for if ``"wait": false``), ``{"pause": S}``, ``{"bad": N}`` (N images in an
+encoding withme does not read), ``{"replay": N}`` (the clip's first N frames again with
+their stamps: a bag played twice) or ``{"burst": N, "rate": HZ}`` (N frames sent at HZ,
+stamped at 30 Hz, as a bag played faster, not waited for; ``"skip_every": K`` leaves
+every K-th out after the first 3 K). Every ``/diagnostics`` status is recorded too.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from rosfixtures import (
 
 def main() -> int:
     import rospy
+    from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import String
     from tf2_msgs.msg import TFMessage
 
@@ -82,6 +87,9 @@ def main() -> int:
             if t.child_frame_id.startswith(("face_", "gaze_"))]),
         rospy.Subscriber("/withme/description", String,
                          lambda m: record("description", {"data": m.data})),
+        rospy.Subscriber("/diagnostics", DiagnosticArray, lambda m: [record("diagnostics", {
+            "name": st.name, "level": int(st.level), "message": st.message,
+            "values": {kv.key: kv.value for kv in st.values}}) for st in m.status]),
     ]
     compressed = plan.get("compressed")  # None, "png" or "jpeg"
     intrinsics = None
@@ -116,6 +124,8 @@ def main() -> int:
     def send(index: int, image: Any, wait: bool, encoding: str | None = None,
              info: bool = True) -> bool:
         ns = stamp_ns(index)
+        with cond:
+            before = seen_w.get(ns, 0)
         if encoding is not None:
             camera.encoding = encoding
         if info:
@@ -124,8 +134,8 @@ def main() -> int:
             camera.image_pub.publish(camera.image_message(image, ns))
         if not wait:
             return True
-        with cond:
-            return cond.wait_for(lambda: ns in seen_w, timeout=20.0)
+        with cond:  # a bag played again sends the same stamps: one more W of it
+            return cond.wait_for(lambda: seen_w.get(ns, 0) > before, timeout=20.0)
 
     info_from = int(plan.get("camera_info_from", 0))
     for i, image in enumerate(frames):
@@ -134,6 +144,25 @@ def main() -> int:
             return 4
     index = n
     for step in plan.get("extra", []):
+        if "replay" in step:  # the clip's first N frames again, with their stamps: a bag
+            for i in range(int(step["replay"])):  # played a second time
+                ok = send(i, frames[i % n], True)
+                record("sent", {"stamp": stamp_ns(i), "encoding": "bgr8", "answered": ok})
+            continue
+        if "burst" in step:  # N frames at RATE Hz on the wall clock, not waited for
+            start = time.perf_counter()
+            skip = int(step.get("skip_every", 0))  # leave every SKIP-th out (a lossy link)
+            for k in range(int(step["burst"])):
+                delay = start + k / float(step["rate"]) - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+                if not (skip and k >= 3 * skip and k % skip == skip - 1):
+                    ns = stamp_ns(index + k)  # stamped at the camera's 30 Hz
+                    camera.publish(frames[k % n], ns)
+                    record("sent", {"stamp": ns, "encoding": "bgr8"})
+            index += int(step["burst"])
+            time.sleep(float(step.get("after", 1.0)))
+            continue
         if "pause" in step:
             time.sleep(float(step["pause"]))
             continue

@@ -4,6 +4,8 @@ Every option is also a private ROS parameter of the node (``~scene``, ``~preset`
 ``~image_topic``, ...: the option's name with ``_`` for ``-``); an option given on the command
 line wins over the parameter. ``~tf_targets`` is a dictionary ``{target: tf_frame}``.
 Remapping arguments (``name:=value``, as roslaunch passes them) are left to rospy.
+The node refuses to start when a live node of its name is registered (rospy would shut that
+one down); ``--anonymous`` gives it a unique name instead.
 """
 
 from __future__ import annotations
@@ -82,6 +84,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--out", metavar="DIR",
                         help="also write the session folder (focus.csv, withmeness.csv...)")
     parser.add_argument("--node-name", metavar="NAME", help="the node's name (withme)")
+    parser.add_argument("--anonymous", action="store_true",
+                        help="a unique node name (NAME_<random>): several nodes side by side; "
+                        "without it, the node refuses to start when its name is taken")
     parser.add_argument("remaps", nargs="*", metavar="NAME:=VALUE",
                         help="ROS remapping arguments (for rospy)")
     parser.set_defaults(run=run)
@@ -114,14 +119,61 @@ def run(args: argparse.Namespace) -> int:
 
     from withme.ros.node import route_warnings_to_rospy
 
-    rospy.init_node(str(args.node_name or DEFAULTS["node_name"]), anonymous=False)
+    name = str(args.node_name or DEFAULTS["node_name"])
+    if not args.anonymous:
+        check_name_free(name)
+    reasons: list[str] = []
+    rospy.init_node(name, anonymous=bool(args.anonymous))
+    rospy.core.add_preshutdown_hook(reasons.append)
     route_warnings_to_rospy()
     node = build_node(settings_from(args, lambda n, d: rospy.get_param("~" + n, d)))
     try:
         rospy.spin()
     finally:
         node.close()
+    if reasons and "new node registered with same name" in reasons[0]:
+        raise WithmeError(f"{rospy.get_name()}: shut down by the ROS master: another node "
+                          "took this name (give each node its own --node-name, or "
+                          "--anonymous).")
     return 0
+
+
+def check_name_free(name: str) -> None:
+    """Refuse (WithmeError) when a live node of this name (resolved in the namespace of
+    ``__ns:=``/``ROS_NAMESPACE``, or ``__name:=``) is registered: rospy would shut it down.
+    A registration whose node does not answer (killed) is no obstacle."""
+    import socket
+    import sys
+    import xmlrpc.client
+
+    import rosgraph
+    import rosgraph.names
+
+    mappings = rosgraph.names.load_mappings(sys.argv)
+    base = mappings.get("__name", name)
+    resolved = rosgraph.names.ns_join(rosgraph.names.get_ros_namespace(argv=sys.argv), base)
+    master = rosgraph.Master("/withme_name_check")
+    try:
+        uri = master.lookupNode(resolved)
+    except rosgraph.MasterError:
+        return  # not registered
+    except (OSError, rosgraph.MasterException):
+        return  # no master: init_node says so, as it always does
+    previous = socket.getdefaulttimeout()
+    socket.setdefaulttimeout(2.0)
+    try:
+        reply: Any = xmlrpc.client.ServerProxy(str(uri)).getPid("/withme_name_check")
+        pid = int(reply[2])
+    except (OSError, xmlrpc.client.Error, TypeError, ValueError, IndexError):
+        return  # registered, but gone (or not a ROS node)
+    finally:
+        socket.setdefaulttimeout(previous)
+    from withme.errors import WithmeError
+
+    raise WithmeError(f"A node named {resolved} is running already (pid {pid}, {uri}): "
+                      "starting another one would shut it down. Give this one another name "
+                      "(--node-name NAME or __name:=NAME), a namespace (__ns:=NS), or "
+                      "--anonymous.")
 
 
 def build_node(settings: dict[str, Any]) -> Any:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -68,26 +70,35 @@ def run(args: argparse.Namespace) -> int:
 
     from withme.ros.player import CameraPublisher
 
-    rospy.init_node("withme_camera", anonymous=True)
-    pub = CameraPublisher(args.image_topic, args.encoding, args.frame_id, camera,
-                          compressed=args.compressed)
-    frames = _frames(args.video)
-    while not rospy.is_shutdown():
-        feed = PhaseFeed.from_intervals(intervals)
-        start = rospy.Time.now()
-        wall = rospy.get_time()
-        for _, t, image in frames():
-            delay = wall + t - rospy.get_time()
-            if delay > 0:
-                rospy.sleep(delay)
-            if rospy.is_shutdown():
-                return 0
-            for _, phase in feed.due(t):
-                pub.publish_phase(phase_text(phase))
-            pub.publish(image, (start + rospy.Duration.from_sec(t)).to_nsec())
-        if not args.loop:
-            break
-    return 0
+    # rospy's own SIGINT handler shuts rospy down from the signal, in the main thread,
+    # possibly in the middle of publish(): a deadlock (rospy's locks). Here the signal only
+    # sets a flag; the loop stops between two frames and shuts rospy down itself.
+    rospy.init_node("withme_camera", anonymous=True, disable_signals=True)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    try:
+        pub = CameraPublisher(args.image_topic, args.encoding, args.frame_id, camera,
+                              compressed=args.compressed)
+        frames = _frames(args.video)
+        while not stop.is_set() and not rospy.is_shutdown():
+            feed = PhaseFeed.from_intervals(intervals)
+            start = rospy.Time.now()
+            wall = rospy.get_time()
+            for _, t, image in frames():
+                delay = wall + t - rospy.get_time()
+                if delay > 0 and stop.wait(delay):
+                    return 0
+                if stop.is_set() or rospy.is_shutdown():
+                    return 0
+                for _, phase in feed.due(t):
+                    pub.publish_phase(phase_text(phase))
+                pub.publish(image, (start + rospy.Duration.from_sec(t)).to_nsec())
+            if not args.loop:
+                break
+        return 0
+    finally:
+        rospy.signal_shutdown("stopped" if stop.is_set() else "done")
 
 
 def _frames(video: str | None) -> Any:

@@ -37,7 +37,9 @@ SESSION_FILES = ("pose.csv", "focus.csv", "withmeness.csv")
 def lock_session_folder(out_dir: str | Path, write_pose: bool = True) -> FolderLock:
     """Check every file of a session folder can be written, make the folder and lock it
     (:class:`withme.io.lock.FolderLock`): a second run on the same folder fails here, at
-    once, naming the first run's pid; the lock of a run that was killed is taken over."""
+    once, naming the first run's pid. The folder of a run that was killed (its lock is
+    stale) is renamed ``<out>.killed-<pid>``, with a warning, and a new one made: the killed
+    run's data are kept."""
     from withme.io.files import check_output_file, check_output_folder
     from withme.io.lock import FolderLock
 
@@ -47,13 +49,40 @@ def lock_session_folder(out_dir: str | Path, write_pose: bool = True) -> FolderL
             check_output_file(out / name, f"session file {name}")
     lock = FolderLock(make_folder(out)).acquire()
     if lock.stale_pid is not None:
+        kept = _keep_killed_run(out, lock)
         warnings.warn(
             f"{out}: the run of pid {lock.stale_pid} ended without closing this folder "
-            "(killed?); its logs are replaced",
+            f"(killed?); its files were moved to {kept}",
             WithmeWarning,
             stacklevel=2,
         )
+        stale, lock = lock.stale_pid, FolderLock(make_folder(out)).acquire()
+        lock.stale_pid = stale
     return lock
+
+
+def _keep_killed_run(out: Path, lock: FolderLock) -> Path:
+    """Rename the folder of a killed run (whose stale lock ``lock`` has just taken over) to
+    ``<out>.killed-<pid>`` (``-2``, ``-3``... if taken) and release that lock there; the
+    caller makes ``out`` again. Its files are the killed run's data, never overwritten."""
+    from withme.errors import WithmeError
+
+    base = out.with_name(f"{out.name}.killed-{lock.stale_pid}")
+    kept, n = base, 1
+    while kept.exists():
+        n += 1
+        kept = base.with_name(f"{base.name}-{n}")
+    try:
+        os.rename(out, kept)
+    except OSError as exc:
+        lock.release()
+        raise WithmeError(f"{out}: the run of pid {lock.stale_pid} was killed and left its "
+                          f"files here; they cannot be moved to {kept} "
+                          f"({exc.strerror or exc}): move them, or give another folder."
+                          ) from None
+    lock.path = kept / lock.path.name  # the lock file moved with its folder
+    lock.release()
+    return kept
 
 
 class SessionWriter(ClosingWriter):

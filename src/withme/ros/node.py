@@ -10,28 +10,45 @@ each image and publishes the messages of :func:`withme.io.rosmsg.frame_messages`
 one more output of the core: any other frame sink (e.g. the session folder) gets the same
 frames.
 
-Time: the core's ``t`` is the image's stamp in seconds since the first image's, so that the
-logs read like those of ``withme track`` on the same frames. An image older than the last
-one is dropped (with one warning). Scene targets that name a TF frame are looked up in tf2's
-buffer at the image's stamp, from the image's ``frame_id`` (its optical frame), held up to
-``tf_tolerance`` seconds (:class:`withme.tftree.TfTargets`).
+Camera rate: the subscriber's callback only puts the image in a one-image slot (the latest
+image) and a worker thread takes it from there through the core, so that the node always
+works on the newest image and an image that waited while the core was busy is replaced by
+a newer one, by design. Every image not processed is counted (:class:`ImageCounts`): those
+replaced in the slot, those that never reached the callback (from the gaps between the
+stamps, against the camera's period), those that could not be decoded, those out of order.
+Once a second the node publishes a ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics``
+with the rates, these counts and the latency from arrival to publication.
+
+Time: the core's ``t`` is the image's stamp in seconds since a time origin (the first
+image's stamp), so that the logs read like those of ``withme track`` on the same frames.
+When time goes backwards (a bag played again, a bag loop, simulated time reset) the node
+says so in one line, takes a new origin so that ``t`` goes on one camera period after the
+last image's, clears its TF buffer, and keeps processing; an image with the stamp of the
+image before is dropped (counted). Scene targets that name a TF frame are looked up in
+tf2's buffer at the image's stamp, from the image's ``frame_id`` (its optical frame), held
+up to ``tf_tolerance`` seconds (:class:`withme.tftree.TfTargets`).
 
 Robustness: an image that cannot be decoded (an unsupported encoding...) is dropped with one
 error per kind of problem, not one per frame; images before any ``camera_info`` use the
 60-degree default (one warning), and the first ``camera_info`` switches to it. A watchdog
 checks the master every second: when it goes away the node says so once and keeps
 publishing on the connections it has (ROS 1 topics are peer to peer); when it comes back the
-node registers its topics again, so that new subscribers find it.
+node registers its topics again, so that new subscribers find it. Nothing is published or
+logged through rospy once rospy is shut down (a later log line goes to stderr): rospy would
+otherwise fail on closed topics or register the node's name again.
 """
 
 from __future__ import annotations
 
+import struct
+import sys
 import threading
 import time
 import warnings
 import xmlrpc.client
 from collections import deque
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 from withme.errors import WithmeError, WithmeWarning
@@ -49,18 +66,89 @@ from withme.tftree import DEFAULT_TOLERANCE, TfTargets
 
 #: Images whose latency is not counted: the models load and warm up on the first ones.
 WARMUP_IMAGES = 30
+#: Seconds between two ``/diagnostics`` statuses.
+DIAGNOSTICS_PERIOD = 1.0
+#: The latency (s, arrival to publication) above which the status is a warning.
+LATENCY_BOUND = 0.1
+
+
+def log(level: str, message: str) -> None:
+    """``rospy.log<level>`` (``info``, ``warn``, ``err``) while rospy runs; after its
+    shutdown, a line on stderr (rospy's logging would register the node's name again)."""
+    import rospy.core
+
+    if rospy.core.is_shutdown_requested() or rospy.core.is_shutdown():
+        print(f"[{level.upper()}] {message}", file=sys.stderr, flush=True)
+    else:
+        getattr(rospy, "log" + level)("%s", message)
+
+
+def header_stamp(buff: bytes) -> int | None:
+    """The stamp (ns) of a serialised ROS 1 message that begins with a ``std_msgs/Header``
+    (``sensor_msgs/Image``, ``CompressedImage``: seq, sec, nsec as little-endian uint32);
+    None when too short."""
+    if len(buff) < 12:
+        return None
+    _, sec, nsec = struct.unpack_from("<3I", buff)
+    return sec * 1_000_000_000 + nsec
+
+
+@dataclass
+class ImageCounts:
+    """Every image seen or missed by the node (counts since the start).
+
+    ``received``: callbacks; ``processed``: through the core and published; ``replaced``:
+    waited in the slot and were replaced by a newer image (stale, dropped by design);
+    ``missing``: never reached the callback, from the gaps between consecutive stamps
+    (a gap of k camera periods is k - 1 images); ``bad``: could not be decoded or the core
+    refused them; ``out_of_order``: the stamp of the image before (a duplicate); ``left``:
+    still in the slot when the node closed.
+    ``period``: the camera's period (s, the median of the last stamp gaps; None until
+    known)."""
+
+    received: int = 0
+    processed: int = 0
+    replaced: int = 0
+    missing: int = 0
+    bad: int = 0
+    out_of_order: int = 0
+    left: int = 0
+    period: float | None = None
+    _gaps: deque[int] = field(default_factory=lambda: deque(maxlen=31))
+    _last: int | None = None
+
+    @property
+    def dropped(self) -> int:
+        """Images of the camera not processed (every kind)."""
+        return self.replaced + self.missing + self.bad + self.out_of_order + self.left
+
+    def arrived(self, stamp: int | None) -> None:
+        """An image stamped ``stamp`` (ns) reached the callback: counts the images missing
+        before it (a gap over 1.5 periods, once the period is known from 10 gaps)."""
+        self.received += 1
+        if stamp is None:
+            return
+        last, self._last = self._last, stamp
+        if last is None or stamp <= last:  # the first, or time went back: a new sequence
+            return
+        gap = stamp - last
+        if len(self._gaps) >= 10:
+            period = sorted(self._gaps)[len(self._gaps) // 2]
+            self.period = period / 1e9
+            if gap > 1.5 * period:
+                self.missing += round(gap / period) - 1
+                return  # a gap of missing images does not change the period
+        self._gaps.append(gap)
 
 
 def route_warnings_to_rospy() -> None:
     """Show :class:`~withme.errors.WithmeWarning` through ``rospy.logwarn`` (once each)."""
-    import rospy
-
     previous = warnings.showwarning
 
     def show(message: Any, category: Any, filename: str, lineno: int, file: Any = None,
              line: Any = None) -> None:
         if issubclass(category, WithmeWarning):
-            rospy.logwarn("withme: %s", message)
+            log("warn", f"withme: {message}")
         else:
             previous(message, category, filename, lineno, file, line)
 
@@ -71,7 +159,7 @@ class _Once:
     """Report each kind of problem once (and count the repeats)."""
 
     def __init__(self, log: Callable[[str], None]) -> None:
-        self.log = log
+        self.log = log  # e.g. lambda m: log("warn", m)
         self.counts: dict[str, int] = {}
 
     def __call__(self, key: str, message: str) -> None:
@@ -120,15 +208,20 @@ class WithmeNode:
         self.camera_info_topic = rospy.resolve_name(camera_info_topic)
         self.phase_topic = rospy.resolve_name(phase_topic)
         self.window = float(getattr(core, "window", core.config.window))
-        self.error_once = _Once(rospy.logerr)
-        self.warn_once = _Once(rospy.logwarn)
+        self.error_once = _Once(lambda m: log("err", m))
+        self.warn_once = _Once(lambda m: log("warn", m))
         self.frames = 0
-        self.dropped = 0
+        self.counts = ImageCounts()
         #: seconds from each image's arrival (the callback) to its last message published,
         #: after the first :data:`WARMUP_IMAGES` (logged at :meth:`close`)
         self.latencies: deque[float] = deque(maxlen=100_000)
+        self.time_origins = 0  # times time went backwards: a new origin each
         self._origin: int | None = None
         self._last_stamp = -1
+        self._last_t = 0.0
+        self._slot: tuple[Any, float] | None = None  # the latest image and its arrival
+        self._slot_cond = threading.Condition()
+        self._recent: deque[tuple[float, float]] = deque()  # (done at, latency) for status
         self._camera_seen = False
         self._camera_key: tuple[Any, ...] | None = None
         self._lock = threading.Lock()  # one image at a time through the core
@@ -168,8 +261,17 @@ class WithmeNode:
         self._watchdog = threading.Thread(target=self._watch_master, args=(watchdog_period,),
                                           name="withme-master-watchdog", daemon=True)
         self._watchdog.start()
-        rospy.loginfo("withme: %s -> faces, focus and with-me-ness (scene %s, config %s)",
-                      self.image_topic, core.scene.name, core.config.name)
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self._diagnostics = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
+        self._registered.append(("/diagnostics", "diagnostic_msgs/DiagnosticArray", "pub"))
+        self._worker = threading.Thread(target=self._work, name="withme-core", daemon=True)
+        self._worker.start()
+        self._status = threading.Thread(target=self._report, args=(DIAGNOSTICS_PERIOD,),
+                                        name="withme-diagnostics", daemon=True)
+        self._status.start()
+        log("info", f"withme: {self.image_topic} -> faces, focus and with-me-ness (scene "
+            f"{core.scene.name}, config {core.config.name})")
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_camera_info(self, msg: Any) -> None:
@@ -220,11 +322,51 @@ class WithmeNode:
         except WithmeError as exc:
             key = str(exc).split(":", 1)[0]
             self.error_once(f"decode:{key}", f"withme: {self.image_topic}: image dropped: {exc}")
-            self.dropped += 1
+            self.counts.bad += 1
             return None
 
     def _on_image(self, msg: Any) -> None:
+        """rospy's callback: the image into the slot (replacing a stale one), at once."""
         arrived = time.perf_counter()
+        stamp = header_stamp(msg._buff)
+        with self._slot_cond:
+            self.counts.arrived(stamp)
+            if self._slot is not None:
+                self.counts.replaced += 1
+            self._slot = (msg, arrived)
+            self._slot_cond.notify()
+
+    def _work(self) -> None:
+        """The worker: the latest image through the core, one at a time, until closed."""
+        while True:
+            with self._slot_cond:
+                while self._slot is None and not self._closed:
+                    self._slot_cond.wait(0.5)
+                if self._closed:
+                    return
+                assert self._slot is not None
+                msg, arrived = self._slot
+                self._slot = None
+            try:
+                self._process(msg, arrived)
+            except Exception as exc:  # never let the worker die: say it, go on
+                self.error_once(f"worker:{type(exc).__name__}",
+                                f"withme: an image failed: {type(exc).__name__}: {exc}")
+                self.counts.bad += 1
+
+    def _new_origin(self, stamp: int) -> None:
+        """Time went back (a new bag, a loop, simulated time): ``t`` goes on one period
+        after the last image's, from this image's stamp; TF from the old time is dropped."""
+        period = self.counts.period or 1 / 30
+        t_next = round(self._last_t + period, 4)
+        self._origin = stamp - round(t_next * 1e9)
+        self.time_origins += 1
+        self.tf_buffer.clear()
+        log("warn", f"withme: time went back from {self._last_stamp / 1e9:.3f} s to "
+            f"{stamp / 1e9:.3f} s on {self.image_topic} (a bag played again, a loop, "
+            f"simulated time?): new time origin, t goes on at {t_next:.3f} s")
+
+    def _process(self, msg: Any, arrived: float) -> None:
         decoded = self._decode(msg)
         if decoded is None:
             return
@@ -233,12 +375,13 @@ class WithmeNode:
         with self._lock:
             if self._closed:
                 return
-            if stamp <= self._last_stamp:
-                self.warn_once("order", f"withme: {self.image_topic}: an image stamped "
-                               f"{stamp / 1e9:.3f} s came after {self._last_stamp / 1e9:.3f} s: "
-                               "dropped")
-                self.dropped += 1
+            if stamp == self._last_stamp:
+                self.warn_once("order", f"withme: {self.image_topic}: two images stamped "
+                               f"{stamp / 1e9:.3f} s: the second dropped")
+                self.counts.out_of_order += 1
                 return
+            if stamp < self._last_stamp:
+                self._new_origin(stamp)
             if not self._camera_seen:
                 self.warn_once("no camera_info", f"withme: no camera_info on "
                                f"{self.camera_info_topic} yet: the head poses assume a "
@@ -247,6 +390,7 @@ class WithmeNode:
                 self._origin = stamp
             self._last_stamp = stamp
             t = round((stamp - self._origin) / 1e9, 4)
+            self._last_t = t
             if self.tf_targets is not None:
                 self.tf_targets.update(header.frame_id, stamp, t)
             try:
@@ -254,13 +398,16 @@ class WithmeNode:
             except WithmeError as exc:
                 self.error_once(f"core:{str(exc)[:40]}",
                                 f"withme: image at {stamp / 1e9:.3f} s dropped: {exc}")
-                self.dropped += 1
+                self.counts.bad += 1
                 return
             size = (int(image.shape[1]), int(image.shape[0]))
             for message in frame_messages(frame, stamp, header.frame_id, size, self.window):
                 self._publish(message)
+            done = time.perf_counter()
             if self.frames >= WARMUP_IMAGES:
-                self.latencies.append(time.perf_counter() - arrived)
+                self.latencies.append(done - arrived)
+            with self._slot_cond:
+                self._recent.append((done, done - arrived))
             for sink in self.sinks:
                 try:
                     sink.write(frame)
@@ -268,6 +415,60 @@ class WithmeNode:
                     self.error_once(f"sink:{type(sink).__name__}",
                                     f"withme: {type(sink).__name__} failed: {exc}")
             self.frames += 1
+            self.counts.processed += 1
+
+    # -- status ----------------------------------------------------------------------------
+    def status_values(self, period: float) -> tuple[int, str, dict[str, str]]:
+        """(level, message, key -> value) of the status over the last ``period`` seconds:
+        level 0 (OK) or 1 (WARN: images dropped in that time, or a latency over
+        :data:`LATENCY_BOUND`)."""
+        now = time.perf_counter()
+        with self._slot_cond:
+            while self._recent and self._recent[0][0] < now - period:
+                self._recent.popleft()
+            recent = sorted(1000 * lat for _, lat in self._recent)
+            c = self.counts
+            values = {"images received": c.received, "images processed": c.processed,
+                      "dropped (replaced by a newer image)": c.replaced,
+                      "dropped (missing from the stamps)": c.missing,
+                      "dropped (bad)": c.bad, "dropped (out of order)": c.out_of_order,
+                      "time origins": self.time_origins}
+        rate = len(recent) / period
+        med = recent[len(recent) // 2] if recent else float("nan")
+        p99 = recent[min(len(recent) - 1, int(0.99 * len(recent)))] if recent else float("nan")
+        top = recent[-1] if recent else float("nan")
+        out = {k: str(v) for k, v in values.items()}
+        out.update({"processing rate (Hz)": f"{rate:.1f}",
+                    "camera rate (Hz)": f"{1 / c.period:.1f}" if c.period else "unknown",
+                    "latency median (ms)": f"{med:.1f}", "latency p99 (ms)": f"{p99:.1f}",
+                    "latency max (ms)": f"{top:.1f}"})
+        previous = getattr(self, "_reported_dropped", 0)
+        self._reported_dropped = c.dropped
+        slow = bool(recent) and top > 1000 * LATENCY_BOUND
+        level = 1 if (c.dropped > previous or slow) else 0
+        message = (f"{rate:.1f} Hz, {c.dropped - previous} dropped, p99 {p99:.0f} ms"
+                   if recent else "no images")
+        return level, message, out
+
+    def _report(self, period: float) -> None:
+        import rospy
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        name = f"withme: {rospy.get_name()}"
+        while not self._closed:
+            time.sleep(period)
+            if self._closed or rospy.is_shutdown():
+                return
+            level, message, values = self.status_values(period)
+            array = DiagnosticArray()
+            array.header.stamp = rospy.Time.now()
+            array.status = [DiagnosticStatus(
+                level=level, name=name, message=message, hardware_id=self.image_topic,
+                values=[KeyValue(k, v) for k, v in values.items()])]
+            try:
+                self._diagnostics.publish(array)
+            except rospy.ROSException:
+                return
 
     # -- TF --------------------------------------------------------------------------------
     def _lookup(self, target: str, source: str, stamp_ns: int) -> Transform | None:
@@ -291,15 +492,22 @@ class WithmeNode:
 
     # -- outputs ---------------------------------------------------------------------------
     def _publish(self, message: Message) -> None:
+        import rospy
+
         from withme.ros.messages import to_ros
 
+        if rospy.core.is_shutdown_requested() or rospy.is_shutdown():
+            return  # rospy's topics are (being) closed
         pub = self._publishers.get(message.topic)
         if pub is None:
             self._advertise(message)
             pub = self._publishers.get(message.topic)
             if pub is None:
                 return  # being registered (the master is away): later messages go out
-        pub.publish(to_ros(message))
+        try:
+            pub.publish(to_ros(message))
+        except rospy.ROSException:  # closed meanwhile (rospy shut down): nothing more goes
+            pass
 
     def _advertise(self, message: Message) -> None:
         """Create the topic's publisher; in a thread when the master is away (rospy blocks
@@ -337,13 +545,12 @@ class WithmeNode:
                 continue
             self.master_online = online
             if not online:
-                rospy.logerr("withme: the ROS master at %s is gone; publishing goes on to the "
-                             "subscribers connected, new ones find the node once it is back",
-                             uri)
+                log("err", f"withme: the ROS master at {uri} is gone; publishing goes on to "
+                    "the subscribers connected, new ones find the node once it is back")
             else:
                 n = self._register_again(uri)
-                rospy.logwarn("withme: the ROS master at %s is back; %d topics registered "
-                              "again", uri, n)
+                log("warn", f"withme: the ROS master at {uri} is back; {n} topics "
+                    "registered again")
 
     def _register_again(self, uri: str) -> int:
         """Tell a (restarted) master every topic of this node, and connect to the publishers
@@ -365,26 +572,36 @@ class WithmeNode:
                     me.publisherUpdate("/master", topic, publishers)
                 n += 1
             except Exception as exc:  # the master went away again: the watchdog retries
-                rospy.logwarn("withme: registering %s again failed: %s", topic, exc)
+                log("warn", f"withme: registering {topic} again failed: {exc}")
                 self.master_online = False
                 return n
         return n
 
     def close(self) -> None:
-        """Stop taking images and close the other sinks (their files complete)."""
-        with self._lock:
+        """Stop taking images, let the worker finish its image, close the other sinks
+        (their files complete) and log the counts."""
+        with self._slot_cond:
             if self._closed:
                 return
             self._closed = True
-        import rospy
-
+            if self._slot is not None:
+                self.counts.left += 1
+                self._slot = None
+            self._slot_cond.notify_all()
         for sub in self._subs:
             sub.unregister()
-        for sink in self.sinks:
-            sink.close()
+        self._worker.join(30)
+        with self._lock:
+            for sink in self.sinks:
+                sink.close()
+        c = self.counts
+        line = (f"withme: {c.processed} images processed of {c.received} received; "
+                f"{c.dropped} dropped ({c.replaced} replaced by a newer one, {c.missing} "
+                f"missing from the stamps, {c.bad} bad, {c.out_of_order} out of order, {c.left} "
+                f"left at the end)")
         if self.latencies:
             ms = sorted(1000 * v for v in self.latencies)
-            rospy.loginfo("withme: %d images (%d dropped); from arrival to publication "
-                          "(after the first %d): median %.2f ms, p99 %.2f ms", self.frames,
-                          self.dropped, WARMUP_IMAGES,
-                          ms[len(ms) // 2], ms[min(len(ms) - 1, int(0.99 * len(ms)))])
+            line += (f"; from arrival to publication (after the first {WARMUP_IMAGES}): "
+                     f"median {ms[len(ms) // 2]:.2f} ms, "
+                     f"p99 {ms[min(len(ms) - 1, int(0.99 * len(ms)))]:.2f} ms")
+        log("info", line)
