@@ -15,7 +15,9 @@ waited for if ``"wait": false``), ``{"pause": S}``, ``{"bad": N}`` (N images in 
 encoding withme does not read), ``{"replay": N}`` (the clip's first N frames again with
 their stamps: a bag played twice) or ``{"burst": N, "rate": HZ}`` (N frames sent at HZ,
 stamped at 30 Hz, as a bag played faster, not waited for; ``"skip_every": K`` leaves
-every K-th out after the first 3 K). Every ``/diagnostics`` status is recorded too.
+every K-th out after the first 3 K), ``{"blank": N}`` (N black frames, 0.1 s apart,
+not waited for). ``ns``: the node's namespace (its topics are subscribed there). Every
+``/diagnostics`` status and ``/cropped`` image is recorded too.
 """
 
 from __future__ import annotations
@@ -68,16 +70,30 @@ def main() -> int:
         return int(msg.header.stamp.to_nsec())
 
     rospy.init_node("withme_test_driver", disable_signals=True)
+    ns = plan.get("ns", "")  # the node's namespace
+    cropped: dict[str, Any] = {}  # face id -> its /cropped subscriber
+
+    def on_tracked(m: Any) -> None:
+        from sensor_msgs.msg import Image
+
+        record("tracked", {"stamp": stamp(m), "ids": list(m.ids)})
+        for pid in m.ids:
+            if pid not in cropped:
+                cropped[pid] = rospy.Subscriber(
+                    f"{ns}/humans/faces/{pid}/cropped", Image, lambda c, pid=pid: record(
+                        "cropped", {"stamp": stamp(c), "person": pid, "width": c.width,
+                                    "height": c.height, "encoding": c.encoding}))
+
     subs = [
-        rospy.Subscriber("/withme/focus", message_class("withme_msgs/Focus"), lambda m: record(
+        rospy.Subscriber(f"{ns}/withme/focus", message_class("withme_msgs/Focus"), lambda m: record(
             "focus", {"stamp": stamp(m), "person": m.person, "known": m.known,
                       "targets": list(m.targets), "frame_id": m.header.frame_id})),
-        rospy.Subscriber("/withme/withmeness", message_class("withme_msgs/WithMeness"),
+        rospy.Subscriber(f"{ns}/withme/withmeness", message_class("withme_msgs/WithMeness"),
                          lambda m: record("withmeness", {
                              "stamp": stamp(m), "person": m.person, "phase": m.phase,
                              "w": None if m.w != m.w else m.w, "window": m.window})),
-        rospy.Subscriber("/humans/faces/tracked", message_class("hri_msgs/IdsList"),
-                         lambda m: record("tracked", {"stamp": stamp(m), "ids": list(m.ids)})),
+        rospy.Subscriber(f"{ns}/humans/faces/tracked", message_class("hri_msgs/IdsList"),
+                         on_tracked),
         rospy.Subscriber("/tf", TFMessage, lambda m: [record("tf", {
             "stamp": int(t.header.stamp.to_nsec()), "parent": t.header.frame_id,
             "child": t.child_frame_id, "xyz": [t.transform.translation.x,
@@ -85,7 +101,7 @@ def main() -> int:
                                                t.transform.translation.z]})
             for t in m.transforms
             if t.child_frame_id.startswith(("face_", "gaze_"))]),
-        rospy.Subscriber("/withme/description", String,
+        rospy.Subscriber(f"{ns}/withme/description", String,
                          lambda m: record("description", {"data": m.data})),
         rospy.Subscriber("/diagnostics", DiagnosticArray, lambda m: [record("diagnostics", {
             "name": st.name, "level": int(st.level), "message": st.message,
@@ -100,7 +116,8 @@ def main() -> int:
         intrinsics = CameraIntrinsics(fx, fy, cx, cy, width=640, height=360)
     camera = CameraPublisher(plan.get("topic", "/camera/image_raw"),
                              encoding=plan.get("encoding", "bgr8"), frame_id=OPTICAL,
-                             compressed=compressed, camera=intrinsics)
+                             compressed=compressed, camera=intrinsics,
+                             phase_topic=f"{ns}/withme/phase")
     static = rospy.Publisher("/tf_static", TFMessage, queue_size=1, latch=True)
     frames = clip_frames(Path(plan["clip"]))[: int(plan.get("frames", 72))]
     n = len(frames)
@@ -165,6 +182,15 @@ def main() -> int:
             continue
         if "pause" in step:
             time.sleep(float(step["pause"]))
+            continue
+        if "blank" in step:  # N black frames (nobody in view), 0.1 s apart, not waited for
+            import numpy as np
+
+            for _ in range(int(step["blank"])):
+                send(index, np.zeros_like(frames[0]), False)
+                record("sent", {"stamp": stamp_ns(index), "encoding": "blank"})
+                index += 1
+                time.sleep(0.1)
             continue
         if "bad" in step:  # images in an encoding withme does not read
             from sensor_msgs.msg import Image

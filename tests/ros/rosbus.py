@@ -109,9 +109,11 @@ def single_face_clip() -> Path:
     return shared_path("videos", "pyfeat_single_face.mp4")
 
 
-def start_node(ros: Ros, folder: Path, *extra: str) -> None:
+def start_node(ros: Ros, folder: Path, *extra: str, name: str = "node") -> None:
+    """``withme ros`` on the study of :func:`rosfixtures.write_study`, writing the session
+    folder ``folder/session``; ``extra``: more arguments (ROS remappings too)."""
     scene, config, _ = write_study(folder, tf=True)
-    ros.start("node", [sys.executable, "-m", "withme", "ros", "--scene", str(scene),
+    ros.start(name, [sys.executable, "-m", "withme", "ros", "--scene", str(scene),
                        "--config", str(config), "--attention", "paper",  # the toy: tf_frame
                        "--out", str(folder / "session"), *extra])
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -70,11 +71,13 @@ def test_node_publishes_what_track_gives(ros: Ros, tmp_path: Path, clip: Path,
     stamps = [stamp_ns(i) for i in range(72)]
     focus = {r["stamp"]: r for r in by(got, "focus")}
     w = {r["stamp"]: r for r in by(got, "withmeness")}
+    pid = focus[stamps[0]]["person"]  # a short random id (REP-155), the same throughout
+    assert re.fullmatch("[a-z]{5}", pid), pid
     for i, (frow, wrow) in enumerate(zip(reference["focus.csv"], reference["withmeness.csv"],
                                          strict=True)):
         t, person, targets = frow.split(",")[:3]
         assert float(t) == frame_time(i) and person == "person_1"
-        assert focus[stamps[i]]["person"] == "1" and focus[stamps[i]]["known"]
+        assert focus[stamps[i]]["person"] == pid and focus[stamps[i]]["known"]
         assert "|".join(focus[stamps[i]]["targets"]) == targets, i
         assert focus[stamps[i]]["frame_id"] == OPTICAL
         phase, wv = wrow.split(",")[2:4]
@@ -82,9 +85,10 @@ def test_node_publishes_what_track_gives(ros: Ros, tmp_path: Path, clip: Path,
         assert (w[stamps[i]]["w"] is None and wv == "") or f"{w[stamps[i]]['w']:.6f}" == wv, i
     assert any("Toy" in focus[s]["targets"] for s in stamps)  # TF moved the toy into focus
     tracked = {r["stamp"]: r["ids"] for r in by(got, "tracked")}
-    assert all(tracked[s] == ["1"] for s in stamps)
+    assert all(tracked[s] == [pid] for s in stamps)
     tf = {(r["stamp"], r["child"]): r["parent"] for r in by(got, "tf")}
-    assert all(tf[(s, "face_1")] == OPTICAL and tf[(s, "gaze_1")] == "face_1" for s in stamps)
+    assert all(tf[(s, f"face_{pid}")] == OPTICAL and tf[(s, f"gaze_{pid}")] == f"face_{pid}"
+               for s in stamps)
     description = json.loads(by(got, "description")[0]["data"])
     assert description["scene"]["name"] == "toy-study"
     tf_of = {t["name"]: t["tf_frame"] for t in description["scene"]["targets"]}
@@ -118,7 +122,8 @@ def test_compressed_images_and_their_camera_info(ros: Ros, tmp_path: Path,
                  camera=list(calibration))
     focus = {r["stamp"]: "|".join(r["targets"]) for r in by(got, "focus")}
     assert [focus[stamp_ns(i)] for i in range(12)] == [row[0] for row in expected]
-    faces = {r["stamp"]: r["xyz"] for r in by(got, "tf") if r["child"] == "face_1"}
+    pid = by(got, "focus")[0]["person"]
+    faces = {r["stamp"]: r["xyz"] for r in by(got, "tf") if r["child"] == f"face_{pid}"}
     for i in range(12):
         assert np.allclose(faces[stamp_ns(i)], expected[i][1], atol=2e-3), i
         # the default camera would put the face elsewhere: the camera_info was used
@@ -186,7 +191,7 @@ def test_master_goes_away_and_comes_back(ros: Ros, tmp_path: Path, clip: Path) -
         "m = rospy.wait_for_message('/withme/focus', message_class('withme_msgs/Focus'), 20)\n"
         "print('got', m.person)\n")])
     assert listener.wait(40) == 0, ros.stderr("listener")[-2000:]
-    assert "got 1" in (tmp_path / "listener.out").read_text()
+    assert re.search("got [a-z]{5}", (tmp_path / "listener.out").read_text())
     assert driver.wait(60) == 0, ros.stderr("driver")[-2000:]
     assert ros.interrupt("node") == 0
     err = ros.stderr("node")

@@ -204,3 +204,48 @@ def _nodes(ros: Ros) -> list[str]:
 
     state = rosgraph.Master("/test", master_uri=ros.uri).getSystemState()
     return sorted({n for group in state for _, names in group for n in names})
+
+
+def test_two_cameras_a_namespace_and_a_remap(ros: Ros, tmp_path: Path, clip: Path) -> None:
+    """One node in namespace robot2 with its image topic remapped, one in the root
+    namespace: each on its own topics, with face ids that differ (no TF collision); the
+    crop of each face on /cropped; a face's topics unregistered once it has left."""
+    import rosgraph
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    start_node(ros, a, "__ns:=robot2", "camera/image_raw:=usb_cam/image", name="node_a")
+    start_node(ros, b, name="node_b")
+    got_a = drive(ros, a, clip, frames=15, phases=PHASES, ns="/robot2",
+                  topic="/robot2/usb_cam/image", extra=[{"pause": 0.5}, {"blank": 5},
+                                                         {"pause": 1.5}])
+    state_a = rosgraph.Master("/test", master_uri=ros.uri).getSystemState()
+    got_b = drive(ros, b, clip, frames=15, phases=PHASES)
+    pub = {t: set(n) for t, n in rosgraph.Master("/test", master_uri=ros.uri)
+           .getSystemState()[0]}
+    sub = {t: set(n) for t, n in state_a[1]}
+    assert "/robot2/withme" in sub["/robot2/usb_cam/image"]
+    assert "/robot2/withme" in sub["/robot2/usb_cam/camera_info"]  # next to the remapped one
+    assert "/robot2/withme" in sub["/robot2/withme/phase"]
+    for topic in ("/withme/focus", "/withme/withmeness", "/humans/faces/tracked",
+                  "/withme/description"):
+        assert pub["/robot2" + topic] == {"/robot2/withme"}, topic
+        assert pub[topic] == {"/withme"}, topic
+    assert {"/robot2/withme", "/withme"} <= pub["/tf"] and \
+        {"/robot2/withme", "/withme"} <= pub["/diagnostics"]  # global by convention
+    ids_a = {r["person"] for r in by(got_a, "focus")}
+    ids_b = {r["person"] for r in by(got_b, "focus")}
+    assert len(ids_a) == len(ids_b) == 1 and ids_a != ids_b
+    (pid_a,), (pid_b,) = ids_a, ids_b
+    faces_a = {r["child"] for r in by(got_a, "tf")}
+    assert f"face_{pid_a}" in faces_a and f"face_{pid_b}" not in faces_a
+    crops = by(got_a, "cropped")
+    assert crops and all(r["person"] == pid_a and r["encoding"] == "bgr8" for r in crops)
+    assert all(40 < r["width"] < 640 and 40 < r["height"] < 360 for r in crops), crops[:3]
+    # the face left with the black frames: its topics are gone, the others stay
+    tracked_last = by(got_a, "tracked")[-1]["ids"]
+    assert tracked_last == []
+    pub_a = {t for t, _ in state_a[0]}
+    assert f"/robot2/humans/faces/{pid_a}/roi" not in pub_a
+    assert f"/robot2/humans/faces/{pid_a}/cropped" not in pub_a
+    assert "/robot2/humans/faces/tracked" in pub_a
+    assert f"/humans/faces/{pid_b}/roi" in pub  # b's face is still in view

@@ -61,7 +61,7 @@ def test_settings_come_from_options_then_parameters_then_defaults() -> None:
     got = settings_from(args, lambda name, default: params.get(name, default))
     assert got["fov"] == 30.0  # the option wins
     assert got["scene"] == "hri2016" and got["image_topic"] == "/cam/image"  # parameters
-    assert got["phase_topic"] == "/withme/phase" and got["tf_tolerance"] == 0.5  # defaults
+    assert got["phase_topic"] == "withme/phase" and got["tf_tolerance"] == 0.5  # defaults
     assert got["tf_targets"] == {"Robot": "robot_head"}
 
 

@@ -24,7 +24,11 @@ sensor_msgs/CompressedImage), their camera_info, and phase changes on a std_msgs
 TF face_<id> and gaze_<id> (REP-155), /humans/faces/tracked (hri_msgs/IdsList),
 /humans/faces/<id>/roi (hri_msgs/NormalizedRegionOfInterest2D), /withme/focus
 (withme_msgs/Focus) and /withme/withmeness (withme_msgs/WithMeness) per person, and the
-latched /withme/description (std_msgs/String, JSON). Scene targets named in --tf-target (or
+latched /withme/description (std_msgs/String, JSON), and a diagnostic_msgs status on
+/diagnostics once a second. Topic names other than /tf and /diagnostics are relative: they
+follow the node's namespace (__ns:=NS) and remappings (from:=to). Face ids are short random
+ids (REP-155), unique across nodes; /humans/faces/<id>/cropped carries the face's crop, and
+a face's topics are unregistered when it leaves. Scene targets named in --tf-target (or
 ~tf_targets) follow TF frames, looked up at the image's stamp from its frame_id.
 """
 
@@ -40,9 +44,9 @@ DEFAULTS: dict[str, Any] = {
     "method": None,
     "max_people": DEFAULT_MAX_PEOPLE,
     "camera_info": None,
-    "image_topic": "/camera/image_raw",
+    "image_topic": "camera/image_raw",
     "camera_info_topic": None,
-    "phase_topic": "/withme/phase",
+    "phase_topic": "withme/phase",
     "tf_targets": {},
     "tf_tolerance": 0.5,
     "out": None,
@@ -72,11 +76,11 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--camera-info", metavar="FILE",
                         help="calibration file used until camera_info arrives")
     parser.add_argument("--image-topic", metavar="TOPIC",
-                        help="images (default /camera/image_raw)")
+                        help="images (default camera/image_raw, in the node's namespace)")
     parser.add_argument("--camera-info-topic", metavar="TOPIC",
                         help="default: camera_info next to the image topic")
     parser.add_argument("--phase-topic", metavar="TOPIC",
-                        help="phase changes, std_msgs/String (default /withme/phase)")
+                        help="phase changes, std_msgs/String (default withme/phase)")
     parser.add_argument("--tf-target", action="append", metavar="NAME=FRAME",
                         help="scene target NAME follows TF frame FRAME (repeatable)")
     parser.add_argument("--tf-tolerance", type=float, metavar="S",
@@ -177,8 +181,27 @@ def check_name_free(name: str) -> None:
 
 
 def build_node(settings: dict[str, Any]) -> Any:
-    """The node of ``settings`` (see :data:`DEFAULTS`), on the core that ``withme track``
-    builds: the same estimator, person tracker, shot cuts and attention options."""
+    """The node of ``settings`` (see :data:`DEFAULTS`), on the core of :func:`build_core`."""
+    from withme.ros.node import WithmeNode
+
+    s = settings
+    core, tf_frames = build_core(s)
+    sinks = []
+    if s["out"]:
+        from withme.outputs.session import SessionWriter
+
+        sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
+    described = {k: v for k, v in s.items() if k not in ("tf_targets",)}
+    return WithmeNode(core, image_topic=s["image_topic"],
+                      camera_info_topic=s["camera_info_topic"], phase_topic=s["phase_topic"],
+                      tf_frames=tf_frames, tf_tolerance=float(s["tf_tolerance"]), sinks=sinks,
+                      settings=described)
+
+
+def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
+    """The online core of the node of ``settings`` (see :data:`DEFAULTS`; no ROS needed),
+    the one ``withme track`` builds: the same estimator, person tracker, shot cuts and
+    attention options; and the TF frame of each scene target that follows one."""
     from withme.appearance import ShotCutDetector, default_appearance
     from withme.attention import check_fov
     from withme.camera import read_camera_info
@@ -187,7 +210,6 @@ def build_node(settings: dict[str, Any]) -> Any:
     from withme.io.scenefile import load_scene
     from withme.online import OnlineCore
     from withme.phasefeed import PhaseFeed
-    from withme.ros.node import WithmeNode
     from withme.tracker import make_estimator
 
     s = settings
@@ -222,13 +244,4 @@ def build_node(settings: dict[str, Any]) -> Any:
                       appearance=default_appearance(), cuts=ShotCutDetector(), fov=fov,
                       use_size=not s["points"], occlusion=bool(s["occlusion"]),
                       phases=PhaseFeed(), attention=attention)
-    sinks = []
-    if s["out"]:
-        from withme.outputs.session import SessionWriter
-
-        sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
-    described = {k: v for k, v in s.items() if k not in ("tf_targets",)}
-    return WithmeNode(core, image_topic=s["image_topic"],
-                      camera_info_topic=s["camera_info_topic"], phase_topic=s["phase_topic"],
-                      tf_frames=tf_frames, tf_tolerance=float(s["tf_tolerance"]), sinks=sinks,
-                      settings=described)
+    return core, tf_frames

@@ -24,8 +24,9 @@ def add_parser(subparsers: Any) -> None:
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("video", nargs="?", metavar="VIDEO",
                         help="video file (default: the built-in demo video)")
-    parser.add_argument("--image-topic", default="/camera/image_raw", metavar="TOPIC",
-                        help="topic the frames are published on (default: /camera/image_raw)")
+    parser.add_argument("--image-topic", default="camera/image_raw", metavar="TOPIC",
+                        help="topic the frames are published on (default: camera/image_raw, "
+                        "in the node's namespace)")
     parser.add_argument("--encoding", default="bgr8",
                         help="bgr8, rgb8, mono8, bgra8, rgba8, yuv422, yuv422_yuy2 "
                         "(default: bgr8)")

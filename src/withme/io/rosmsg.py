@@ -19,7 +19,8 @@ z along the face's x, x right, y down)
 ``/withme/description`` (latched)      ``std_msgs/String`` (JSON)                 run
 =====================================  =========================================  =========
 
-``<id>`` is the person's id (an integer, stable over a session). ``hri_msgs`` is not packaged
+``<id>`` is the person's id, stable over a session: the core's integer in bags, a short
+random id (unique across nodes, as REP-155 suggests) from the node. ``hri_msgs`` is not packaged
 by Debian: withme carries the two definitions it needs (``withme/msg/hri_msgs``, written from
 REP-155 and the hri_msgs message list; their MD5 sums are those of hri_msgs, so ROS4HRI tools
 subscribe to them) and its own ``withme_msgs`` (a focus and a with-me-ness need fields no
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from typing import Any
@@ -145,16 +147,19 @@ def frame_messages(
     image_size: tuple[int, int] | None,
     window: float,
     phases: bool = False,
+    ids: Callable[[int], str] = str,
 ) -> list[Message]:
     """The messages of one frame of the online core (a ``TrackFrame``: ``persons`` with
     ``person``, ``pose``, ``focus``, ``targets``, ``update``; ``phase_changes``), for the
     image stamped ``stamp_ns`` in ``frame_id`` of ``image_size`` (width, height) pixels.
-    ``phases``: also the phase changes on :data:`PHASE_TOPIC` (bags)."""
+    ``phases``: also the phase changes on :data:`PHASE_TOPIC` (bags). ``ids``: the id
+    published for a person of the core (default: the integer as text; the node gives short
+    random ids, unique across nodes, as REP-155 suggests)."""
     out: list[Message] = []
     transforms: list[dict[str, Any]] = []
     in_view: list[str] = []
     for p in frame.persons:
-        pid = str(p.person)
+        pid = ids(p.person)
         u = p.update
         if p.pose is not None:
             in_view.append(pid)

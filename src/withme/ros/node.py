@@ -40,6 +40,7 @@ otherwise fail on closed topics or register the node's name again.
 
 from __future__ import annotations
 
+import random
 import struct
 import sys
 import threading
@@ -61,6 +62,8 @@ from withme.io.rosmsg import (
     Message,
     description_message,
     frame_messages,
+    header,
+    roi_topic,
 )
 from withme.tftree import DEFAULT_TOLERANCE, TfTargets
 
@@ -70,6 +73,22 @@ WARMUP_IMAGES = 30
 DIAGNOSTICS_PERIOD = 1.0
 #: The latency (s, arrival to publication) above which the status is a warning.
 LATENCY_BOUND = 0.1
+#: Topics kept absolute (global by convention); the others are relative to the node's
+#: namespace, so that ``__ns:=`` and remappings apply.
+GLOBAL_TOPICS = (TF_TOPIC, "/tf_static", "/diagnostics")
+#: Letters of the face ids (REP-155: short random ids, unique across nodes).
+ID_LETTERS = "abcdefghijklmnopqrstuvwxyz"
+
+
+def bus_name(topic: str) -> str:
+    """The name the node uses for one of withme's topics: relative (``withme/focus``,
+    resolved in the node's namespace), except :data:`GLOBAL_TOPICS`."""
+    return topic if topic in GLOBAL_TOPICS else topic.lstrip("/")
+
+
+def cropped_topic(person: str) -> str:
+    """REP-155's ``/humans/faces/<id>/cropped``: the face's crop (``sensor_msgs/Image``)."""
+    return f"/humans/faces/{person}/cropped"
 
 
 def log(level: str, message: str) -> None:
@@ -182,9 +201,9 @@ class WithmeNode:
         self,
         core: Any,
         *,
-        image_topic: str = "/camera/image_raw",
+        image_topic: str = "camera/image_raw",
         camera_info_topic: str | None = None,
-        phase_topic: str = "/withme/phase",
+        phase_topic: str = "withme/phase",
         tf_frames: dict[str, str] | None = None,
         tf_tolerance: float = DEFAULT_TOLERANCE,
         sinks: Sequence[Any] = (),
@@ -219,6 +238,9 @@ class WithmeNode:
         self._origin: int | None = None
         self._last_stamp = -1
         self._last_t = 0.0
+        self._ids: dict[int, str] = {}  # the core's person -> the published face id
+        self._rng = random.SystemRandom()
+        self._in_view: set[str] = set()  # face ids with per-face topics advertised
         self._slot: tuple[Any, float] | None = None  # the latest image and its arrival
         self._slot_cond = threading.Condition()
         self._recent: deque[tuple[float, float]] = deque()  # (done at, latency) for status
@@ -263,7 +285,8 @@ class WithmeNode:
         self._watchdog.start()
         from diagnostic_msgs.msg import DiagnosticArray
 
-        self._diagnostics = rospy.Publisher("/diagnostics", DiagnosticArray, queue_size=10)
+        self._diagnostics = rospy.Publisher(bus_name("/diagnostics"), DiagnosticArray,
+                                            queue_size=10)
         self._registered.append(("/diagnostics", "diagnostic_msgs/DiagnosticArray", "pub"))
         self._worker = threading.Thread(target=self._work, name="withme-core", daemon=True)
         self._worker.start()
@@ -401,8 +424,10 @@ class WithmeNode:
                 self.counts.bad += 1
                 return
             size = (int(image.shape[1]), int(image.shape[0]))
-            for message in frame_messages(frame, stamp, header.frame_id, size, self.window):
+            for message in frame_messages(frame, stamp, header.frame_id, size, self.window,
+                                          ids=self.face_id):
                 self._publish(message)
+            self._faces(frame, image, stamp, header.frame_id)
             done = time.perf_counter()
             if self.frames >= WARMUP_IMAGES:
                 self.latencies.append(done - arrived)
@@ -416,6 +441,50 @@ class WithmeNode:
                                     f"withme: {type(sink).__name__} failed: {exc}")
             self.frames += 1
             self.counts.processed += 1
+
+    # -- faces -----------------------------------------------------------------------------
+    def face_id(self, person: int) -> str:
+        """The published id of the core's ``person``: five random letters, drawn at first
+        sight and kept (REP-155's short random ids: two nodes do not collide)."""
+        pid = self._ids.get(person)
+        if pid is None:
+            taken = set(self._ids.values())
+            while pid is None or pid in taken:
+                pid = "".join(self._rng.choice(ID_LETTERS) for _ in range(5))
+            self._ids[person] = pid
+        return pid
+
+    def _faces(self, frame: Any, image: Any, stamp: int, frame_id: str) -> None:
+        """``/humans/faces/<id>/cropped`` of each face in view (built only for subscribers);
+        the per-face topics of faces that left are unregistered (REP-155)."""
+        from withme.io.rosimage import bgr_to_image
+
+        now: set[str] = set()
+        h, w = image.shape[:2]
+        for p in frame.persons:
+            if p.pose is None:
+                continue
+            pid = self.face_id(p.person)
+            now.add(pid)
+            topic = cropped_topic(pid)
+            pub = self._publishers.get(topic)
+            if pub is None:
+                self._advertise(Message(topic, "sensor_msgs/Image", stamp, {}))
+                pub = self._publishers.get(topic)
+            if pub is None or pub.get_num_connections() == 0:
+                continue
+            x, y, bw, bh = (round(float(v)) for v in p.pose.box)
+            x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + bw, w), min(y + bh, h)
+            if x1 <= x0 or y1 <= y0:
+                continue
+            cw, ch, step, pixels = bgr_to_image(image[y0:y1, x0:x1].copy(), "bgr8")
+            self._publish(Message(topic, "sensor_msgs/Image", stamp, {
+                "header": header(stamp, frame_id), "height": ch, "width": cw,
+                "encoding": "bgr8", "is_bigendian": 0, "step": step, "data": pixels}))
+        for pid in self._in_view - now:
+            for topic in (roi_topic(pid), cropped_topic(pid)):
+                self._unadvertise(topic)
+        self._in_view = now
 
     # -- status ----------------------------------------------------------------------------
     def status_values(self, period: float) -> tuple[int, str, dict[str, str]]:
@@ -521,9 +590,10 @@ class WithmeNode:
             return
 
         def create() -> None:
-            pub = rospy.Publisher(topic, message_class(msgtype), queue_size=10, latch=latch)
+            pub = rospy.Publisher(bus_name(topic), message_class(msgtype), queue_size=10,
+                                  latch=latch)
             self._publishers[topic] = pub
-            self._registered.append((topic, msgtype, "pub"))
+            self._registered.append((pub.resolved_name, msgtype, "pub"))
             self._pending.discard(topic)
 
         self._pending.add(topic)
@@ -531,6 +601,14 @@ class WithmeNode:
             create()
         else:
             threading.Thread(target=create, daemon=True).start()
+
+    def _unadvertise(self, topic: str) -> None:
+        """Unregister the publisher of ``topic`` (a face that left)."""
+        pub = self._publishers.pop(topic, None)
+        if pub is None:
+            return
+        self._registered = [r for r in self._registered if r[0] != pub.resolved_name]
+        pub.unregister()
 
     # -- the master ------------------------------------------------------------------------
     def _watch_master(self, period: float) -> None:

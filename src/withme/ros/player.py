@@ -25,12 +25,12 @@ class CameraPublisher:
 
     def __init__(
         self,
-        image_topic: str = "/camera/image_raw",
+        image_topic: str = "camera/image_raw",
         encoding: str = "bgr8",
         frame_id: str = "camera_optical_frame",
         camera: CameraIntrinsics | None = None,
         camera_info: bool = True,
-        phase_topic: str = "/withme/phase",
+        phase_topic: str = "withme/phase",
         compressed: str | None = None,
         queue_size: int = 100,
     ) -> None:
