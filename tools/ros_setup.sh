@@ -11,10 +11,13 @@ set -eu
 OR_SKIP=0
 if [ "${1:-}" = "--or-skip" ]; then OR_SKIP=1; shift; fi
 VENV=${1:-.venv-ros}
-# roscore/rosmaster, rospy, tf2 and the message packages the node publishes and reads
+# roscore/rosmaster, rospy, tf2 and the message packages the node publishes and reads; the
+# command-line tools the docs use (rosrun & co., tf's and tf2's tools); catkin and message
+# generation, and the message packages' definitions, for the catkin workspace of examples/ros
 DEBS=${ROS_DEBS:-"ros-core python3-rospy python3-tf2-ros python3-tf2-msgs python3-sensor-msgs \
-python3-diagnostic-msgs \
-python3-geometry-msgs python3-std-msgs python3-genpy"}
+python3-diagnostic-msgs python3-geometry-msgs python3-std-msgs python3-genpy \
+rosbash tf-tools tf2-tools catkin ros-message-generation ros-std-msgs libstd-msgs-dev \
+libsensor-msgs-dev libdiagnostic-msgs-dev libgeometry-msgs-dev libtf2-msgs-dev libtf2-ros-dev"}
 PY=/usr/bin/python3
 
 missing=""

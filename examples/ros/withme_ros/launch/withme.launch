@@ -1,11 +1,11 @@
 <!-- withme's node on a camera: roslaunch withme_ros withme.launch scene:=FILE|NAME
-     image:=/camera/image_raw [preset:=NAME | config:=FILE] [out:=DIR] -->
+     image:=camera/image_raw [preset:=NAME | config:=FILE] [out:=DIR] -->
 <launch>
   <arg name="scene" default="hri2016"/>
   <arg name="preset" default=""/>
   <arg name="config" default=""/>
-  <arg name="image" default="/camera/image_raw"/>
-  <arg name="phases" default="/withme/phase"/>
+  <arg name="image" default="camera/image_raw"/>
+  <arg name="phases" default="withme/phase"/>
   <arg name="fov" default="40.0"/>
   <arg name="out" default=""/>
   <node pkg="withme_ros" type="withme_node" name="withme" output="screen" required="true">
