@@ -116,6 +116,38 @@ def test_descriptors_only_for_comparisons() -> None:
     np.testing.assert_allclose(mean, [0.0, 0.0, 195.0])
 
 
+def test_describing_ahead_changes_no_id_nor_mean() -> None:
+    """Samples described between frames (describe_ahead, as the ROS node does when idle)
+    give the same ids and the same mean descriptors as describing them at the comparison,
+    and leave less to describe in the frame where a comparison comes."""
+    red, green = (0, 0, 200), (0, 200, 0)
+
+    def run(ahead: bool) -> tuple[list[list[int]], dict[int, list[float]], list[int]]:
+        tracker = PersonTracker(appearance=MeanColour())
+        ids, in_frame = [], []
+        for k in range(12):
+            shade = 190 + k  # the colours drift a little from frame to frame
+            a, b = face(k // 4 * 10, 100), face(k // 4 * 10 + 1, 400)  # new tracks each 4
+            colours = [(0, 0, shade), (shade, 0, 0)] if k % 8 < 4 else [green, red]
+            image = image_with((a, colours[0]), (b, colours[1]))
+            before = tracker.descriptors_computed
+            ids.append([pid for pid, _ in tracker.assign([a, b], 0.1 * k, image,
+                                                         cut=k % 4 == 0)])
+            in_frame.append(tracker.descriptors_computed - before)
+            while ahead and tracker.describe_ahead():
+                pass
+        means = {pid: [float(v) for v in p.descriptor] for pid, p in tracker.known.items()
+                 if p.descriptor is not None}
+        return ids, means, in_frame
+
+    lazy, ahead = run(False), run(True)
+    assert ahead[0] == lazy[0] and ahead[1] == lazy[1]
+    # re-identified by appearance across the cuts: red is 1 throughout, green is new (3),
+    # blue comes back as 2
+    assert set(lazy[0][4]) == {1, 3} and set(lazy[0][8]) == {1, 2}
+    assert max(ahead[2]) < max(lazy[2])  # the frames that compare describe less
+
+
 def test_max_people_keeps_the_largest() -> None:
     tracker = PersonTracker(max_people=2)
     got = tracker.assign([face(0, 0, 20.0), face(1, 200, 80.0), face(2, 400, 50.0)], 0.0)

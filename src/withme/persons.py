@@ -163,6 +163,21 @@ class PersonTracker:
         person.pending.clear()
         return person.descriptor
 
+    def describe_ahead(self) -> bool:
+        """Describe one pending sample now, ahead of the comparison that would need it (the
+        person seen first, their oldest sample first): for a caller with time to spare
+        between frames (the ROS node when no image waits), so that a frame where faces
+        appear does not describe every pending sample at once. The means are those of
+        describing at the comparison (the same samples folded in the same order), so the
+        ids do not change. False when there is nothing to describe."""
+        if self.appearance is None:
+            return False
+        for person in self.known.values():
+            if person.pending:
+                self._fold(person, self._describe(person.pending.pop(0)))
+                return True
+        return False
+
     def _reidentify(self, fresh: list[Any], t: float, image: Any, taken: dict[int, Any]) -> None:
         """Match new tracks to known persons out of view; the rest become new persons.
 

@@ -13,9 +13,12 @@ frames.
 Camera rate: the subscriber's callback only puts the image in a one-image slot (the latest
 image) and a worker thread takes it from there through the core, so that the node always
 works on the newest image and an image that waited while the core was busy is replaced by
-a newer one, by design. Every image not processed is counted (:class:`ImageCounts`): those
-replaced in the slot, those that never reached the callback (from the gaps between the
-stamps, against the camera's period), those that could not be decoded, those out of order.
+a newer one, by design. Between images the worker describes the re-identification's
+pending face samples ahead of need (the same ids), so that a frame where faces appear
+does not describe them all at once. Every image not processed is counted
+(:class:`ImageCounts`): those replaced in the slot, those that never reached the callback
+(from the gaps between the stamps, against the camera's period), those that could not be
+decoded, those out of order.
 Once a second the node publishes a ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics``
 with the rates, these counts and the latency from arrival to publication.
 
@@ -360,10 +363,14 @@ class WithmeNode:
             self._slot_cond.notify()
 
     def _work(self) -> None:
-        """The worker: the latest image through the core, one at a time, until closed."""
+        """The worker: the latest image through the core, one at a time, until closed;
+        while no image waits, the re-identification's pending samples are described
+        ahead (one at a time: an image that comes waits for one descriptor at most)."""
         while True:
             with self._slot_cond:
                 while self._slot is None and not self._closed:
+                    if self._describe_ahead():
+                        continue
                     self._slot_cond.wait(0.5)
                 if self._closed:
                     return
@@ -376,6 +383,20 @@ class WithmeNode:
                 self.error_once(f"worker:{type(exc).__name__}",
                                 f"withme: an image failed: {type(exc).__name__}: {exc}")
                 self.counts.bad += 1
+
+    def _describe_ahead(self) -> bool:
+        """One pending appearance sample described (see
+        :meth:`withme.persons.PersonTracker.describe_ahead`), the slot's lock released
+        meanwhile; False when there is none (or the core has no person tracker)."""
+        persons = getattr(self.core, "persons", None)
+        if persons is None or not hasattr(persons, "describe_ahead"):
+            return False
+        self._slot_cond.release()
+        try:
+            with self._lock:
+                return bool(persons.describe_ahead())
+        finally:
+            self._slot_cond.acquire()
 
     def _new_origin(self, stamp: int) -> None:
         """Time went back (a new bag, a loop, simulated time): ``t`` goes on one period
