@@ -1,0 +1,221 @@
+"""withme's messages as ROS-2-named DDS topics and types (Cyclone DDS's Python binding).
+
+:func:`dds_type` makes the IDL class of a message type from its ``.msg`` definition (the
+types withme carries, :data:`withme.io.rosmsg.CARRIED_TYPES`, and the ``std_msgs/Header``
+they use), under ROS 2's DDS name (``pkg::msg::dds_::Name_``; ROS 2's ``Header`` has no
+``seq`` and its stamp is ``builtin_interfaces/Time``). :class:`Ros2Publisher` is a frame
+sink of the online core: each frame's ``/humans/faces/tracked``, ``/withme/focus`` and
+``/withme/withmeness`` (:func:`withme.io.rosmsg.frame_messages`) on ``rt/<topic>``, with
+ROS 2's default QoS (reliable, volatile, keep last 10) and plain CDR.
+
+Network: by default the participant talks on the loopback interface only, without
+multicast (:data:`LOOPBACK_CONFIG`); set ``CYCLONEDDS_URI`` (Cyclone DDS's own setting) to
+reach a robot's network, as ROS 2 nodes on it are configured.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+import types
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from withme.errors import WithmeError
+from withme.io.rosmsg import (
+    FOCUS_TOPIC,
+    TRACKED_TOPIC,
+    WITHMENESS_TOPIC,
+    Message,
+    Time,
+    definition,
+    frame_messages,
+)
+
+#: The topics :class:`Ros2Publisher` publishes (ROS names; on DDS: ``rt`` + name).
+ROS2_TOPICS = {TRACKED_TOPIC: "hri_msgs/IdsList", FOCUS_TOPIC: "withme_msgs/Focus",
+               WITHMENESS_TOPIC: "withme_msgs/WithMeness"}
+#: Cyclone DDS's configuration when ``CYCLONEDDS_URI`` is not set: loopback, unicast.
+LOOPBACK_CONFIG = (
+    '<CycloneDDS><Domain Id="any"><General><Interfaces>'
+    '<NetworkInterface address="127.0.0.1"/></Interfaces>'
+    "<AllowMulticast>false</AllowMulticast></General><Discovery>"
+    "<ParticipantIndex>auto</ParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers>"
+    "</Discovery></Domain></CycloneDDS>"
+)
+_CLASSES: dict[str, Any] = {}
+
+
+def dds_topic(topic: str) -> str:
+    """ROS 2's DDS topic of a ROS topic name: ``/withme/focus`` -> ``rt/withme/focus``."""
+    return "rt/" + topic.lstrip("/")
+
+
+def dds_type_name(msgtype: str) -> str:
+    """ROS 2's DDS type name: ``withme_msgs/Focus`` -> ``withme_msgs::msg::dds_::Focus_``."""
+    package, name = msgtype.split("/")
+    return f"{package}::msg::dds_::{name}_"
+
+
+def _builtin(name: str) -> Any:
+    from cyclonedds.idl.types import float32, float64, int8, int32, uint8, uint32
+
+    table = {"string": str, "bool": bool, "float32": float32, "float64": float64,
+             "int32": int32, "uint32": uint32, "int8": int8, "uint8": uint8}
+    if name not in table:
+        raise WithmeError(f"ROS 2 output: field type {name!r} is not supported.")
+    return table[name]
+
+
+def _struct(typename: str, fields: Sequence[tuple[str, Any]]) -> Any:
+    """An IDL struct class (a dataclass of cyclonedds's ``IdlStruct``) named ``typename``."""
+    from cyclonedds.idl import IdlStruct
+
+    def body(ns: dict[str, Any]) -> None:
+        ns["__annotations__"] = dict(fields)
+
+    cls = types.new_class(typename.rsplit("::", 1)[-1], (IdlStruct,), {"typename": typename},
+                          body)
+    return dataclasses.dataclass(cls)
+
+
+def dds_type(msgtype: str) -> Any:
+    """The IDL class of ``package/Name`` under its ROS 2 DDS name (see the module)."""
+    cls = _CLASSES.get(msgtype)
+    if cls is not None:
+        return cls
+    from cyclonedds.idl import types as idl_types
+    from cyclonedds.idl.types import int32, uint32
+
+    sequence: Any = idl_types.sequence
+
+    if msgtype == "builtin_interfaces/Time":
+        cls = _struct(dds_type_name(msgtype), [("sec", int32), ("nanosec", uint32)])
+    elif msgtype in ("std_msgs/Header", "Header"):
+        cls = _struct(dds_type_name("std_msgs/Header"), [
+            ("stamp", dds_type("builtin_interfaces/Time")), ("frame_id", str)])
+    else:
+        try:
+            text = definition(msgtype)
+        except (FileNotFoundError, ValueError):
+            raise WithmeError(f"Unknown message type {msgtype!r}.") from None
+        fields = []
+        for line in text.splitlines():
+            parts = line.split("#", 1)[0].split()
+            if len(parts) < 2:
+                continue
+            kind, name = parts[0], parts[1]
+            array = kind.endswith("[]")
+            base = kind[:-2] if array else kind
+            py = dds_type(base) if "/" in base or base == "Header" else _builtin(base)
+            fields.append((name, sequence[py] if array else py))
+        cls = _struct(dds_type_name(msgtype), fields)
+    _CLASSES[msgtype] = cls
+    return cls
+
+
+def sample(msgtype: str, fields: dict[str, Any]) -> Any:
+    """An instance of :func:`dds_type` from a neutral message's ``fields`` (missing =
+    zero/empty; :class:`~withme.io.rosmsg.Time` -> ``builtin_interfaces/Time``)."""
+    cls = dds_type(msgtype)
+    values = {}
+    for f in dataclasses.fields(cls):
+        v = fields.get(f.name)
+        values[f.name] = _value(f.type, v)
+    return cls(**values)
+
+
+def _value(kind: Any, v: Any) -> Any:
+    if isinstance(kind, type) and dataclasses.is_dataclass(kind):
+        cls: Any = kind
+        if isinstance(v, Time):
+            return cls(sec=v.sec, nanosec=v.nanosec)
+        return cls(**{f.name: _value(f.type, (v or {}).get(f.name))
+                       for f in dataclasses.fields(kind)})
+    if isinstance(v, (list, tuple)):
+        return list(v)
+    if v is None:  # a default: an empty sequence, "", False or 0
+        if "sequence" in repr(kind).lower():
+            return []
+        return "" if kind is str else False if kind is bool else 0
+    return v
+
+
+def participant(domain: int | None = None) -> Any:
+    """A Cyclone DDS participant in ``domain`` (default: ``ROS_DOMAIN_ID``, else 0), on
+    the loopback interface unless ``CYCLONEDDS_URI`` says otherwise."""
+    from withme.ros2 import require_cyclonedds
+
+    require_cyclonedds()
+    os.environ.setdefault("CYCLONEDDS_URI", LOOPBACK_CONFIG)
+    from cyclonedds.domain import DomainParticipant
+
+    if domain is None:
+        raw = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
+        try:
+            domain = int(raw)
+        except ValueError:
+            raise WithmeError(f"ROS_DOMAIN_ID: expected an integer, got {raw!r}.") from None
+    if not 0 <= domain <= 232:
+        raise WithmeError(f"ROS 2 domain id {domain}: expected 0 to 232.")
+    return DomainParticipant(domain)
+
+
+def ros2_qos() -> Any:
+    """ROS 2's default QoS of a topic (reliable, volatile, keep last 10), plain CDR."""
+    from cyclonedds.core import Policy, Qos
+    from cyclonedds.util import duration
+
+    return Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
+               Policy.Durability.Volatile, Policy.History.KeepLast(10),
+               Policy.DataRepresentation(use_cdrv0_representation=True))
+
+
+class Ros2Publisher:
+    """A frame sink (``write(frame)``, ``close()``) that publishes each frame's tracked ids,
+    focus and with-me-ness on ROS-2-named DDS topics (see the module docstring).
+
+    ``window``: the W window (s) the messages report; ``frame_id``: the camera's optical
+    frame; ``stamp``: frame time (s) -> stamp (ns), by default the wall clock at the first
+    frame plus the frame's time; ``ids``: the published id of a person of the core."""
+
+    def __init__(self, window: float, *, domain: int | None = None,
+                 frame_id: str = "camera_optical_frame",
+                 stamp: Callable[[float], int] | None = None,
+                 ids: Callable[[int], str] = str) -> None:
+        from cyclonedds.pub import DataWriter
+        from cyclonedds.topic import Topic
+
+        self.window = float(window)
+        self.frame_id = frame_id
+        self.ids = ids
+        self._origin: int | None = None
+        self._stamp = stamp
+        self.participant = participant(domain)
+        qos = ros2_qos()
+        self.writers = {
+            topic: DataWriter(self.participant, Topic(self.participant, dds_topic(topic),
+                                                      dds_type(msgtype), qos=qos), qos=qos)
+            for topic, msgtype in ROS2_TOPICS.items()}
+        self.frames = 0
+
+    def stamp_of(self, t: float) -> int:
+        if self._stamp is not None:
+            return int(self._stamp(t))
+        if self._origin is None:
+            self._origin = time.time_ns() - round(t * 1e9)
+        return self._origin + round(t * 1e9)
+
+    def messages(self, frame: Any) -> list[Message]:
+        """The frame's messages that go out (those of :data:`ROS2_TOPICS`)."""
+        return [m for m in frame_messages(frame, self.stamp_of(frame.t), self.frame_id, None,
+                                          self.window, ids=self.ids) if m.topic in ROS2_TOPICS]
+
+    def write(self, frame: Any) -> None:
+        for m in self.messages(frame):
+            self.writers[m.topic].write(sample(m.msgtype, m.fields))
+        self.frames += 1
+
+    def close(self) -> None:
+        self.writers.clear()

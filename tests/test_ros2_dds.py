@@ -1,0 +1,99 @@
+"""withme's results on ROS-2-named DDS topics (the ``ros2`` extra, Cyclone DDS), read back
+by a second participant in another process over the loopback interface. No ROS 2 here:
+this checks the names, types and contents on the wire, not a ROS 2 node (docs/ros-robot.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("cyclonedds", reason="the 'ros2' extra (cyclonedds) is not installed")
+pytest.importorskip("cv2", reason="the 'pose' extra is not installed")
+
+from conftest import ROOT, shared_path
+from rosfixtures import write_study
+
+FRAMES = 12
+
+
+def test_dds_names_of_ros2() -> None:
+    from withme.ros2.dds import dds_topic, dds_type, dds_type_name
+
+    assert dds_topic("/withme/focus") == "rt/withme/focus"
+    assert dds_type_name("hri_msgs/IdsList") == "hri_msgs::msg::dds_::IdsList_"
+    focus = dds_type("withme_msgs/Focus")
+    names = [f.name for f in dataclasses.fields(focus)]
+    assert names == ["header", "person", "known", "targets", "scene_targets", "angles",
+                     "probability_targets", "probabilities"]  # the .msg's fields, in order
+    header = dataclasses.fields(dds_type("std_msgs/Header"))
+    assert [f.name for f in header] == ["stamp", "frame_id"]  # ROS 2's: no seq
+
+
+def test_focus_and_withmeness_read_back_by_another_participant(tmp_path: Path) -> None:
+    from withme.cli.ros import DEFAULTS, build_core
+    from withme.io.video import open_source
+    from withme.ros2.dds import Ros2Publisher
+
+    clip = shared_path("videos", "pyfeat_single_face.mp4")
+    scene, config, _ = write_study(tmp_path, tf=False)
+    core, _ = build_core({**DEFAULTS, "scene": str(scene), "config": str(config),
+                          "attention": "paper"})
+    domain = random.Random().randrange(100, 230)  # away from other tests' and ROS 2's 0
+    out = tmp_path / "read.json"
+    reader = subprocess.Popen([sys.executable, str(ROOT / "tests" / "ros2_reader.py"),
+                               str(domain), str(FRAMES), str(out)], stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert reader.stdout is not None and reader.stdout.readline().strip() == "ready"
+        base = 1_700_000_000_000_000_000
+        pub = Ros2Publisher(core.config.window, domain=domain, frame_id="camera_optical",
+                            stamp=lambda t: base + round(t * 1e9))
+        end = time.monotonic() + 30
+        while any(not w.get_matched_subscriptions() for w in pub.writers.values()):
+            assert time.monotonic() < end, "the reader was not discovered"
+            time.sleep(0.05)
+        sent = []
+        for index, t, image in open_source(clip):
+            if index >= FRAMES:
+                break
+            frame = core.process(image, t, index)
+            sent += pub.messages(frame)
+            pub.write(frame)
+        assert reader.wait(60) == 0
+    finally:
+        if reader.poll() is None:
+            reader.kill()
+    got = json.loads(out.read_text())
+    assert ["rt/withme/focus", "withme_msgs::msg::dds_::Focus_"] in got["writers"]
+    assert ["rt/withme/withmeness", "withme_msgs::msg::dds_::WithMeness_"] in got["writers"]
+    assert ["rt/humans/faces/tracked", "hri_msgs::msg::dds_::IdsList_"] in got["writers"]
+    for topic in ("/withme/focus", "/withme/withmeness", "/humans/faces/tracked"):
+        samples = got["samples"][topic]
+        expected = [m.fields for m in sent if m.topic == topic]
+        assert len(samples) == len(expected) == FRAMES, topic
+        for s, e in zip(samples, expected, strict=True):
+            stamp = e["header"]["stamp"]
+            assert s["header"] == {"stamp": {"sec": stamp.sec, "nanosec": stamp.nanosec},
+                                   "frame_id": "camera_optical"}
+            for key, value in e.items():
+                if key == "header":
+                    continue
+                if isinstance(value, float):
+                    assert (s[key] is None and math.isnan(value)) or \
+                        s[key] == pytest.approx(value, rel=1e-6, abs=1e-6), (topic, key)
+                elif isinstance(value, list) and value and isinstance(value[0], float):
+                    assert s[key] == pytest.approx(value, rel=1e-6), (topic, key)
+                else:
+                    assert s[key] == value, (topic, key)
+    focus = got["samples"]["/withme/focus"]
+    assert all(f["known"] and f["person"] == "1" for f in focus)  # the core's ids: one face
+    assert {tuple(f["targets"]) for f in focus} >= {("Robot",)}
