@@ -10,7 +10,9 @@ mesh network (once per face meshed), re-identification by appearance (dlib's des
 once per face described), and the rest of the step (person tracking, focus, the attention
 model, W). Prints the load average, a table of the stages (milliseconds per frame: median,
 p99, max, and the share of all time), and the slowest frames with their breakdown and the
-number of faces. Pin it to one core to see the node's budget: ``taskset -c 1 python ...``.
+number of faces. ``--ahead``: the pending face samples described between frames (as the
+node does while no image waits). Pin it to one core to see the node's budget:
+``taskset -c 1 python ...``.
 Default video: the Hamilton clip of the shared data (4-7 faces).
 """
 
@@ -66,6 +68,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("video", nargs="?", default=str(DEFAULT_VIDEO))
     parser.add_argument("--frames", type=int, default=0, help="at most N frames (0: all)")
     parser.add_argument("--attention", default=None, help="attention model (withme's default)")
+    parser.add_argument("--ahead", action="store_true",
+                        help="between frames, describe the pending face samples ahead (as "
+                        "the node does while no image waits; not counted in the frames)")
     args = parser.parse_args(argv)
 
     from withme.cli.ros import DEFAULTS, build_core
@@ -95,9 +100,13 @@ def main(argv: list[str] | None = None) -> int:
         stages, calls = clock.take()
         faces = sum(p.pose is not None for p in frame.persons)
         rows.append((index, total, stages, calls, faces))
+        while args.ahead and core.persons.describe_ahead():
+            pass
+        clock.take()  # the time between frames is not the frame's
     rows = rows[5:]  # the first frames load the models
     load = os.getloadavg()
-    print(f"{args.video}: {len(rows)} frames (after 5 of warm-up); load average "
+    mode = " --ahead" if args.ahead else ""
+    print(f"{args.video}: {len(rows)} frames (after 5 of warm-up){mode}; load average "
           f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; cores {os.cpu_count()}, affinity "
           f"{sorted(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else '?'}")
     totals = np.array([r[1] for r in rows])
@@ -128,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
               f"({c.get('face mesh', 0)}) {s.get('re-identification', 0):7.1f} "
               f"({c.get('re-identification', 0)}) {rest(r):7.1f}")
     print(f"frame_median_ms={np.median(totals):.2f} frame_p99_ms={np.percentile(totals, 99):.2f} "
-          f"frame_max_ms={totals.max():.2f} frames_over_100ms={over}")
+          f"frame_max_ms={totals.max():.2f} frames_over_100ms={over} "
+          f"descriptors={core.persons.descriptors_computed}")
     return 0
 
 
