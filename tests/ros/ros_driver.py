@@ -9,15 +9,21 @@ before the next one, so that no frame is dropped and the results can be compared
 Plan keys: ``clip``; ``frames`` (how many of the clip); ``topic``; ``compressed``;
 ``encoding``; ``camera_info_from`` (the first frame index with camera_info);
 ``phases`` (lines published before the first frame); ``camera`` (fx, fy, cx, cy of the
-camera_info published; default: withme's uncalibrated default); ``extra``: a list of steps after the
-clip, each ``{"encoding": E, "count": N, "gap": S}`` (N more frames, S seconds apart, not
-waited for if ``"wait": false``), ``{"pause": S}``, ``{"bad": N}`` (N images in an
-encoding withme does not read), ``{"replay": N}`` (the clip's first N frames again with
-their stamps: a bag played twice) or ``{"burst": N, "rate": HZ}`` (N frames sent at HZ,
-stamped at 30 Hz, as a bag played faster, not waited for; ``"skip_every": K`` leaves
-every K-th out after the first 3 K), ``{"blank": N}`` (N black frames, 0.1 s apart,
-not waited for). ``ns``: the node's namespace (its topics are subscribed there). Every
-``/diagnostics`` status and ``/cropped`` image is recorded too.
+camera_info published; default: withme's uncalibrated default); ``ns``: the node's
+namespace (its topics are subscribed there); ``extra``: a list of steps after the clip:
+
+- ``{"encoding": E, "count": N, "gap": S}``: N more frames, S seconds apart (not waited
+  for with ``"wait": false``);
+- ``{"pause": S}``;
+- ``{"bad": N, "kind": K}``: N images withme cannot read, K ``encoding`` (16UC1, the
+  default), ``empty`` (0x0) or ``step`` (rows too short);
+- ``{"bad_info": "zero"|"nan", "count": N}``: bad camera_info;
+- ``{"replay": N}``: the clip's first N frames again with their stamps (a bag played twice);
+- ``{"burst": N, "rate": HZ}``: N frames sent at HZ, stamped at 30 Hz (a bag played
+  faster), not waited for; ``"skip_every": K`` leaves every K-th out after the first 3 K;
+- ``{"blank": N}``: N black frames, 0.1 s apart, not waited for.
+
+Every ``/diagnostics`` status and ``/cropped`` image is recorded too.
 """
 
 from __future__ import annotations
@@ -198,12 +204,33 @@ def main() -> int:
             from withme.io.rosmsg import header
             from withme.ros.messages import build
 
+            kind = step.get("kind", "encoding")  # encoding, empty (0x0), step (too short)
+            fields = {"encoding": {"height": 2, "width": 2, "encoding": "16UC1", "step": 4,
+                                   "data": bytes(8)},
+                      "empty": {"height": 0, "width": 0, "encoding": "bgr8", "step": 0,
+                                "data": b""},
+                      "step": {"height": 2, "width": 4, "encoding": "bgr8", "step": 6,
+                               "data": bytes(12)}}[kind]
             for _ in range(int(step["bad"])):
                 camera.image_pub.publish(build(Image, {
-                    "header": header(stamp_ns(index), OPTICAL), "height": 2, "width": 2,
-                    "encoding": "16UC1", "step": 4, "data": bytes(8)}))
-                record("sent", {"stamp": stamp_ns(index), "encoding": "16UC1"})
+                    "header": header(stamp_ns(index), OPTICAL), **fields}))
+                record("sent", {"stamp": stamp_ns(index), "encoding": fields["encoding"]})
                 index += 1
+                time.sleep(float(step.get("gap", 0.0)))
+            continue
+        if "bad_info" in step:  # camera_info with K all zeros ("zero") or a NaN focal length
+            from sensor_msgs.msg import CameraInfo
+
+            from withme.io.rosmsg import header
+            from withme.ros.messages import build
+
+            fx = float("nan") if step["bad_info"] == "nan" else 0.0
+            k = [fx, 0.0, 320.0, 0.0, fx, 180.0, 0.0, 0.0, 1.0] if fx != 0.0 else [0.0] * 9
+            for _ in range(int(step.get("count", 1))):
+                camera.info_pub.publish(build(CameraInfo, {
+                    "header": header(stamp_ns(index), OPTICAL), "height": 360, "width": 640,
+                    "distortion_model": "plumb_bob", "D": [0.0] * 5, "K": k}))
+                time.sleep(0.05)
             continue
         for k in range(int(step.get("count", 1))):
             ok = send(index, frames[k % n], bool(step.get("wait", True)),

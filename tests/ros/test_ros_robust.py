@@ -249,3 +249,24 @@ def test_two_cameras_a_namespace_and_a_remap(ros: Ros, tmp_path: Path, clip: Pat
     assert f"/robot2/humans/faces/{pid_a}/cropped" not in pub_a
     assert "/robot2/humans/faces/tracked" in pub_a
     assert f"/humans/faces/{pid_b}/roi" in pub  # b's face is still in view
+
+
+def test_each_kind_of_bad_input_reported_once(ros: Ros, tmp_path: Path, clip: Path) -> None:
+    """Problems whose messages begin alike are kinds of their own (a 0x0 image and rows
+    too short; a camera_info without calibration and one with a NaN focal length): one
+    line each, however often they come; the node goes on."""
+    start_node(ros, tmp_path)
+    bad = [{"bad": 2, "kind": k, "gap": 0.3} for k in ("empty", "step", "empty", "step")]
+    info = [{"bad_info": k, "count": 2} for k in ("zero", "nan", "zero", "nan")]
+    got = drive(ros, tmp_path, clip, frames=5, phases=PHASES,
+                extra=[*bad, *info, {"pause": 0.5}, {"count": 2}])
+    assert ros.interrupt("node") == 0
+    err = ros.stderr("node")
+    assert err.count("image dropped: empty bgr8 image: 0x0 pixels") == 1, err[-3000:]
+    assert err.count("image dropped: invalid bgr8 image: 4x2 pixels with 6 bytes a row") == 1
+    assert err.count("camera_info has no calibration (K is all zeros); keeping") == 1
+    assert err.count("Expected a positive focal length 'fx', but got nan.; keeping") == 1
+    assert "Traceback" not in err
+    counts = _summary(err)
+    assert counts["bad"] == 8 and counts["processed"] == 7  # the 5 and the 2 after
+    assert [s["answered"] for s in by(got, "sent") if "answered" in s] == [True, True]

@@ -63,7 +63,9 @@ def image_to_bgr(
             f"unsupported image encoding {encoding!r}; expected one of {', '.join(ENCODINGS)}"
         )
     w, h, step = int(width), int(height), int(step)
-    if w <= 0 or h <= 0 or step < w * bpp:
+    if w <= 0 or h <= 0:
+        raise WithmeError(f"empty {encoding} image: {w}x{h} pixels")
+    if step < w * bpp:
         raise WithmeError(
             f"invalid {encoding} image: {w}x{h} pixels with {step} bytes a row "
             f"(at least {w * bpp} needed)"

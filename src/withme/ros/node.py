@@ -44,6 +44,7 @@ otherwise fail on closed topics or register the node's name again.
 from __future__ import annotations
 
 import random
+import re
 import struct
 import sys
 import threading
@@ -103,6 +104,12 @@ def log(level: str, message: str) -> None:
         print(f"[{level.upper()}] {message}", file=sys.stderr, flush=True)
     else:
         getattr(rospy, "log" + level)("%s", message)
+
+
+def problem_kind(exc: BaseException) -> str:
+    """The kind of a problem, for reporting each kind once: its message with the numbers
+    left out (a 0x0 image and a row too short are two kinds; two sizes of 0x0 one)."""
+    return re.sub(r"[-+]?\d[\d.e+-]*|\b(?:nan|inf)\b", "#", str(exc))
 
 
 def header_stamp(buff: bytes) -> int | None:
@@ -306,8 +313,9 @@ class WithmeNode:
         try:
             camera = camera_from_info(msg.K, msg.D, msg.width, msg.height)
         except WithmeError as exc:
-            self.warn_once("bad camera_info", f"withme: {self.camera_info_topic}: {exc}; "
-                           "keeping the previous intrinsics")
+            self.warn_once(f"camera_info:{problem_kind(exc)}",
+                           f"withme: {self.camera_info_topic}: {exc}; keeping the previous "
+                           "intrinsics")
             return
         key = (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height,
                tuple(camera.dist))
@@ -346,8 +354,8 @@ class WithmeNode:
                 return img.header, compressed_to_bgr(img.format, img.data)
             raise WithmeError(f"expected sensor_msgs/Image or CompressedImage, got {kind!r}")
         except WithmeError as exc:
-            key = str(exc).split(":", 1)[0]
-            self.error_once(f"decode:{key}", f"withme: {self.image_topic}: image dropped: {exc}")
+            self.error_once(f"decode:{problem_kind(exc)}",
+                            f"withme: {self.image_topic}: image dropped: {exc}")
             self.counts.bad += 1
             return None
 
@@ -440,7 +448,7 @@ class WithmeNode:
             try:
                 frame = self.core.process(image, t, self.frames)
             except WithmeError as exc:
-                self.error_once(f"core:{str(exc)[:40]}",
+                self.error_once(f"core:{problem_kind(exc)}",
                                 f"withme: image at {stamp / 1e9:.3f} s dropped: {exc}")
                 self.counts.bad += 1
                 return
