@@ -11,7 +11,6 @@ import math
 import random
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -56,11 +55,8 @@ def test_focus_and_withmeness_read_back_by_another_participant(tmp_path: Path) -
         assert reader.stdout is not None and reader.stdout.readline().strip() == "ready"
         base = 1_700_000_000_000_000_000
         pub = Ros2Publisher(core.config.window, domain=domain, frame_id="camera_optical",
-                            stamp=lambda t: base + round(t * 1e9))
-        end = time.monotonic() + 30
-        while any(not w.get_matched_subscriptions() for w in pub.writers.values()):
-            assert time.monotonic() < end, "the reader was not discovered"
-            time.sleep(0.05)
+                            stamp=lambda frame: base + round(frame.t * 1e9))
+        assert pub.wait_for_subscribers(30), "the reader was not discovered"
         sent = []
         for index, t, image in open_source(clip):
             if index >= FRAMES:
@@ -97,3 +93,27 @@ def test_focus_and_withmeness_read_back_by_another_participant(tmp_path: Path) -
     focus = got["samples"]["/withme/focus"]
     assert all(f["known"] and f["person"] == "1" for f in focus)  # the core's ids: one face
     assert {tuple(f["targets"]) for f in focus} >= {("Robot",)}
+
+
+def test_track_ros2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``withme track VIDEO --ros2``: the same focus on the DDS topic as in focus.csv."""
+    from withme.cli import main
+
+    clip = shared_path("videos", "pyfeat_single_face.mp4")
+    domain = random.Random().randrange(100, 230)
+    out = tmp_path / "read.json"
+    reader = subprocess.Popen([sys.executable, str(ROOT / "tests" / "ros2_reader.py"),
+                               str(domain), "72", str(out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert reader.stdout is not None and reader.stdout.readline().strip() == "ready"
+        assert main(["track", str(clip), "--scene", "hri2016", "--out", str(tmp_path / "s"),
+                     "--no-progress", "--ros2", "--ros2-domain", str(domain),
+                     "--ros2-wait", "30"]) == 0
+        assert reader.wait(60) == 0
+    finally:
+        if reader.poll() is None:
+            reader.kill()
+    got = json.loads(out.read_text())["samples"]["/withme/focus"]
+    rows = (tmp_path / "s" / "focus.csv").read_text().splitlines()[1:]
+    assert len(got) == len(rows) == 72
+    assert ["|".join(f["targets"]) for f in got] == [r.split(",")[2] for r in rows]

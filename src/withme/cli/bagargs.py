@@ -5,7 +5,8 @@ folder (``metadata.yaml``; ``sqlite3`` or ``mcap``) with the bag's stamps, its
 ``camera_info`` and its TF (``--tf-target NAME=FRAME``: scene target NAME follows TF frame
 FRAME). ``--bag-out OUT`` writes the results (face TF, tracked faces, regions, focus, W,
 phase changes) as a bag: ``OUT.bag`` is ROS 1, anything else a ROS 2 folder
-(``--bag-format mcap`` by default, or ``sqlite3``).
+(``--bag-format mcap`` by default, or ``sqlite3``). ``--ros2`` also publishes each frame's
+tracked ids, focus and W as ROS-2-named DDS topics (:mod:`withme.ros2.dds`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,14 @@ def add_bag_arguments(parser: argparse.ArgumentParser) -> None:
                        help="scene target NAME follows TF frame FRAME of the bag (repeatable)")
     group.add_argument("--bag-out", type=Path, metavar="OUT",
                        help="also write the results as a bag (OUT.bag: ROS 1; else ROS 2)")
+    group.add_argument("--ros2", action="store_true",
+                       help="also publish /humans/faces/tracked, /withme/focus and "
+                       "/withme/withmeness as ROS 2 topics over DDS (needs withme[ros2]; "
+                       "loopback unless CYCLONEDDS_URI says otherwise)")
+    group.add_argument("--ros2-domain", type=int, default=None, metavar="N",
+                       help="ROS 2 domain id (default: ROS_DOMAIN_ID, else 0)")
+    group.add_argument("--ros2-wait", type=float, default=0.0, metavar="S",
+                       help="wait up to S s for subscribers before the first frame")
     group.add_argument("--bag-format", choices=("rosbag1", "mcap", "sqlite3"), default=None,
                        help="format of --bag-out (default: rosbag1 for *.bag, else mcap)")
 
@@ -79,6 +88,24 @@ def bag_input(args: argparse.Namespace, scene: Any, config: Any,
         sinks.append(BagWriter(args.bag_out, args.bag_format, stamp_of, window,
                                describe=(scene, config or default_config(scene), settings,
                                          tf_frames)))
+    if getattr(args, "ros2", False):
+        from withme.ros2 import require_cyclonedds
+
+        require_cyclonedds()
+        from withme.ros2.dds import Ros2Publisher
+
+        stamp = ((lambda frame: source.stamp_of(frame.index)) if source is not args.source
+                 else None)
+        ros2 = Ros2Publisher((config or default_config(scene)).window,
+                             domain=args.ros2_domain, stamp=stamp)
+        if args.ros2_wait > 0 and not ros2.wait_for_subscribers(args.ros2_wait):
+            import warnings
+
+            from withme.errors import WithmeWarning
+
+            warnings.warn(f"--ros2: no subscriber to every topic after {args.ros2_wait:g} s; "
+                          "publishing anyway", WithmeWarning, stacklevel=2)
+        sinks.append(ros2)
     return source, camera, sinks
 
 

@@ -177,12 +177,12 @@ class Ros2Publisher:
     focus and with-me-ness on ROS-2-named DDS topics (see the module docstring).
 
     ``window``: the W window (s) the messages report; ``frame_id``: the camera's optical
-    frame; ``stamp``: frame time (s) -> stamp (ns), by default the wall clock at the first
-    frame plus the frame's time; ``ids``: the published id of a person of the core."""
+    frame; ``stamp``: a frame's stamp (ns), by default the wall clock at the first frame
+    plus the frame's time; ``ids``: the published id of a person of the core."""
 
     def __init__(self, window: float, *, domain: int | None = None,
                  frame_id: str = "camera_optical_frame",
-                 stamp: Callable[[float], int] | None = None,
+                 stamp: Callable[[Any], int] | None = None,
                  ids: Callable[[int], str] = str) -> None:
         from cyclonedds.pub import DataWriter
         from cyclonedds.topic import Topic
@@ -200,16 +200,26 @@ class Ros2Publisher:
             for topic, msgtype in ROS2_TOPICS.items()}
         self.frames = 0
 
-    def stamp_of(self, t: float) -> int:
+    def stamp_of(self, frame: Any) -> int:
         if self._stamp is not None:
-            return int(self._stamp(t))
+            return int(self._stamp(frame))
         if self._origin is None:
-            self._origin = time.time_ns() - round(t * 1e9)
-        return self._origin + round(t * 1e9)
+            self._origin = time.time_ns() - round(frame.t * 1e9)
+        return self._origin + round(frame.t * 1e9)
+
+    def wait_for_subscribers(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` s until every topic has a matched subscriber (DDS
+        discovery takes a moment; samples written before are not kept: volatile)."""
+        end = time.monotonic() + timeout
+        while any(not w.get_matched_subscriptions() for w in self.writers.values()):
+            if time.monotonic() >= end:
+                return False
+            time.sleep(0.05)
+        return True
 
     def messages(self, frame: Any) -> list[Message]:
         """The frame's messages that go out (those of :data:`ROS2_TOPICS`)."""
-        return [m for m in frame_messages(frame, self.stamp_of(frame.t), self.frame_id, None,
+        return [m for m in frame_messages(frame, self.stamp_of(frame), self.frame_id, None,
                                           self.window, ids=self.ids) if m.topic in ROS2_TOPICS]
 
     def write(self, frame: Any) -> None:
