@@ -2,7 +2,7 @@
 
 :class:`Ros` starts a ``rosmaster`` on a free loopback port and the processes of one test
 (each in a session of its own) and stops them all at the end, also on failure; ``ros`` and
-``clip`` fixtures of the ROS test modules are :func:`running` and :func:`single_face_clip`.
+``clip`` fixtures of the ROS test modules come from :func:`fixtures`.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+import pytest
 
 from conftest import shared_path
 from rosfixtures import sigint_default, write_study
@@ -92,6 +94,21 @@ class Ros:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait(5)
         self.stop_master()
+
+
+def fixtures() -> tuple[Any, Any]:
+    """The ``ros`` (a master of its own, every process stopped at the end) and ``clip``
+    fixtures of a ROS test module: ``ros, clip = fixtures()``."""
+
+    @pytest.fixture
+    def ros(tmp_path: Path) -> Iterator[Ros]:
+        yield from running(tmp_path)
+
+    @pytest.fixture(scope="module")
+    def clip() -> Path:
+        return single_face_clip()
+
+    return ros, clip
 
 
 def running(folder: Path) -> Iterator[Ros]:

@@ -10,6 +10,10 @@ from pathlib import Path
 
 import pytest
 
+pytest.importorskip(
+    "rospy", reason="rospy imports only in Debian's python3 with python3-rospy: make test-ros"
+)
+
 from conftest import ROOT
 
 pytestmark = pytest.mark.ros

@@ -23,24 +23,14 @@ pytest.importorskip(
 )
 pytest.importorskip("cv2", reason="the 'pose' extra is not installed")
 
-from collections.abc import Iterator
-
-from rosbus import HERE, PHASES, Ros, by, drive, running, single_face_clip, start_node
+from rosbus import HERE, PHASES, Ros, by, drive, fixtures, start_node
 
 from rosfixtures import OPTICAL, frame_time, stamp_ns, write_study
 from withme.cli import main
 
 pytestmark = pytest.mark.ros
 
-
-@pytest.fixture
-def ros(tmp_path: Path) -> Iterator[Ros]:
-    yield from running(tmp_path)
-
-
-@pytest.fixture(scope="module")
-def clip() -> Path:
-    return single_face_clip()
+ros, clip = fixtures()
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,6 @@ import random
 import signal
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -19,21 +18,13 @@ pytest.importorskip(
 )
 pytest.importorskip("cv2", reason="the 'pose' extra is not installed")
 
-from rosbus import PHASES, Ros, by, drive, running, single_face_clip, start_node
+from rosbus import PHASES, Ros, by, drive, fixtures, start_node
 
 from rosfixtures import stamp_ns
 
 pytestmark = pytest.mark.ros
 
-
-@pytest.fixture
-def ros(tmp_path: Path) -> Iterator[Ros]:
-    yield from running(tmp_path)
-
-
-@pytest.fixture(scope="module")
-def clip() -> Path:
-    return single_face_clip()
+ros, clip = fixtures()
 
 
 def _wait_for(condition, timeout: float, what: str) -> None:  # type: ignore[no-untyped-def]
