@@ -637,7 +637,10 @@ class WithmeNode:
         if pub is None:
             return
         self._registered = [r for r in self._registered if r[0] != pub.resolved_name]
-        pub.unregister()
+        try:
+            pub.unregister()
+        except Exception as exc:  # the master away: it forgets the node's topics anyway
+            self.warn_once("unregister", f"withme: unregistering {topic} failed: {exc}")
 
     # -- the master ------------------------------------------------------------------------
     def _watch_master(self, period: float) -> None:
