@@ -1,15 +1,19 @@
 """How the ``adaptive`` attention model's defaults were chosen: on generated people only.
 
 Usage: python benchmarks/adaptive_choice.py [--recordings N] [--first-seed S] [--duration S]
+                                           [--no-fit | --fit-only]
 
 Generates ``N`` recordings (:func:`withme.synthetic_gaze.generate_recording`: a robot's head
 camera, two or three seated people with eye-head shares drawn from 0.35 to 0.95 in pan and
 0.5 to 1 in tilt, tilt biases, seats, noise, optionally an object on the table), runs the
-``paper``, ``probabilistic`` and ``adaptive`` models (the latter over a grid of
-``prior_seconds`` and ``forget``), and prints, per setting, the mean agreement with the
-generated focus over every person, its 10th percentile, and the mean over the people whose
-pan share is below 0.6 (the people the fixed model does worst on). No coded recording is
-read: the defaults of :mod:`withme.gazeadapt` are the grid's best mean, read off this table.
+``paper``, ``probabilistic`` and ``adaptive`` models (the latter with each sample teaching
+by the posterior or the nearest target, and over ``prior_seconds`` and ``forget``), and
+prints, per setting, the mean agreement with the generated focus over every person, its
+10th percentile, and the mean over the people whose pan share is below 0.6 (the people the
+fixed model does worst on); then the ``withme scene fit`` protocol (fit on the first third
+with the generated focus as the coding, score the rest). No coded recording is read: the
+defaults of :mod:`withme.gazeadapt` were read off this table (seeds 3000-3015) and checked
+on seeds 4000-4015 (``--first-seed 4000``).
 """
 
 from __future__ import annotations
@@ -26,24 +30,28 @@ from withme.synthetic_gaze import agreement, generate_recording, run_attention
 
 
 def settings_grid() -> list[tuple[str, AttentionSettings]]:
-    """The models compared: the two fixed ones, then ``adaptive`` over the grid."""
+    """The models compared: the two fixed ones, ``adaptive`` with each sample teaching by
+    the filter's posterior (EM proper), then ``adaptive`` as shipped (the nearest target)
+    over its prior's weight and forgetting."""
     grid: list[tuple[str, AttentionSettings]] = [
         ("paper", AttentionSettings("paper")),
         ("probabilistic", AttentionSettings("probabilistic")),
+        ("adaptive, posterior, prior 8 s",
+         AttentionSettings("adaptive", adapt=AdaptSettings(8.0, assign="posterior"))),
     ]
-    for prior in (2.0, 8.0, 32.0):
-        for forget in (120.0, math.inf):
-            grid.append((f"adaptive prior {prior:g} s, forget {forget:g} s",
-                         AttentionSettings("adaptive", adapt=AdaptSettings(prior, forget))))
+    for prior, forget in ((2.0, 120.0), (8.0, 120.0), (32.0, 120.0), (8.0, math.inf)):
+        grid.append((f"adaptive, nearest, prior {prior:g} s, forget {forget:g} s",
+                     AttentionSettings("adaptive", adapt=AdaptSettings(prior, forget))))
     return grid
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--recordings", type=int, default=24)
-    ap.add_argument("--first-seed", type=int, default=1000)
+    ap.add_argument("--recordings", type=int, default=16)
+    ap.add_argument("--first-seed", type=int, default=3000)
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--fit-only", action="store_true", help="only the scene-fit protocol")
+    ap.add_argument("--no-fit", action="store_true", help="only the models, not the fit")
     args = ap.parse_args(argv)
     recordings = [generate_recording(args.first_seed + i, duration=args.duration,
                                      n_people=2 + (i % 3 == 2))
@@ -53,14 +61,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.recordings} generated recordings (seeds {args.first_seed}-"
           f"{args.first_seed + args.recordings - 1}), {len(shares)} people, "
           f"{int(low.sum())} with a pan share below 0.6, {args.duration:g} s each")
-    print(f"{'model':<42} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
+    print(f"{'model':<50} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
     if not args.fit_only:
         for label, settings in settings_grid():
             scores = np.array([a for rec in recordings
                                for a in agreement(rec, run_attention(rec, settings)).values()])
-            print(f"{label:<42} {scores.mean():>6.3f} {np.percentile(scores, 10):>6.3f} "
+            print(f"{label:<50} {scores.mean():>6.3f} {np.percentile(scores, 10):>6.3f} "
                   f"{scores[low].mean():>9.3f}", flush=True)
-    fit_protocol(recordings, low)
+    if not args.no_fit:
+        fit_protocol(recordings, low)
     return 0
 
 
@@ -103,10 +112,10 @@ def fit_protocol(recordings: list, low: np.ndarray) -> None:  # type: ignore[typ
                 est = focus_codes(s, gaze, default)
                 rows[label].append(float(np.mean(est[rest] == truth[rest])))
     print("\nthe last two thirds of each person's frames:")
-    print(f"{'fit':<42} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
+    print(f"{'fit':<50} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
     for label, values in rows.items():
         v = np.array(values)
-        print(f"{label:<42} {v.mean():>6.3f} {np.percentile(v, 10):>6.3f} "
+        print(f"{label:<50} {v.mean():>6.3f} {np.percentile(v, 10):>6.3f} "
               f"{v[low].mean():>9.3f}", flush=True)
 
 

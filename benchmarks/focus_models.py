@@ -1,6 +1,7 @@
 """Person 1 of the vfoa_idiap recording: every attention model against the manual coding.
 
-Usage: python benchmarks/focus_models.py [VFOA_DIR]   (default: ../shared/data/vfoa_idiap)
+Usage: python benchmarks/focus_models.py [VFOA_DIR] [--halves]
+(default: ../shared/data/vfoa_idiap)
 
 Runs each attention model of :mod:`withme.attentionmodels` over the recording's head poses
 (the robot a sphere of 0.12 m at the camera, each other person's head a sphere of 0.10 m
@@ -8,7 +9,9 @@ at their sellion, as in the recording's README), writes each focus table
 (``t,person,targets,probabilities``) to a temporary folder, and evaluates it with
 ``withme evaluate-focus`` against person 1's coding (``examples/vfoa_idiap.toml`` maps
 the labels). Prints one row per model: frames, agreement, Cohen's kappa. Person 2's coding
-is not there (an unseen check), so only person 1 is evaluated.
+is not there (an unseen check), so only person 1 is evaluated. With ``--halves``, each model
+also runs on each half of the recording alone (a fresh model on each, as on a session it
+never saw), scored on that half.
 """
 
 from __future__ import annotations
@@ -38,8 +41,10 @@ VARIANTS: list[tuple[str, AttentionSettings, bool]] = [
      AttentionSettings("eyehead", head_share=(0.6, 0.4)), False),
     ("+ Gaussian tolerance, per frame (no HMM)",
      AttentionSettings("probabilistic", dwell=1e-9), False),
-    ("+ HMM forward filter (online, default)", AttentionSettings("probabilistic"), False),
+    ("+ HMM forward filter (online: probabilistic)", AttentionSettings("probabilistic"), False),
     ("+ forward-backward (offline)", AttentionSettings("probabilistic"), True),
+    ("+ target offsets learnt online (adaptive, default)", AttentionSettings("adaptive"),
+     False),
 ]
 
 
@@ -118,21 +123,49 @@ def _smoothed(rows, poses, p, settings):  # type: ignore[no-untyped-def]
 
 
 def main() -> int:
-    data = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT.parent / "shared/data/vfoa_idiap"
+    args = [a for a in sys.argv[1:] if a != "--halves"]
+    halves = "--halves" in sys.argv[1:]
+    data = Path(args[0]) if args else ROOT.parent / "shared/data/vfoa_idiap"
     if not (data / "pose.csv").is_file():
         print(f"no vfoa_idiap recording in {data}", file=sys.stderr)
         return 1
     config = read_config(ROOT / "examples" / "vfoa_idiap.toml")
     poses = read_poses(data / "pose.csv")
     print(f"person 1 of {data}: {len(poses)} frames")
-    print(f"{'model':<42} {'frames':>6} {'agreement':>9} {'kappa':>6}")
+    print(f"{'model':<52} {'frames':>6} {'agreement':>9} {'kappa':>6}")
     with tempfile.TemporaryDirectory() as tmp:
         for label, settings, smooth in VARIANTS:
             table = focus_table(poses, settings, smooth, Path(tmp))
             (r,) = [c for c in evaluate(table, data / "vfoa_person1.csv", config, 0.0005)
                     if c.person == "person_1"]
-            print(f"{label:<42} {r.compared:>6} {r.agreement:>9.3f} {r.kappa:>6.3f}")
+            print(f"{label:<52} {r.compared:>6} {r.agreement:>9.3f} {r.kappa:>6.3f}")
+        if halves:
+            frames = sorted(poses)
+            cut = len(frames) // 2
+            for part, keep in (("first half", frames[:cut]), ("second half", frames[cut:])):
+                print(f"\n{part} alone ({len(keep)} frames, a fresh model):")
+                sub = {f: poses[f] for f in keep}
+                for label, settings, smooth in VARIANTS:
+                    if smooth:
+                        continue
+                    table = focus_table(sub, settings, False, Path(tmp))
+                    (r,) = [c for c in evaluate(table, _coding_of(data, keep, Path(tmp)),
+                                                config, 0.0005) if c.person == "person_1"]
+                    print(f"{label:<52} {r.compared:>6} {r.agreement:>9.3f} {r.kappa:>6.3f}")
     return 0
+
+
+def _coding_of(data: Path, frames: list[int], tmp: Path) -> Path:
+    """Person 1's coding of ``frames`` only."""
+    keep = set(frames)
+    out = tmp / "coding_part.csv"
+    with (data / "vfoa_person1.csv").open(newline="", encoding="utf-8") as f, \
+            out.open("w", newline="", encoding="utf-8") as g:
+        rows = csv.reader(f)
+        w = csv.writer(g, lineterminator="\n")
+        w.writerow(next(rows))
+        w.writerows(r for r in rows if int(r[0]) in keep)
+    return out
 
 
 if __name__ == "__main__":

@@ -235,3 +235,55 @@ def test_a_scene_file_with_a_bad_fitted_table_names_it(tmp_path: Path) -> None:
                     encoding="utf-8")
     with pytest.raises(WithmeError, match=r"attention.people.person_1.*within 45"):
         read_scene(path)
+
+
+def runs_of(labels: list[str], times: np.ndarray) -> list[tuple[float, float, str]]:
+    """Consecutive equal labels as (start, end, label) intervals (end: the next frame)."""
+    out: list[tuple[float, float, str]] = []
+    start = 0
+    for k in range(1, len(labels) + 1):
+        if k == len(labels) or labels[k] != labels[start]:
+            end = float(times[k]) if k < len(times) else float(times[-1]) + 0.05
+            out.append((float(times[start]), end, labels[start]))
+            start = k
+    return out
+
+
+def test_the_four_coding_formats_give_the_same_fit(inputs: dict[str, Path],
+                                                   tmp_path: Path) -> None:
+    """ELAN, BORIS, a frame coding and a focus table of the same coded frames."""
+    from withme.io.elan import write_elan
+
+    rows = list(csv.reader(inputs["coding"].open(encoding="utf-8")))[1:]
+    times = np.array([float(r[1]) for r in rows])
+    labels = [r[3] for r in rows]
+    runs = runs_of(labels, times)
+    eaf = write_elan(tmp_path / "coding.eaf", {"Attention focus": runs})
+    boris = tmp_path / "boris.csv"
+    with boris.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(("Time", "Subject", "Behavior", "Status"))
+        for a, b, lab in runs:
+            w.writerow((f"{a:.4f}", "person_1", lab, "START"))
+            w.writerow((f"{b:.4f}", "person_1", lab, "STOP"))
+    focus = tmp_path / "focus_coding.csv"
+    name = {"robot": "Robot", "tablet": "Tablet", "other person": "person_2", "unfocused": ""}
+    with focus.open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(("t", "person", "targets"))
+        for r in rows:
+            w.writerow((r[1], "person_1", name[r[3]]))
+    texts = []
+    for coding, extra in ((inputs["coding"], []), (eaf, ["--person", "person_1"]),
+                          (boris, []), (focus, [])):
+        out = tmp_path / f"fit_{coding.name}.toml"
+        assert run("scene", "fit", inputs["poses"], "--scene", inputs["scene"], "--config",
+                   inputs["config"], "--coding", coding, *extra, "--out", out) == 0
+        fitted = read_scene(out).fitted_gaze["person_1"]
+        texts.append((fitted.tolerance, {k: np.round(v, 1).tolist()
+                                         for k, v in fitted.offsets.items()}))
+    assert texts[2] == texts[0] and texts[3] == texts[0], texts
+    # ELAN keeps whole milliseconds: a frame at an interval's edge may change sides
+    assert texts[1][0] == texts[0][0]
+    for name, (pan, tilt) in texts[0][1].items():
+        assert texts[1][1][name] == pytest.approx([pan, tilt], abs=0.5)

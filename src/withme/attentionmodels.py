@@ -304,6 +304,7 @@ class PersonAttention:
             return FocusEstimate(Focus(), probs, gaze)
         positions = view.positions if g.keep is None else view.positions[g.keep]
         misses: dict[str, tuple[float, float]] | None = None
+        raw = positions
         if self._offsets is not None:
             positions, misses = self._offset_positions(gaze, positions, g.names)
         centre, miss = angles_rad(gaze, positions, g.radii)
@@ -326,18 +327,8 @@ class PersonAttention:
                     prior[k] = s.prior_weight
         post = filt.update(t, lik, prior)
         assert post is not None
-        if misses is not None and self._offsets is not None:  # the E step's weights
-            if s.adapt.assign == "nearest":
-                raw = [math.hypot(*misses[nm]) for nm in g.names]
-                k = int(np.argmin(raw))
-                gate = 2.0 * float(g.tol[k])
-                weights = {nm: (1.0 if j == k and raw[k] < gate + math.degrees(
-                    math.asin(min(1.0, g.radii[j] / max(1e-9, float(np.linalg.norm(
-                        view.positions[j if g.keep is None else g.keep[j]] - gaze.origin))))))
-                    else 0.0) for j, nm in enumerate(g.names)}
-            else:
-                weights = dict(zip(g.names, post[:n].tolist(), strict=True))
-            self._offsets.learn(t, misses, weights)
+        if misses is not None and self._offsets is not None:
+            self._offsets.learn(t, misses, self._teaching(gaze, raw, g, post[:n], misses))
         best = int(np.argmax(post))
         if best == n:
             focus = Focus()
@@ -369,6 +360,29 @@ class PersonAttention:
                 shifted = (pan + o_pan, min(max(tilt + o_tilt, -89.0), 89.0))
                 out[k] = gaze.origin + dist[k] * direction(shifted, frame)
         return out, misses
+
+    def _teaching(self, gaze: Gaze, raw: FloatArray, g: _Geometry, post: FloatArray,
+                  misses: dict[str, tuple[float, float]] | None = None) -> dict[str, float]:
+        """The weight with which this sample teaches each target its offset: with
+        ``assign="nearest"`` (the default) the target nearest the gaze before any offset,
+        when the gaze misses it by less than twice its tolerance; with ``"posterior"`` the
+        filter's posterior (EM proper: open to a target taking over another's looks)."""
+        if self.settings.adapt.assign == "posterior":
+            return dict(zip(g.names, post.tolist(), strict=True))
+        _, miss = angles_rad(gaze, raw, g.radii)
+        k = int(np.argmin(miss))
+        gate = 2.0 * math.radians(float(g.tol[k]))
+        if float(miss[k]) >= gate:
+            return {}
+        name = g.names[k]
+        if self.settings.adapt.assign == "mode" and misses is not None and self._offsets:
+            # a mean-shift step: the looks near the offset count most, so that it goes to
+            # the densest cluster of looks, not the mean of every look nearby
+            o_pan, o_tilt = self._offsets.offset(name)
+            d_pan, d_tilt = misses[name][0] - o_pan, misses[name][1] - o_tilt
+            sigma = float(g.tol[k]) / self.settings.unfocused_at
+            return {name: math.exp(-0.5 * (d_pan * d_pan + d_tilt * d_tilt) / (sigma * sigma))}
+        return {name: 1.0}
 
     def offset(self, name: str) -> tuple[float, float] | None:
         """The current offset (pan, tilt; degrees) of target ``name`` for this person

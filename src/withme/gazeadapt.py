@@ -64,17 +64,21 @@ def _finite_positive(value: object, name: str, allow_inf: bool = False) -> float
 @dataclass(frozen=True)
 class AdaptSettings:
     """How a person's target offsets are learnt (see the module): ``prior_seconds`` (s,
-    > 0) and ``forget`` (s, > 0; ``math.inf`` keeps every sample)."""
+    > 0), ``forget`` (s, > 0; ``math.inf`` keeps every sample) and ``assign``, which
+    targets a sample teaches: ``"nearest"`` (the target nearest the gaze before any offset,
+    within twice its tolerance) or ``"posterior"`` (every target, by the filter's posterior:
+    EM proper)."""
 
     prior_seconds: float = DEFAULT_PRIOR_SECONDS
     forget: float = DEFAULT_FORGET
-    assign: str = "posterior"
+    assign: str = "nearest"
 
     def __post_init__(self) -> None:
         _finite_positive(self.prior_seconds, "prior_seconds")
         _finite_positive(self.forget, "forget", allow_inf=True)
-        if self.assign not in ("posterior", "nearest"):
-            raise WithmeError(f"Expected 'assign' posterior or nearest, got {self.assign!r}.")
+        if self.assign not in ("posterior", "nearest", "mode"):
+            raise WithmeError(f"Expected 'assign' to be 'nearest' or 'posterior', but got "
+                              f"{self.assign!r}.")
 
 
 def check_offset(value: object, where: str) -> tuple[float, float]:

@@ -393,7 +393,7 @@ def coded_codes(samples: Mapping[str, PersonSamples], coding: object, config: St
                 items.append((k, label, where))
         for k, label, where in items:
             try:
-                c = code_of(config, [label])
+                c = code_of(config, label.split("|") if label else [])
             except KeyError:
                 problems.append(f"{where}: unknown label {label!r} (configuration "
                                 f"{config.source})")

@@ -28,8 +28,9 @@ CODING_KINDS: tuple[str, ...] = ("elan", "boris", "frames", "focus")
 @dataclass
 class Coding:
     """A read coding: per person (as written in the file), ``frames``: ``(t, label,
-    where)`` and ``intervals``: ``(start, end, label, where)`` (seconds); ``label`` ``None``
-    in a focus table's ``?`` rows (not coded)."""
+    where)`` and ``intervals``: ``(start, end, label, where)`` (seconds); ``label`` is
+    ``""`` for a focus table's empty cell (no target); its ``?`` rows (unknown) are not
+    coded."""
 
     source: str
     kind: str
@@ -85,7 +86,7 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
         for r in read_focus_table(p):
             if r.targets is None:
                 continue  # not coded
-            label = "|".join(r.targets) if r.targets else "other"
+            label = "|".join(r.targets)  # "" = no target (an empty cell)
             frames.setdefault(r.person, []).append((r.t, label, f"{p}:{r.line}"))
         return Coding(str(p), "focus", frames=frames)
     rows = parse_csv(read_text(p, "Coding"), p, "\t" if p.suffix.lower() == ".tsv" else ",")
