@@ -370,9 +370,12 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = DPI) -> tuple[Path, Pa
     import matplotlib
 
     # no font hinting (FreeType's auto-hinter was a sixth of the PNG's drawing time)
-    with matplotlib.rc_context({"text.hinting": "no_hinting"}):
-        fig.savefig(png, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
+    from withme.io.files import atomic_path
+
+    with matplotlib.rc_context({"text.hinting": "no_hinting"}), atomic_path(png, "figure") as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
     # text as SVG text, not glyph paths: a tenth of the file and of the time
-    with matplotlib.rc_context({"svg.fonttype": "none", "path.simplify": True}):
-        fig.savefig(svg, format="svg")
+    with matplotlib.rc_context({"svg.fonttype": "none", "path.simplify": True}), \
+            atomic_path(svg, "figure") as tmp:
+        fig.savefig(tmp, format="svg")
     return png, svg

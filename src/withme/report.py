@@ -438,6 +438,6 @@ def write_report(
         + "\n".join(body)
         + "\n</body>\n</html>\n"
     )
-    path = out / "report.html"
-    path.write_text(doc, encoding="utf-8")
-    return path
+    from withme.io.files import write_text_atomic
+
+    return write_text_atomic(out / "report.html", doc, "report")

@@ -170,8 +170,11 @@ class Canvas:
                 img.paste(Image.new("RGB", tile.size, color),
                           (round(x0 * s - px), round(y0 * s - py)), tile)
         img = img.reduce(s)
+        from withme.io.files import atomic_path
+
         p = Path(path)
-        img.save(p, format="PNG", compress_level=1)
+        with atomic_path(p, "figure") as tmp:
+            img.save(tmp, format="PNG", compress_level=1)
         return p
 
 
@@ -415,7 +418,9 @@ def write_session_figure(result: SessionResult, base: str | Path,
     b.parent.mkdir(parents=True, exist_ok=True)
     canvas = session_canvas(result)
     svg = b.with_name(b.name + ".svg")
-    svg.write_text(canvas.svg(), encoding="utf-8")
+    from withme.io.files import write_text_atomic
+
+    write_text_atomic(svg, canvas.svg(), "figure")
     files = [svg]
     if png:
         files.insert(0, canvas.png(b.with_name(b.name + ".png")))

@@ -36,7 +36,9 @@ class Failure:
 
 def write_failures(path: Path, failures: Sequence[Failure]) -> Path:
     """``failures.csv``: ``session,stage,error`` (a header only when nothing failed)."""
-    with path.open("w", encoding="utf-8", newline="") as f:
+    from withme.io.files import atomic_open
+
+    with atomic_open(path, "failure table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(FAILURES_COLUMNS)
         for x in failures:
@@ -56,7 +58,9 @@ def add_free_columns(path: Path, free: Sequence[str],
     for row in rows[1:]:
         extra = values.get(row[0], {}) if row else {}
         out.append([row[0], *(extra.get(c, "") for c in free), *row[1:]])
-    with path.open("w", encoding="utf-8", newline="") as f:
+    from withme.io.files import atomic_open
+
+    with atomic_open(path, "summary table") as f:
         csv.writer(f, lineterminator="\n").writerows(out)
 
 
@@ -106,7 +110,9 @@ def _insert_section(report: Path, section: str) -> None:
     text = report.read_text(encoding="utf-8")
     at = text.find("</h1>")
     at = text.find("\n", at) + 1 if at >= 0 else text.rfind("</body>")
-    report.write_text(text[:at] + section + "\n" + text[at:], encoding="utf-8")
+    from withme.io.files import write_text_atomic
+
+    write_text_atomic(report, text[:at] + section + "\n" + text[at:], "report")
 
 
 def analysis_folder(out: Path, config: Any, several: bool) -> Path:

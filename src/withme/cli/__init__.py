@@ -44,6 +44,12 @@ def _format_warning(
     return f"warning: {category.__name__}: {message}\n"
 
 
+def describe_os_error(exc: OSError) -> str:
+    """``FILE: reason`` of an operating-system error (the file it names, when it does)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    return f"{exc.filename}: {reason}" if exc.filename else f"{reason}"
+
+
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The parser of every command, or of command ``only`` alone when it is one (so that a
     run imports the module of its own command only: ``withme pose`` pulls in SciPy's
@@ -96,6 +102,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         silence_stdout()
         return 0
+    except OSError as exc:  # a full disk, a folder turned read-only mid-run: no traceback
+        print(f"error: {describe_os_error(exc)}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

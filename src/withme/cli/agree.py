@@ -115,7 +115,7 @@ def agree(
     tier_b: str | None = None,
 ) -> tuple[list[AgreementRow], list[Path]]:
     """Compare two codings into ``out``; the rows and the files written."""
-    from withme.io.files import make_folder
+    from withme.io.files import atomic_open, make_folder
     from withme.io.session import coding_from_annotations, coverage, phases_from_annotations
 
     ta = tier_a or config.focus_tier
@@ -145,7 +145,7 @@ def agree(
     rows = compare(a, b, phases)
     make_folder(out)
     table = out / "agreement.csv"
-    with table.open("w", encoding="utf-8", newline="") as f:
+    with atomic_open(table, "agreement table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(("scope", "name", "ticks", "agreement_pct", "kappa", "alpha"))
         for r in rows:
@@ -193,8 +193,12 @@ def _figure(a: FocusTimeline, b: FocusTimeline, overall: AgreementRow, base: Pat
 
 def run(args: argparse.Namespace) -> int:
     from withme.config import check_config
+    from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)
+    refuse_overwriting_inputs([args.coding_a, args.coding_b, args.config],
+                              [(args.out, "output folder"),
+                               (args.out / "agreement.csv", "agreement table")])
     rows, written = agree(args.coding_a, args.coding_b, config, args.out, args.tier_a,
                           args.tier_b)
     if not args.quiet:

@@ -38,8 +38,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.config import check_config
+    from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)
+    refuse_overwriting_inputs([*args.sessions, args.config], [(args.out, "output folder")])
     summary, written = analyze_folders(
         [Path(s) for s in args.sessions],
         config,

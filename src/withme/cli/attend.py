@@ -48,8 +48,14 @@ def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.cli.attentionargs import attention_from_args
     from withme.config import check_config
+    from withme.io.files import refuse_overwriting_inputs
     from withme.io.scenefile import load_scene
 
+    refuse_overwriting_inputs(
+        [args.poses, args.scene, args.config, args.phases],
+        [(args.out, "output folder"), *((args.out / n, f"session file {n}")
+                                        for n in ("focus.csv", "withmeness.csv", "phases.csv"))],
+    )
     check_fov(args.fov)
     scene = load_scene(args.scene)
     config = None
@@ -82,7 +88,7 @@ def attend_file(
 ) -> tuple[Any, list[Path]]:
     """Read the pose table, compute, and write the session folder ``out``."""
     from withme.attend import attend
-    from withme.io.files import make_folder
+    from withme.io.files import atomic_path, make_folder
     from withme.io.focustable import format_probabilities
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table
@@ -99,7 +105,10 @@ def attend_file(
         if targets not in cells:
             cells[targets] = format_targets(targets)
     ws = ["" if math.isnan(w) else f"{w:.6f}" for w in result.w.tolist()]
-    with PersonFocusWriter(files[0]) as focus, PersonWithmenessWriter(files[1]) as w:
+    # each table whole or not at all: written beside, renamed into place
+    with atomic_path(files[0], "focus log") as focus_tmp, \
+            atomic_path(files[1], "with-me-ness log") as w_tmp, \
+            PersonFocusWriter(focus_tmp) as focus, PersonWithmenessWriter(w_tmp) as w:
         probs = result.probabilities or [None] * len(result)
         focus.write_rows(zip(times, result.names, [cells[c] for c in result.targets],
                              [format_probabilities(p) for p in probs], strict=True))

@@ -44,8 +44,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.config import check_config
+    from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)
+    refuse_overwriting_inputs([args.session, args.config, args.video],
+                              [(args.out, "ELAN file")])
     path = export_elan(args.session, config, args.video, args.out, force=args.force)
     print(f"wrote {path}")
     return 0

@@ -76,11 +76,21 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.camera import read_camera_info
     from withme.cli.common import progress, summary
-    from withme.io.files import check_output_file, check_output_folder
+    from withme.io.files import (
+        check_output_file,
+        check_output_folder,
+        refuse_overwriting_inputs,
+        same_path,
+    )
     from withme.io.posecsv import PoseCsvWriter
     from withme.io.video import open_source
     from withme.pose import create_estimator
 
+    refuse_overwriting_inputs([*args.inputs, args.camera_info],
+                              [(args.out, "pose table"), (args.annotate, "annotated output")])
+    if args.annotate is not None and same_path(args.annotate, args.out):
+        raise WithmeError(f"{args.annotate}: --annotate is the pose table --out; give the "
+                          "annotated frames a path of their own.")
     check_output_file(args.out, "pose table")  # where it writes, before any work
     if args.annotate is not None:
         if args.annotate.suffix.lower() in (".mp4", ".avi", ".mov", ".mkv"):

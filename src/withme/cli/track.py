@@ -82,11 +82,22 @@ def run(args: argparse.Namespace) -> int:
     from withme.cli.attentionargs import attention_from_args
     from withme.config import check_config
     from withme.errors import WithmeError
+    from withme.io.files import refuse_overwriting_inputs, same_path
     from withme.io.scenefile import load_scene
+    from withme.outputs.session import SESSION_FILES
     from withme.phasefeed import PhaseFeed
     from withme.pose import METHODS
     from withme.tracker import run_tracker
 
+    refuse_overwriting_inputs(
+        [args.source, args.scene, args.config, args.phases, args.camera_info],
+        [(args.out, "output folder"), (args.annotate, "annotated video"),
+         (getattr(args, "bag_out", None), "bag"),
+         *((args.out / n, f"session file {n}") for n in (*SESSION_FILES, "phases.csv"))],
+    )
+    if args.annotate is not None and same_path(args.annotate, args.out):
+        raise WithmeError(f"{args.annotate}: --annotate is the output folder --out; give the "
+                          "annotated video a file name of its own.")
     check_fov(args.fov)
     if args.max_people < 1:
         raise WithmeError(f"Expected --max-people of at least 1, but got {args.max_people}.")

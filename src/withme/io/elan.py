@@ -245,10 +245,9 @@ def write_elan(
     for stereotype, description in _CONSTRAINTS:
         ET.SubElement(root, "CONSTRAINT", {"DESCRIPTION": description, "STEREOTYPE": stereotype})
     ET.indent(root, space="    ")
-    try:
-        with p.open("wb") as f:
-            f.write(b'<?xml version="1.0" encoding="UTF-8"?>\n')
-            ET.ElementTree(root).write(f, encoding="utf-8", xml_declaration=False)
-    except OSError as exc:
-        raise WithmeError(f"{p}: cannot write the ELAN file ({exc.strerror or exc}).") from None
+    from withme.io.files import atomic_open
+
+    with atomic_open(p, "ELAN file", binary=True) as f:  # the old file or the new, whole
+        f.write(b'<?xml version="1.0" encoding="UTF-8"?>\n')
+        ET.ElementTree(root).write(f, encoding="utf-8", xml_declaration=False)
     return p

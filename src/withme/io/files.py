@@ -1,16 +1,18 @@
 """Small shared pieces of the adapters: reading a text file with a clear error, checking
-where a writer will write before any work starts, strict numbers from text, and the
-context-manager protocol of the incremental writers."""
+where a writer will write before any work starts (never over or inside an input), writing
+a whole file atomically (a temporary file renamed into place), strict numbers from text,
+and the context-manager protocol of the incremental writers."""
 
 from __future__ import annotations
 
 import math
 import os
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import IO, Any
 
 from withme.errors import WithmeError
 
@@ -180,6 +182,132 @@ def check_output_folder(path: str | Path, what: str = "output folder") -> Path:
         return p
     _check_parent(p, what)
     return p
+
+
+def _identity(path: Path) -> tuple[int, int] | None:
+    """(device, inode) of an existing path (symlinks followed), None when it does not
+    exist: two names of one file (a symlink, another letter case on a case-insensitive
+    file system, a hard link) have the same identity."""
+    try:
+        st = path.stat()
+    except (OSError, ValueError):
+        return None
+    return st.st_dev, st.st_ino
+
+
+def refuse_overwriting_inputs(
+    inputs: Iterable[str | Path | None],
+    outputs: Iterable[tuple[str | Path | None, str]],
+) -> None:
+    """A WithmeError, before any work, when an output path is one of the ``inputs`` or lies
+    inside an input folder (``pose img.jpg --out img.jpg``, ``analyze S --out S``,
+    ``track v.mp4 --annotate v.mp4``, ``attend ... --phases S/phases.csv --out S``).
+
+    ``outputs`` are (path, what) pairs: every file and folder the command writes (``what``
+    names it in the message). Paths are compared by identity (device and inode of the path,
+    or of its nearest existing folder), so symlinks, ``..``, hard links and the letter case
+    of case-insensitive file systems do not hide a match. Inputs that do not exist (a
+    camera index, ``-``) are skipped. The message names both paths.
+    """
+    known: dict[tuple[int, int], Path] = {}
+    for item in inputs:
+        if item is None or str(item) in ("", "-"):
+            continue
+        ident = _identity(Path(item))
+        if ident is not None:
+            known.setdefault(ident, Path(item))
+    if not known:
+        return
+    for out, what in outputs:
+        if out is None:
+            continue
+        p = Path(out)
+        ident = _identity(p)
+        if ident in known:
+            raise WithmeError(
+                f"{p}: the {what} is the input {known[ident]}; withme never writes over its "
+                "inputs: give another output path."
+            )
+        # the nearest existing folder of the output, then its ancestors
+        folder = Path(os.path.abspath(p)).parent
+        while True:
+            ident = _identity(folder)
+            if ident in known:
+                raise WithmeError(
+                    f"{p}: the {what} would be written inside the input {known[ident]}; "
+                    "withme never writes into its inputs: give an output path outside it."
+                )
+            if folder == folder.parent:
+                break
+            folder = folder.parent
+
+
+def same_path(a: str | Path, b: str | Path) -> bool:
+    """Whether two paths name one place: the same file or folder when both exist (symlinks,
+    letter case), else the same absolute path once resolved."""
+    ia, ib = _identity(Path(a)), _identity(Path(b))
+    if ia is not None and ib is not None:
+        return ia == ib
+    return Path(a).resolve() == Path(b).resolve()
+
+
+def _temporary_name(p: Path) -> Path:
+    """A hidden name beside ``p`` for its temporary file, keeping its suffix (writers such
+    as OpenCV's choose the format by it)."""
+    name = f".{p.name}.{os.getpid()}.tmp{p.suffix}"
+    if len(name.encode("utf-8", "surrogateescape")) > _NAME_MAX:
+        name = f".withme.{os.getpid()}.tmp{p.suffix[:32]}"
+    return p.with_name(name)
+
+
+@contextmanager
+def atomic_path(path: str | Path, what: str = "file") -> Iterator[Path]:
+    """``with atomic_path(out) as tmp:`` write the whole file at ``tmp``; when the block
+    ends without an error, ``tmp`` replaces ``out`` in one rename (same folder, so the
+    same file system). Any error (a full disk, a kill before the rename) leaves the old
+    ``out`` or none, never a truncated one; the temporary file is removed. An ``OSError``
+    becomes a WithmeError naming ``out`` (``what`` names it: "summary table")."""
+    p = Path(path)
+    tmp = _temporary_name(p)
+    try:
+        yield tmp
+        os.replace(tmp, p)
+    except OSError as exc:
+        _remove_quietly(tmp)
+        raise WithmeError(f"{p}: cannot write the {what} ({exc.strerror or exc}).") from None
+    except BaseException:
+        _remove_quietly(tmp)
+        raise
+
+
+@contextmanager
+def atomic_open(path: str | Path, what: str = "file", binary: bool = False) -> Iterator[IO[Any]]:
+    """``with atomic_open(out, "summary table") as f:`` an open file (UTF-8 text with
+    ``newline=""``, or binary) written through :func:`atomic_path`; flushed and synced to
+    disk before the rename, so that a full disk is seen here and not after."""
+    with atomic_path(path, what) as tmp:
+        f: IO[Any]
+        f = tmp.open("wb") if binary else tmp.open("w", encoding="utf-8", newline="")
+        try:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        finally:
+            f.close()
+
+
+def write_text_atomic(path: str | Path, text: str, what: str = "file") -> Path:
+    """Write ``text`` (UTF-8) as the whole of ``path``, atomically (:func:`atomic_open`)."""
+    with atomic_open(path, what) as f:
+        f.write(text)
+    return Path(path)
+
+
+def _remove_quietly(p: Path) -> None:
+    try:
+        p.unlink()
+    except OSError:
+        pass
 
 
 def _check_parent(p: Path, what: str) -> None:

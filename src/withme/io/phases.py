@@ -79,7 +79,9 @@ def _what(phase: str) -> str:
 def write_phases_csv(path: str | Path, phases: Sequence[tuple[float, float, str]]) -> Path:
     """Write ``start,end,phase`` rows (4 decimals); a phase ``""`` is time without a phase."""
     p = Path(path)
-    with p.open("w", encoding="utf-8", newline="") as f:
+    from withme.io.files import atomic_open
+
+    with atomic_open(p, "phase file") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(HEADER)
         for start, end, phase in phases:

@@ -223,7 +223,7 @@ def write_robot_log(
                 )
             table[c] = names[0]
         lines.append(f"{i}:{table[c]}\n")
-    p = Path(path)
-    p.write_text("".join(lines), encoding="utf-8")
-    return p
+    from withme.io.files import write_text_atomic
+
+    return write_text_atomic(path, "".join(lines), "robot log")
 

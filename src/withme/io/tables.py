@@ -20,6 +20,7 @@ from withme.analysis import (
     StudySummary,
     tick_columns,
 )
+from withme.io.files import atomic_open
 
 
 def _fmt(value: float) -> str:
@@ -33,7 +34,7 @@ def write_summary(path: str | Path, summary: StudySummary) -> Path:
     """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    with p.open("w", encoding="utf-8", newline="") as f:
+    with atomic_open(p, "summary table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(SUMMARY_COLUMNS)
         for key, row in summary.rows.items():
@@ -54,7 +55,7 @@ def write_ticks(path: str | Path, result: SessionResult) -> Path:
     names = list(cols)
     t = cols["t"]
     cols["t"] = [f"{v:.3f}" for v in t]
-    with p.open("w", encoding="utf-8", newline="") as f:
+    with atomic_open(p, "tick table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(names)
         w.writerows(zip(*(cols[n] for n in names), strict=True))
@@ -65,7 +66,7 @@ def write_phases_table(path: str | Path, results: list[SessionResult]) -> Path:
     """``phases.csv`` of an analysis: per session, person and phase, its duration (s), W
     from the robot and from the coding (%), and agreement (%)."""
     p = Path(path)
-    with p.open("w", encoding="utf-8", newline="") as f:
+    with atomic_open(p, "phase table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(("session", "person", "phase", "seconds", "withmeness_robot_pct",
                     "withmeness_truth_pct", "agreement_pct"))
@@ -81,7 +82,7 @@ def write_confusion(path: str | Path, results: list[SessionResult]) -> Path:
     """``confusion.csv``: per session and person, the ticks of each (robot, coding) pair of
     focus labels over the compared ticks (long format: one row per non-zero cell)."""
     p = Path(path)
-    with p.open("w", encoding="utf-8", newline="") as f:
+    with atomic_open(p, "confusion table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(("session", "person", "robot", "coding", "ticks"))
         for r in results:
