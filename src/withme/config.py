@@ -13,6 +13,7 @@ a built-in preset name. Its sections::
                  robot_log_stamp = "start" | "end"   # see withme.io.robotlog
                  before_first_line = "unknown" | "other" | "first"   # see withme.io.robotlog
     [coverage]   tolerance = 10.0 (s);  allow_partial = false   # see withme.io.session
+                 max_gap = 60.0 (s)   # longest stretch a robot log may lack lines
     [labels]     other = ["other"];  unknown = ["lost_track"]
     [targets]    Robot = ["robot", "nao"]              # target = its labels
     [phases]     "Story telling" = ["Robot"]           # phase = expected targets
@@ -80,6 +81,10 @@ class StudyConfig:
     #: Analyse a session whose files do not cover the same span (the report says what is
     #: left out) instead of refusing it.
     allow_partial: bool = False
+    #: Longest stretch (s) without a line that a ``TICK:LABEL`` robot log may have: a longer
+    #: one is refused (with ``allow_partial``: left out as unknown, with a warning) instead
+    #: of being counted as *other* (the HRI 2016 logs' longest is 37 s).
+    max_gap: float = 60.0
     source: str = "<built-in>"
 
     def __post_init__(self) -> None:
@@ -193,6 +198,9 @@ def _check_numbers(cfg: StudyConfig) -> list[str]:
     tol = cfg.coverage_tolerance
     if not _is_number(tol) or tol < 0:
         problems.append(f"'coverage.tolerance' must be >= 0 seconds, got {tol!r}")
+    gap = cfg.max_gap
+    if not _is_number(gap) or gap <= 0:
+        problems.append(f"'coverage.max_gap' must be > 0 seconds, got {gap!r}")
     if not isinstance(cfg.allow_partial, bool):
         problems.append(f"'coverage.allow_partial' must be true or false, got "
                         f"{cfg.allow_partial!r}")
@@ -215,7 +223,7 @@ _KEYS: dict[str, set[str]] = {
     "tiers": {"focus", "phases", "roles"},
     "files": {"robot_log", "robot_log_stamp", "elan", "before_first_line"},
     "labels": {"other", "unknown"},
-    "coverage": {"tolerance", "allow_partial"},
+    "coverage": {"tolerance", "allow_partial", "max_gap"},
 }
 
 
@@ -340,6 +348,7 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> StudyCo
             coverage_tolerance=coverage.get(
                 "tolerance", defaults["coverage_tolerance"].default),
             allow_partial=coverage.get("allow_partial", False),
+            max_gap=coverage.get("max_gap", defaults["max_gap"].default),
             elan=str(files.get("elan", defaults["elan"].default)),
             source=source,
         )

@@ -257,7 +257,10 @@ def _session_numbers(r: SessionResult) -> str:
         text += (f" Intervals: 95 % circular block bootstrap, {r.resamples} resamples of "
                  f"{r.block_ticks}-tick ({r.block_ticks * r.robot.dt:g} s) blocks.")
     for note in r.notes:
-        text += f"<br><b>Partial coverage:</b> {esc(note)}."
+        if note.startswith("warning: "):  # said while reading the session (load_people)
+            text += f"<br><b>Warning:</b> {esc(note.removeprefix('warning: '))}"
+        else:
+            text += f"<br><b>Partial coverage:</b> {esc(note)}."
     return text
 
 

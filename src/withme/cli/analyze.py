@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)
+    said: list[Any] = []
     refuse_overwriting_inputs([*args.sessions, args.config], [(args.out, "output folder")])
     summary, written = analyze_folders(
         [Path(s) for s in args.sessions],
@@ -49,10 +50,13 @@ def run(args: argparse.Namespace) -> int:
         strict=args.strict,
         report=not args.no_report,
         progress=not args.quiet,
+        results_out=said,
     )
     if not args.quiet:
         print(format_table(summary))
         print(f"\nwith-me-ness, coding vs robot, across sessions: {summary.truth_vs_robot}")
+        for line in session_warnings(said):
+            print(line)
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
@@ -64,8 +68,10 @@ def analyze_folders(
     strict: bool = False,
     report: bool = True,
     progress: bool = True,
+    results_out: list[Any] | None = None,
 ) -> tuple[StudySummary, list[Path]]:
-    """Analyse session folders into ``out``; the summary and the main files written."""
+    """Analyse session folders into ``out``; the summary and the main files written
+    (``results_out``, when given, receives the per-session results)."""
     from withme.analysis import analyze_session, summarize
     from withme.io.files import make_folder
     from withme.io.session import load_people
@@ -93,6 +99,8 @@ def analyze_folders(
             results.append(result)
         bar.update()
     bar.close()
+    if results_out is not None:
+        results_out.extend(results)
     summary = summarize(results)
     written = [write_summary(out / "summary.csv", summary)]
     write_phases_table(out / "phases.csv", results)
@@ -167,6 +175,17 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
             stem = figure_stem(name, used)
             for suffix in ("png", "svg"):
                 check_output_file(out / "figures" / f"{stem}.{suffix}", "figure")
+
+
+def session_warnings(results: list[Any]) -> list[str]:
+    """The warnings given while reading the sessions, once more, per session (they were
+    shown as they came, among the progress; this is the closing list)."""
+    lines = []
+    for result in results:
+        for note in result.notes:
+            if note.startswith("warning: "):
+                lines.append(f"warning ({result.name}): {note.removeprefix('warning: ')}")
+    return list(dict.fromkeys(lines))
 
 
 def format_table(summary: StudySummary) -> str:

@@ -8,17 +8,23 @@ there) are skipped. Times are seconds from the start of the media. Each subject'
 events pair up in order: a ``START`` of a behaviour opens an interval that the next
 ``STOP`` of the same behaviour closes; ``POINT`` events have no duration and are ignored.
 The behaviour is the label, read with the study configuration like an ELAN annotation.
+
+Nothing is dropped without a word: a STOP before its START (a typo such as ``88.90`` for
+``8.890``) is an error naming both lines, a zero-length interval (START and STOP at the
+same time) is left out with a warning, and a file with no state event is an error. Times
+are ASCII decimals (no ``1_0``, no digits of other scripts).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from pathlib import Path
 
-from withme.errors import WithmeError, collect
+from withme.errors import WithmeError, WithmeWarning, collect
 from withme.io.elan import Annotation
-from withme.io.files import parse_csv, read_text
+from withme.io.files import parse_csv, parse_seconds, read_text, shorten
 
 REQUIRED = ("Time", "Subject", "Behavior")
 STATUS_COLUMNS = ("Status", "Behavior type")
@@ -49,6 +55,8 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
     problems: list[str] = []
     open_at: dict[tuple[str, str], tuple[float, int]] = {}
     out: dict[str, list[tuple[float, float, str, int]]] = {}
+    empty: list[str] = []
+    events = 0
     for lineno, row in enumerate(rows[header_at + 1 :], start=header_at + 2):
         if not row or all(not c.strip() for c in row):
             continue
@@ -57,14 +65,12 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
             continue
         status = row[col[status_col]].strip().upper()
         subject, behavior = row[col["Subject"]].strip(), row[col["Behavior"]].strip()
-        try:
-            t = float(row[col["Time"]])
-        except ValueError:
-            t = math.nan
+        t = parse_seconds(row[col["Time"]])
         if not math.isfinite(t) or t < 0:
             problems.append(f"{p}:{lineno}: time {row[col['Time']]!r} is not a time in seconds")
             continue
         key = (subject, behavior)
+        events += status in ("START", "STOP")
         if status == "START":
             if key in open_at:
                 problems.append(f"{p}:{lineno}: START of {behavior!r} ({subject}) at {t} s, "
@@ -79,6 +85,11 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
             t0, line0 = open_at.pop(key)
             if t > t0:
                 out.setdefault(subject, []).append((t0, t, behavior, line0))
+            elif t < t0:
+                problems.append(f"{p}:{lineno}: STOP of {shorten(behavior)} ({subject}) at "
+                                f"{t} s comes before its START at {t0} s (line {line0})")
+            else:
+                empty.append(f"line {line0}-{lineno} ({shorten(behavior)} at {t} s)")
         elif status != "POINT":
             problems.append(f"{p}:{lineno}: expected START, STOP or POINT in {status_col!r}, "
                             f"got {row[col[status_col]]!r}")
@@ -94,6 +105,13 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
         result[subject] = [(a, b, label) for a, b, label, _ in items]
     if problems:
         raise collect(sorted(problems, key=_line_of), f"Invalid BORIS export {p}")
+    if not events:
+        raise WithmeError(f"{p}: no START or STOP event after the header (line "
+                          f"{header_at + 1}): the export holds no coding.")
+    if empty:
+        shown = ", ".join(empty[:5]) + (f" and {len(empty) - 5} more" if len(empty) > 5 else "")
+        warnings.warn(f"{p}: {len(empty)} state event(s) of no duration left out: {shown}",
+                      WithmeWarning, stacklevel=2)
     return result
 
 

@@ -97,6 +97,39 @@ def _tier_data(eaf: Any, tier: str) -> tuple[list[_Item], list[str]]:
     return out, problems
 
 
+def _xml_problems(path: Path, tiers: Sequence[str]) -> list[str]:
+    """What pympi's dictionaries would hide, read from the XML itself (quotes, spaces
+    around ``=`` and entities are the parser's business, not a byte search's): several
+    tiers named like one of ``tiers`` (pympi keeps the last), and an ``ANNOTATION_ID``
+    used twice in those tiers (pympi keeps one of the annotations)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):  # pympi read it; nothing more to say here
+        return []
+    problems = []
+    wanted = set(tiers)
+    named: dict[str, int] = {}
+    ids: dict[str, list[str]] = {}
+    for el in root.iter("TIER"):
+        tier = el.get("TIER_ID", "")
+        named[tier] = named.get(tier, 0) + 1
+        for ann in el.iter():
+            if ann.tag in ("ALIGNABLE_ANNOTATION", "REF_ANNOTATION"):
+                ids.setdefault(ann.get("ANNOTATION_ID", ""), []).append(tier)
+    for tier in tiers:
+        if named.get(tier, 0) > 1:
+            problems.append(f"{named[tier]} tiers are named {tier!r}; a tier read must be one "
+                            "tier (rename or delete the others in ELAN)")
+    for aid, owners in ids.items():
+        if len(owners) > 1 and wanted.intersection(owners):
+            problems.append(f"the annotation id {aid!r} is used {len(owners)} times (tiers "
+                            f"{', '.join(map(repr, dict.fromkeys(owners)))}): one of them "
+                            "would be lost; give each annotation its own id")
+    return problems
+
+
 def elan_tier_names(path: str | Path) -> list[str]:
     """Names of the tiers of an ELAN file."""
     return list(_load(Path(path)).get_tier_names())
@@ -117,6 +150,11 @@ def read_elan(path: str | Path, tiers: Sequence[str]) -> dict[str, list[Annotati
             f"{p}: no tier named {', '.join(repr(t) for t in missing)}; "
             f"the file has: {', '.join(repr(t) for t in available) or 'no tiers'}."
         )
+    duplicated = _xml_problems(p, tiers)
+    if duplicated:
+        from withme.errors import collect
+
+        raise collect(duplicated, f"Invalid ELAN file {p}")
     out: dict[str, list[Annotation]] = {}
     for tier in tiers:
         raw: list[tuple[int, int, str]] = []

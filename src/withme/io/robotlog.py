@@ -11,6 +11,10 @@ time ``(k+1) dt`` and lands on grid tick ``k + 1`` (the HRI 2016 logs; tick 0 is
 *other* like any tick the log does not cover). Labels are resolved with the study
 configuration (``lost_track`` means no estimate in the ``hri2016`` preset).
 
+A stretch without a line longer than ``config.max_gap`` s (``[coverage] max_gap``, 60 s by
+default) is not a stretch of *other* but a hole in the log: an error naming its two lines,
+or, with ``[coverage] allow_partial``, a warning, and its ticks are unknown (left out).
+
 The time before the log's first line (``config.before_first_line``) is not a gap between
 two estimates: the robot had not seen the person yet. ``"unknown"`` (the default) counts it
 as no estimate, as the paper's text does (it logs successful head detections and leaves
@@ -151,8 +155,38 @@ def read_robot_log(path: str | Path, config: StudyConfig, strict: bool = False) 
     check_grid(n, config.tick, str(p))
     codes = np.full(n, OTHER, dtype=np.int64)
     codes[ticks + offset] = [codes_of[label] for label in labels]
+    _check_gaps(p, lines, ticks, offset, codes, config)
     fill_before_first(codes, int(ticks[0]) + offset, config.before_first_line)
     return FocusTimeline(config.targets, codes, config.tick, 0.0)
+
+
+def _check_gaps(p: Path, lines: list[str], ticks: np.ndarray, offset: int, codes: np.ndarray,
+                config: StudyConfig) -> None:
+    """Stretches of more than ``config.max_gap`` s between two lines: an error naming the
+    lines, or with ``allow_partial`` a warning and unknown ticks (in place)."""
+    longest = int(config.max_gap / config.tick + 1e-9)
+    step = np.diff(ticks)
+    at = np.flatnonzero(step - 1 > longest)
+    if not at.size:
+        return
+    _, _, linenos = _parse_checked(p, lines, config.tick)
+    holes = []
+    for i in at.tolist():
+        a, b = int(ticks[i]), int(ticks[i + 1])
+        holes.append(f"{p}:{linenos[i]}-{linenos[i + 1]}: no line from tick {a} to tick {b} "
+                     f"({(b - a - 1) * config.tick:.1f} s)")
+        if config.allow_partial:
+            codes[a + 1 + offset : b + offset] = UNKNOWN
+    shown = "\n  ".join(holes[:10]) + (f"\n  ... and {len(holes) - 10} more"
+                                        if len(holes) > 10 else "")
+    if not config.allow_partial:
+        raise WithmeError(
+            f"{p}: the robot log has {len(holes)} hole(s) longer than [coverage] max_gap = "
+            f"{config.max_gap:g} s, which would count as time on no target (a logging "
+            f"outage?); raise max_gap, or set allow_partial = true to leave them out:\n  "
+            + shown)
+    warnings.warn(f"{p}: {len(holes)} hole(s) longer than max_gap = {config.max_gap:g} s "
+                  f"left out as unknown:\n  {shown}", WithmeWarning, stacklevel=3)
 
 
 def fill_before_first(codes: np.ndarray, first: int, rule: str) -> None:

@@ -18,6 +18,7 @@ carries notes saying what was left out.
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from pathlib import Path
 
@@ -184,25 +185,40 @@ def coverage(spans: list[Span], tolerance: float) -> list[str]:
     return out + others
 
 
-def _check_duplicate_tier(path: Path, tier: str) -> None:
-    from xml.sax.saxutils import quoteattr
-
-    data = path.read_bytes()
-    needle = ("TIER_ID=" + quoteattr(tier)).encode("utf-8")
-    count = data.count(needle)
-    if count == 0 and '"' in tier:
-        count = data.count(needle.replace(b'"', b"'"))
-    if count > 1:
-        raise WithmeError(f"{path}: {count} tiers are named {tier!r}; the coding tier must be "
-                          "one tier (rename or delete the others in ELAN).")
+def _phase_holes(name: str, rows: list[tuple[float, float, str]], tolerance: float) -> list[str]:
+    """Stretches between two rows of a ``phases.csv`` longer than ``tolerance`` s: time
+    the file says nothing about (a row with an empty phase says "no phase")."""
+    holes = []
+    for (_, a, _), (b, _, _) in itertools.pairwise(rows):
+        if b - a > tolerance:
+            holes.append(f"{name} has no row from {a:.1f} to {b:.1f} s ({b - a:.1f} s; a row "
+                         "with an empty phase says the time had no phase)")
+    return holes
 
 
 def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -> Session:
     """Read one session folder, every person of its log, onto the grid of the robot log.
 
     The coding of a person is the ELAN tier of their role (``[tiers.roles]``); without
-    roles, the focus tier codes the one person of a one-person log.
+    roles, the focus tier codes the one person of a one-person log. Every warning given
+    while reading (a coding left uncompared, unknown labels, ...) is shown and also kept in
+    the session's notes (``"warning: ..."``), which the report repeats.
     """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", WithmeWarning)
+        session = _load_people(folder, config, strict)
+    said = []
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        if issubclass(w.category, WithmeWarning):
+            said.append(f"warning: {w.message}")
+    if not said:
+        return session
+    return Session(session.name, session.robot, session.phases, session.coding,
+                   (*session.notes, *dict.fromkeys(said)))
+
+
+def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Session:
     from withme.io.boris import read_boris
 
     root = Path(folder)
@@ -232,7 +248,17 @@ def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -
         phase_annotations = [r for r in rows if r[2]]
         phase_source = str(phases_csv)
         spans.append(_span(phases_csv.name, rows) or (phases_csv.name, 0, 0))
+        holes = _phase_holes(str(phases_csv), rows, config.coverage_tolerance)
+    else:
+        holes = []
     tier_of = dict(config.coding_tiers)
+    absent = [person for person in tier_of if person not in robot]
+    if absent and (eaf is not None or boris is not None):
+        warnings.warn(
+            f"{root}: {', '.join(map(repr, absent))} of [tiers.roles] "
+            f"{'is' if len(absent) == 1 else 'are'} not a person of the robot log "
+            f"({', '.join(robot)}): {'its' if len(absent) == 1 else 'their'} coding is not "
+            "compared.", WithmeWarning, stacklevel=2)
     if not tier_of:
         if len(robot) == 1:
             tier_of = {next(iter(robot)): config.focus_tier}
@@ -249,7 +275,11 @@ def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -
         for person, tier in tier_of.items():
             if person not in robot:
                 continue
-            _check_duplicate_tier(eaf, tier)
+            if not data[tier]:
+                warnings.warn(f"{eaf}: the coding tier {tier!r} has no annotation: the "
+                              f"coding of {person!r} is not compared.", WithmeWarning,
+                              stacklevel=2)
+                continue
             _check_overlap(str(eaf), end, data[tier], f"coding tier {tier!r}")
             coding[person] = coding_from_annotations(
                 data[tier], config, n, f"{eaf} tier {tier!r}", strict
@@ -260,23 +290,38 @@ def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -
         if phase_annotations is None:
             phase_annotations = data[config.phase_tier]
             phase_source = f"{eaf} tier {config.phase_tier!r}"
+            if not phase_annotations:
+                warnings.warn(f"{eaf}: the phase tier {config.phase_tier!r} has no "
+                              "annotation: with-me-ness is undefined.", WithmeWarning,
+                              stacklevel=2)
             span = _span(f"{eaf.name} tier {config.phase_tier!r}", phase_annotations)
             if span:
                 spans.append(span)
     if boris is not None:
         by_subject = read_boris(boris)
+        used: set[str] = set()
         for person, tier in tier_of.items():
-            subject = tier if tier in by_subject else (
-                next(iter(by_subject)) if len(by_subject) == 1 and len(tier_of) == 1 else None)
-            if person not in robot or subject is None:
+            if person not in robot:
                 continue
+            subject = boris_subject(by_subject, person, tier, len(tier_of) == 1)
+            if subject is None:
+                raise WithmeError(
+                    f"{boris}: no subject for {person!r} (the subject is the person's role "
+                    "in [tiers.roles], or the only subject); the export has "
+                    f"{', '.join(map(repr, by_subject))}.")
+            used.add(subject)
             events = by_subject[subject]
             coding[person] = coding_from_annotations(
                 events, config, n, f"{boris} subject {subject!r}", strict)
             span = _span(f"{boris.name} subject {subject!r}", events)
             if span:
                 spans.append(span)
-    notes = coverage(spans, config.coverage_tolerance)
+        unused = [s for s in by_subject if s not in used]
+        if unused and tier_of:
+            warnings.warn(f"{boris}: subject {', '.join(map(repr, unused))} is no person of "
+                          "the session ([tiers.roles]): its events are not compared.",
+                          WithmeWarning, stacklevel=2)
+    notes = coverage(spans, config.coverage_tolerance) + holes
     if notes and not config.allow_partial:
         lines = "\n  ".join(notes)
         raise WithmeError(
@@ -297,6 +342,20 @@ def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -
             f"{phase_source}: no phase overlaps the robot log.", WithmeWarning, stacklevel=2
         )
     return Session(root.resolve().name, robot, phases, coding, tuple(notes))
+
+
+def boris_subject(by_subject: dict[str, list[Annotation]], person: str, tier: str,
+                  alone: bool) -> str | None:
+    """The BORIS subject coding ``person``: their role (the person's name), else the tier
+    name (withme 0.x matched that), else the only subject when ``person`` is the only
+    person coded (``alone``); None when none fits."""
+    if person in by_subject:
+        return person
+    if tier in by_subject:
+        return tier
+    if alone and len(by_subject) == 1:
+        return next(iter(by_subject))
+    return None
 
 
 def load_session(folder: str | Path, config: StudyConfig, strict: bool = False) -> SessionData:
