@@ -3,6 +3,13 @@
 Pixels follow OpenCV: u to the right, v down, origin at the centre of the top-left pixel;
 the camera's optical frame is z forward, x right, y down. Focal lengths and the principal
 point are in pixels; ``dist`` holds OpenCV distortion coefficients (k1, k2, p1, p2[, k3...]).
+
+A camera file is checked as the product's own input: K upper-triangular with K[2,2] = 1
+(a transposed, MATLAB-layout K is refused with that hint), no skew, every entry finite, focal
+lengths from :data:`MIN_FOCAL` to :data:`MAX_FOCAL` pixels, and a ``distortion_model`` that
+withme applies (:data:`DISTORTION_MODELS`: OpenCV's pinhole models; a fisheye/equidistant
+model is refused, not applied as plumb_bob). A calibration of another size is scaled to
+the images only when the aspect ratio is the same (with a warning), else refused.
 """
 
 from __future__ import annotations
@@ -22,6 +29,16 @@ FloatArray = NDArray[np.float64]
 
 #: Horizontal field of view assumed for an uncalibrated camera, degrees (a typical webcam).
 DEFAULT_HFOV_DEG = 60.0
+
+#: Focal lengths (pixels) a camera file may give: a 1-pixel-wide field of view of 180
+#: degrees up to a telescope; outside, a typo (1e-300) or another unit.
+MIN_FOCAL, MAX_FOCAL = 1.0, 1e6
+
+#: ROS ``distortion_model`` values withme applies (OpenCV's pinhole distortion).
+DISTORTION_MODELS = ("plumb_bob", "rational_polynomial")
+
+#: Relative difference of aspect ratios below which a calibration is scaled to the images.
+ASPECT_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True)
@@ -79,10 +96,25 @@ class CameraIntrinsics:
 
     def scaled_to(self, width: int, height: int) -> CameraIntrinsics:
         """The same camera at another resolution (e.g. a calibration at 1280x720 used on a
-        640x360 stream). Returns ``self`` when the size is unknown or equal."""
+        640x360 stream), with a warning. Returns ``self`` when the size is unknown or equal;
+        a WithmeError when the aspect ratio differs (cropped or stretched images: scaling
+        would bend every angle)."""
         if self.width <= 0 or self.height <= 0 or (width, height) == (self.width, self.height):
             return self
         sx, sy = width / self.width, height / self.height
+        if abs(sx / sy - 1.0) > ASPECT_TOLERANCE:
+            raise WithmeError(
+                f"The camera calibration is for {self.width}x{self.height} images, but the "
+                f"images are {width}x{height}, another aspect ratio: give the calibration of "
+                "this image size (scaling it would stretch every angle)."
+            )
+        import warnings
+
+        from withme.errors import WithmeWarning
+
+        warnings.warn(f"the camera calibration for {self.width}x{self.height} is scaled to "
+                      f"the {width}x{height} images (same aspect ratio)", WithmeWarning,
+                      stacklevel=2)
         return CameraIntrinsics(
             self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy, self.dist, width, height
         )
@@ -208,12 +240,40 @@ def _read_opencv_nodes(path: Path, fs: object) -> CameraIntrinsics:
         raise WithmeError(f"{path}: expected a 3x3 'camera_matrix', but found none.")
     k = k.reshape(3, 3)
     dist = np.zeros(5) if d is None else d.reshape(-1)
-    return _checked(path, k, dist, width, height)
+    model = fs.getNode("distortion_model")  # type: ignore[attr-defined]
+    return _checked(path, k, dist, width, height,
+                    None if model.empty() else _node_value(model))
 
 
 def _checked(
-    path: Path, k: FloatArray, dist: FloatArray, width: int, height: int
+    path: Path, k: FloatArray, dist: FloatArray, width: int, height: int,
+    model: object = None,
 ) -> CameraIntrinsics:
+    if model is not None and (not isinstance(model, str) or model not in DISTORTION_MODELS):
+        raise WithmeError(
+            f"{path}: distortion_model {model!r} is not one withme applies (it applies "
+            f"{', '.join(DISTORTION_MODELS)}); undistort the images first, or calibrate "
+            "with the pinhole model."
+        )
+    k = np.asarray(k, dtype=np.float64)
+    if not np.all(np.isfinite(k)):
+        raise WithmeError(f"{path}: the camera matrix holds a value that is not a finite "
+                          "number.")
+    if k[2, 0] != 0 or k[2, 1] != 0 or k[1, 0] != 0:
+        hint = (" It looks transposed (MATLAB writes K' with the principal point in the last "
+                "row): transpose it." if k[0, 2] == 0 and k[1, 2] == 0 else "")
+        raise WithmeError(f"{path}: the camera matrix must be upper-triangular "
+                          f"[[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {k.tolist()}.{hint}")
+    if k[2, 2] != 1:
+        raise WithmeError(f"{path}: the camera matrix must have K[2][2] = 1, got "
+                          f"{float(k[2, 2])!r} (divide K by it).")
+    if abs(k[0, 1]) > 1e-9 * abs(k[0, 0]):
+        raise WithmeError(f"{path}: the camera matrix has a skew K[0][1] = {float(k[0, 1])!r}; "
+                          "withme's pinhole model has none (calibrate with zero skew).")
+    for name, value in (("fx", float(k[0, 0])), ("fy", float(k[1, 1]))):
+        if 0 < value < MIN_FOCAL or value > MAX_FOCAL:  # <= 0: the constructor says so
+            raise WithmeError(f"{path}: focal length {name} = {value!r} pixels is outside "
+                              f"{MIN_FOCAL:g} to {MAX_FOCAL:g}.")
     try:
         return CameraIntrinsics(
             float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]), dist, width, height
@@ -243,7 +303,7 @@ def _read_ros(path: Path, data: dict[str, object]) -> CameraIntrinsics:
         _whole(path, data.get(key, data.get(alt, 0)), key)
         for key, alt in (("image_width", "width"), ("image_height", "height"))
     )
-    return _checked(path, k, dist, width, height)
+    return _checked(path, k, dist, width, height, data.get("distortion_model"))
 
 
 def _node_value(node: object) -> object:
