@@ -68,14 +68,26 @@ def format_correlation(c: Correlation) -> str:
     return str(c)
 
 
+#: Longest stem of a file named after a session (characters, ASCII): suffixes such as
+#: ``_ticks.csv`` must keep the name under the file systems' 255 bytes.
+MAX_STEM = 120
+
+
 def figure_stem(name: str, used: set[str] | None = None) -> str:
-    """A file-name-safe stem for a session name, made unique within ``used``."""
+    """A file-name-safe stem for a session name, made unique within ``used`` ignoring case
+    (``s 1`` and ``s_1``, ``S1`` and ``s1`` get two files, also where the file system
+    ignores case); a long name is cut, with a hash of the whole name to keep it unique."""
     stem = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "session"
+    if len(stem) > MAX_STEM:
+        import hashlib
+
+        digest = hashlib.sha256(name.encode("utf-8", "surrogateescape")).hexdigest()[:10]
+        stem = f"{stem[:MAX_STEM - 11]}_{digest}"
     if used is not None:
         base, k = stem, 2
-        while stem in used:
+        while stem.casefold() in used:
             stem, k = f"{base}_{k}", k + 1
-        used.add(stem)
+        used.add(stem.casefold())
     return stem
 
 

@@ -51,6 +51,28 @@ class Engine(Protocol):
     def close(self) -> None: ...
 
 
+#: How often (s) a local worker checks that the batch that started it is still alive.
+WATCH_PARENT = 0.5
+
+
+def watch_parent(parent: int, every: float = WATCH_PARENT) -> None:
+    """Initializer of a local worker: a daemon thread that ends the worker at once
+    (``os._exit``) when the process that started it (pid ``parent``) is gone, however it
+    ended (SIGKILL included: nothing runs in a killed process), so that no worker is left
+    running, holding memory and the caller's stdout (``| tee`` would wait forever). The
+    worker is then re-parented, which :func:`os.getppid` shows."""
+    import os
+    import threading
+
+    def watch() -> None:
+        while True:
+            time.sleep(every)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, name="withme-watch-parent", daemon=True).start()
+
+
 def _running(task: SessionTask) -> bool:
     """Whether the task's worker had started it (its progress file says not done)."""
     try:
@@ -88,7 +110,10 @@ class LocalEngine:
         while pending:
             broken = False
             n = min(self.workers, len(pending))
-            with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+            import os
+
+            with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=watch_parent,
+                                     initargs=(os.getpid(),)) as pool:
                 futures: dict[Future[SessionOutcome], str] = {
                     pool.submit(run_session, t): name for name, t in pending.items()
                 }
@@ -138,6 +163,11 @@ class DaskEngine:
         else:
             try:
                 self.client = Client(address, timeout=timeout)
+            except ValueError as exc:  # not an address at all ("nonsense")
+                raise WithmeError(
+                    f"--dask {address!r} is not a scheduler address (tcp://host:8786) nor "
+                    f"'local' ({exc})."
+                ) from None
             except (OSError, TimeoutError) as exc:
                 raise WithmeError(
                     f"Cannot reach the Dask scheduler at {address!r} within {timeout:g} s "

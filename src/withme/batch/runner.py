@@ -90,6 +90,12 @@ def check_out_dir(out: Path, manifest: Path) -> str | None:
     """None if ``out`` may hold the batch of ``manifest``, else the problem."""
     if out.exists() and not out.is_dir():
         return f"{out}: the output folder exists and is not a folder"
+    from withme.io.files import check_output_folder
+
+    try:
+        check_output_folder(out)
+    except WithmeError as exc:
+        return str(exc)
     marker = out / MARKER
     if marker.is_file():
         try:
@@ -100,7 +106,9 @@ def check_out_dir(out: Path, manifest: Path) -> str | None:
             return (f"{out} holds the batch of another study (manifest {owner}); choose another "
                     "--out, or delete that folder")
         return None
-    if out.is_dir() and any(out.iterdir()):
+    from withme.io.lock import LOCK_NAME
+
+    if out.is_dir() and any(p.name != LOCK_NAME for p in out.iterdir()):
         return (f"{out} is not empty and holds no withme batch ({MARKER} is missing); choose "
                 "another --out")
     return None
@@ -218,16 +226,22 @@ def run_batch(
     start = time.perf_counter()
     out = out.resolve()  # workers elsewhere see the same absolute paths (shared storage)
     engine = _engine(workers, dask, connect_timeout)
+    from withme.io.files import make_folder, write_text_atomic
+    from withme.io.lock import FolderLock
+
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        engine.check_paths([out, *(s.video for s in man.sessions)])
-        (out / MARKER).write_text(json.dumps({"manifest": str(mpath.resolve())}) + "\n",
-                                  encoding="utf-8")
-        log = _Log(out / "batch.log", sys.stderr if console == "stderr" else console)
-        try:
-            result = _run(man, out, settings, engine, force, report, progress, log, on_progress)
-        finally:
-            log.close()
+        make_folder(out)
+        # one batch per folder: a second one on it would delete this one's session folders
+        with FolderLock(out, "batch output folder"):
+            engine.check_paths([out, *(s.video for s in man.sessions)])
+            write_text_atomic(out / MARKER, json.dumps({"manifest": str(mpath.resolve())})
+                              + "\n", "batch marker")
+            log = _Log(out / "batch.log", sys.stderr if console == "stderr" else console)
+            try:
+                result = _run(man, out, settings, engine, force, report, progress, log,
+                              on_progress)
+            finally:
+                log.close()
     finally:
         engine.close()
     result.seconds = time.perf_counter() - start
@@ -286,6 +300,7 @@ def _run(man: Manifest, out: Path, settings: BatchSettings, engine: Engine, forc
         result.analysis_skipped = True
         result.written = written
         log("skipped the study analysis: its sessions and the manifest are unchanged")
+        _recorded_failures(out / "failures.csv", result)  # still failed: exit 1 again
     else:
         akey_path.unlink(missing_ok=True)
         shutil.rmtree(out / "analysis", ignore_errors=True)  # no stale table or figure
@@ -298,6 +313,17 @@ def _run(man: Manifest, out: Path, settings: BatchSettings, engine: Engine, forc
         log("wrote " + ", ".join(str(p) for p in result.written))
     shutil.rmtree(progress_dir, ignore_errors=True)
     return result
+
+
+def _recorded_failures(path: Path, result: BatchResult) -> None:
+    """Add the failures ``failures.csv`` records (the study analysis skipped as unchanged
+    still has them) to ``result``, those it has not already."""
+    from withme.batch.study import read_failures
+
+    known = {(f.session, f.stage) for f in result.failures}
+    for f in read_failures(path):
+        if (f.session, f.stage) not in known:
+            result.failures.append(f)
 
 
 def _recorded(path: Path, key: str) -> list[Path] | None:

@@ -46,6 +46,17 @@ def write_failures(path: Path, failures: Sequence[Failure]) -> Path:
     return path
 
 
+def read_failures(path: Path) -> list[Failure]:
+    """The rows of a ``failures.csv`` written by :func:`write_failures` (none when it is
+    missing or unreadable)."""
+    try:
+        with path.open(encoding="utf-8", newline="") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return []
+    return [Failure(*row[:3]) for row in rows[1:] if len(row) >= 3]
+
+
 def add_free_columns(path: Path, free: Sequence[str],
                      values: Mapping[str, Mapping[str, str]]) -> None:
     """Insert the free columns after the first (``session``) column of a summary CSV: a
@@ -152,6 +163,8 @@ def check_session(spec: SessionSpec, folder: Path, strict: bool = False) -> Sess
                                 report=False, progress=False)
     except WithmeError as exc:
         return SessionCheck(error=str(exc))
+    except OSError as exc:  # one session's folder never stops the study
+        return SessionCheck(error=f"{exc.filename or folder}: {exc.strerror or exc}")
     return SessionCheck(config, None, tuple(caught))
 
 

@@ -82,6 +82,13 @@ def analyze_folders(
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise WithmeError(f"Several session folders have the same name: {', '.join(dupes)}.")
+    from withme.io.manifest import RESERVED_NAMES
+
+    reserved = [str(f) for f, n in zip(folders, names, strict=True)
+                if n.casefold() in RESERVED_NAMES]
+    if reserved:
+        raise WithmeError(f"{', '.join(reserved)}: a session folder may not be named like an "
+                          "aggregate row of summary.csv (mean, sd): rename it.")
     check_outputs(out, names, report)  # every file it will write, before any work
     make_folder(out)
     make_folder(out / "sessions")
@@ -163,11 +170,13 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
     check_output_folder(out)
     check_output_folder(out / "sessions", "folder of tick tables")
     check_output_file(out / "summary.csv", "summary table")
-    for name in names:
-        check_output_file(out / "sessions" / f"{name}_ticks.csv", "tick table")
-    if report:
-        from withme.report import figure_stem
+    from withme.report import figure_stem
 
+    ticks: set[str] = set()
+    for name in names:
+        check_output_file(out / "sessions" / f"{figure_stem(name, ticks)}_ticks.csv",
+                          "tick table")
+    if report:
         check_output_file(out / "report.html", "report")
         check_output_folder(out / "figures", "figures folder")
         used: set[str] = set()

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from withme.errors import WithmeError, collect
-from withme.io.files import parse_csv, read_text
+from withme.io.files import parse_csv, read_text, shorten
 
 REQUIRED_COLUMNS: tuple[str, ...] = ("session", "video", "scene")
 OPTIONAL_COLUMNS: tuple[str, ...] = ("preset", "config", "phases", "coding", "camera", "fps")
@@ -33,6 +33,13 @@ OPTIONAL_COLUMNS: tuple[str, ...] = ("preset", "config", "phases", "coding", "ca
 PATH_COLUMNS: tuple[str, ...] = ("video", "config", "phases", "coding", "camera")
 
 _BAD_NAME = re.compile(r"[/\\:*?\"<>|\x00-\x1f]")
+
+#: Longest session name (UTF-8 bytes): it names a folder, and files with suffixes added
+#: (``<name>_<person>_ticks.csv``) must stay under the file systems' 255.
+MAX_NAME_BYTES = 160
+
+#: Names of the aggregate rows of ``summary.csv``, which no session may take.
+RESERVED_NAMES = ("mean", "sd")
 
 
 @dataclass(frozen=True)
@@ -139,6 +146,12 @@ def read_manifest(path: str | Path) -> Manifest:
             problems.append(f"{where}: empty session name")
         elif name in (".", "..") or _BAD_NAME.search(name):
             problems.append(f"{where}: session name {name!r} cannot be a folder name")
+        elif len(name.encode("utf-8", "surrogateescape")) > MAX_NAME_BYTES:
+            problems.append(f"{where}: session name {shorten(name)} is longer than "
+                            f"{MAX_NAME_BYTES} bytes (it names a folder and files)")
+        elif name.casefold() in RESERVED_NAMES:
+            problems.append(f"{where}: session name {name!r} is the name of an aggregate row "
+                            "of summary.csv (mean, sd): rename the session")
         elif name.casefold() in seen:
             problems.append(
                 f"{where}: duplicate session name {name!r} (first at {seen[name.casefold()]}; "
