@@ -89,8 +89,10 @@ def test_export_and_agree_path_errors(tmp_path: Path, capsys: pytest.CaptureFixt
     (tmp_path / "dir.eaf").mkdir()
     assert main([*base, str(tmp_path / "dir.eaf"), "--force"]) == 2
     assert "exists and is not a file" in capsys.readouterr().err
-    assert main([*base, str(tmp_path / "no" / "s.eaf")]) == 2
-    assert "the output folder does not exist" in capsys.readouterr().err
+    assert main([*base, str(tmp_path / "no" / "s.eaf")]) == 0  # its folder is made
+    assert (tmp_path / "no" / "s.eaf").read_text(encoding="utf-8").rstrip().endswith(
+        "</ANNOTATION_DOCUMENT>")
+    capsys.readouterr()
     boris = put(tmp_path / "c.boris.csv", HEAD + "o,A,robot,START,0\no,A,robot,STOP,600\n"
                 "o,B,robot,START,0\no,B,robot,STOP,600\n")
     eaf = folder / "demo_session.eaf"

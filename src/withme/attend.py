@@ -383,6 +383,9 @@ def _with_unknown_rows_and_w(
     row_phase: list[str | None] = [None] * times.size
     if times.size:
         n_ticks = math.floor(times[-1] / dt + 1e-6) + 1
+        from withme.io.files import check_grid
+
+        check_grid(n_ticks, dt, table.source)  # Unix-epoch times: 10^10 ticks
         names = list(config.phases)
         for _, _, p in phases:
             if p not in names:
@@ -614,7 +617,9 @@ def _phase_changes(
         for when, new in feed.due(t) if due else ():
             if new is not None and new not in config.phases and new not in unknown:
                 unknown.add(new)
-                warnings.warn(f"phase {new!r} is not in the configuration: no target is "
+                from withme.io.files import shorten
+
+                warnings.warn(f"phase {shorten(new)} is not in the configuration: no target is "
                               f"expected", WithmeWarning, stacklevel=4)
             asked = max(when, last_t)
             now.append((asked, new))

@@ -308,8 +308,11 @@ class OnlineCore:
             if phase is not None and phase not in self.config.phases:
                 if phase not in self._unknown_phases:
                     self._unknown_phases.add(phase)
+                    from withme.io.files import shorten
+
                     warnings.warn(
-                        f"phase {phase!r} is not in the configuration: no target is expected",
+                        f"phase {shorten(phase)} is not in the configuration: no target is "
+                        "expected",
                         WithmeWarning,
                         stacklevel=3,
                     )

@@ -131,8 +131,13 @@ def test_csv_writer(tmp_path: Path) -> None:
         "1.0000",
         "0.500",
     ]
-    with pytest.raises(WithmeError, match=r"x\.csv: cannot write the CSV file"):
-        PoseCsvWriter(tmp_path / "no" / "dir" / "x.csv")
+    with PoseCsvWriter(tmp_path / "no" / "dir" / "x.csv"):  # the folder is made
+        pass
+    assert (tmp_path / "no" / "dir" / "x.csv").read_text(encoding="utf-8").startswith("source,")
+    (tmp_path / "file").write_text("", encoding="utf-8")
+    with pytest.raises(WithmeError, match=r"file: the folder of the pose table exists and is "
+                                          r"not a folder"):
+        PoseCsvWriter(tmp_path / "file" / "x.csv")
 
 
 def test_folder_rows_name_each_image(tmp_path: Path, astronaut_png: Path) -> None:

@@ -58,6 +58,9 @@ def run(args: argparse.Namespace) -> int:
     )
     check_fov(args.fov)
     scene = load_scene(args.scene)
+    from withme.cli.attentionargs import check_tolerance_names
+
+    check_tolerance_names(args, scene)
     config = None
     if args.preset is not None:
         config = check_config(args.preset)

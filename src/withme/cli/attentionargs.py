@@ -71,6 +71,25 @@ def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False)
                             "see README 'Eye gaze'; default: off, the head alone)")
 
 
+def check_tolerance_names(args: argparse.Namespace, scene: Any) -> None:
+    """A warning for each ``--tolerance NAME=DEG`` whose NAME is no target nor label of
+    the scene (a typo such as ``Robto`` would else be ignored without a word): it can then
+    only apply to a person of that name."""
+    import warnings
+
+    from withme.errors import WithmeWarning
+    from withme.io.files import shorten
+
+    known = {*scene.targets, *scene.labels}
+    for item in args.tolerance:
+        name, sep, _ = str(item).rpartition("=")
+        if sep and name.strip() not in known:
+            warnings.warn(
+                f"--tolerance {shorten(name.strip())}: no target or label of the scene is "
+                f"named so (targets: {', '.join(scene.targets)}); it applies only to a "
+                "person of that name, if one is seen", WithmeWarning, stacklevel=2)
+
+
 def attention_from_args(args: argparse.Namespace) -> Any:
     """The :class:`~withme.attentionmodels.AttentionSettings` of the options."""
     from withme.attentionmodels import AttentionSettings

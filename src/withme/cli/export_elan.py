@@ -99,8 +99,9 @@ def export_elan(
         raise WithmeError(f"{out} exists; pass --force to overwrite it.")
     if out.exists() and not out.is_file():
         raise WithmeError(f"{out} exists and is not a file.")
-    if not out.parent.is_dir():
-        raise WithmeError(f"{out.parent}: the output folder does not exist.")
+    from withme.io.files import check_output_file
+
+    check_output_file(out, "ELAN file")  # its folder is made when it does not exist
     if not Path(video).is_file():
         raise WithmeError(f"Video not found: {video}")
     session = load_people(folder, config)
@@ -113,4 +114,7 @@ def export_elan(
                                 if p is not None]
     for r in results:
         tiers[f"{W_TIER} {r.person}" if several else W_TIER] = withmeness_annotations(r)
+    from withme.io.files import make_folder
+
+    make_folder(out.parent, "folder of the ELAN file")
     return write_elan(out, tiers, media=video)

@@ -106,6 +106,9 @@ def run(args: argparse.Namespace) -> int:
             f"Unknown head-pose method {args.method!r}; expected one of {', '.join(METHODS)}."
         )
     scene = load_scene(args.scene)
+    from withme.cli.attentionargs import check_tolerance_names
+
+    check_tolerance_names(args, scene)
     config = None
     if args.preset is not None:
         config = check_config(args.preset)

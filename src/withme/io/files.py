@@ -343,6 +343,12 @@ def shorten(text: str, limit: int = 60) -> str:
     return repr(text[:limit]) + f"... ({len(text):,} characters)"
 
 
+def shorten_repr(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to about ``limit`` characters (a value of any type)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text):,} characters)"
+
+
 _DECIMAL = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?", re.ASCII)
 
 

@@ -14,6 +14,7 @@ import threading
 from typing import IO
 
 from withme.errors import WithmeError
+from withme.io.files import shorten, shorten_repr
 from withme.phasefeed import PhaseEvent, PhaseFeed
 
 
@@ -27,21 +28,22 @@ def parse_phase_line(line: str) -> PhaseEvent | None:
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
-            raise WithmeError(f"Invalid JSON phase change {text!r}: {exc.msg}.") from None
+            raise WithmeError(f"Invalid JSON phase change {shorten(text)}: {exc.msg}.") from None
         if not isinstance(data, dict) or "phase" not in data:
-            raise WithmeError(f"Expected a JSON object with a 'phase', but got {text!r}.")
+            raise WithmeError(f"Expected a JSON object with a 'phase', but got {shorten(text)}.")
         phase, t = data["phase"], data.get("t")
         if phase is not None and not isinstance(phase, str):
-            raise WithmeError(f"Expected 'phase' to be a string or null, but got {phase!r}.")
+            raise WithmeError(f"Expected 'phase' to be a string or null, but got "
+                              f"{shorten_repr(phase)}.")
         if t is not None and (
             isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t)
         ):
-            raise WithmeError(f"Expected 't' in seconds, but got {t!r}.")
+            raise WithmeError(f"Expected 't' in seconds, but got {shorten_repr(t)}.")
         return (None if t is None else float(t), (phase or "").strip() or None)
     head, _, rest = text.partition(" ")
     if head != "phase":
         raise WithmeError(
-            f"Expected a phase change ('phase NAME' or a JSON object), but got {text!r}."
+            f"Expected a phase change ('phase NAME' or a JSON object), but got {shorten(text)}."
         )
     return (None, rest.strip() or None)
 

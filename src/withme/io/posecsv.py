@@ -24,7 +24,10 @@ class PoseCsvWriter(ClosingWriter):
     """Writes one row per face per frame; use as a context manager."""
 
     def __init__(self, path: str | Path) -> None:
+        from withme.io.files import make_folder
+
         self.path = Path(path)
+        make_folder(self.path.parent, "folder of the pose table")
         try:
             self._file: IO[str] = self.path.open("w", newline="", encoding="utf-8")
         except OSError as exc:

@@ -56,11 +56,14 @@ def _one(folder: Path, pattern: str, what: str, required: bool) -> Path | None:
 
 
 def _is_focus_csv(path: Path) -> bool:
+    from withme.io.files import decode_text
+
     try:
-        with path.open(encoding="utf-8-sig") as f:
-            first = f.readline().strip()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise WithmeError(f"Cannot read focus log {path}: {exc}") from None
+        with path.open("rb") as f:  # the first line only: a bad byte further down is
+            head = f.readline(1 << 16)  # the reader's to report, with its line
+    except OSError as exc:
+        raise WithmeError(f"Cannot read focus log {path}: {exc.strerror or exc}") from None
+    first = decode_text(head, path).strip()
     return first.replace(" ", "").startswith(("t,targets", "t,person,targets"))
 
 
@@ -94,7 +97,7 @@ def read_robot_focus(path: Path, config: StudyConfig, strict: bool = False) -> F
 
 
 def _first_robot_line(path: Path) -> int:
-    with path.open(encoding="utf-8-sig") as f:
+    with path.open(encoding="utf-8-sig", errors="replace") as f:  # read whole already
         for line in f:
             if line.strip():
                 return int(line.partition(":")[0])
