@@ -144,8 +144,17 @@ def evaluate(
         from withme.io.focustable import read_frame_coding
 
         rows = read_frame_coding(coding)
+        if not rows:
+            raise WithmeError(f"{coding}: the coding has a header but no coded frame: nothing "
+                              "to compare.")
         grouped: dict[str, list[tuple[int, float, str]]] = defaultdict(list)
+        first_line: dict[tuple[str, int], int] = {}
         for row in rows:
+            seen = first_line.setdefault((row.person, row.frame), row.line)
+            if seen != row.line:  # counted twice, the comparison would count it twice
+                problems.append(f"{coding}:{row.line}: frame {row.frame} of person "
+                                f"{row.person or '-'} is coded again (first at line {seen})")
+                continue
             grouped[row.person].append((row.line, row.t, row.label))
         for coded, items in grouped.items():
             who = _person_of(coded, persons)
@@ -157,6 +166,7 @@ def evaluate(
             index = match_times([t for _, t, _ in items], times, tolerance)
             ref_codes: list[int] = []
             est_codes: list[int] = []
+            matched: dict[int, int] = {}
             for (line, t, label), k in zip(items, index.tolist(), strict=True):
                 try:
                     code = code_of(config, [label])
@@ -168,6 +178,12 @@ def evaluate(
                     problems.append(f"{coding}:{line}: no row of person {who or '-'} in "
                                     f"{focus.name} at t={t} s (within {tolerance} s)")
                     continue
+                if k in matched:
+                    problems.append(f"{coding}:{line}: t={t} s matches the same row of "
+                                    f"{focus.name} (t={times[k]} s) as line {matched[k]}: a "
+                                    "frame would be compared twice")
+                    continue
+                matched[k] = line
                 ref_codes.append(code)
                 est_codes.append(est[k])
             pairs[who or coded] = (ref_codes, est_codes)
