@@ -58,7 +58,15 @@ class PoseCsvWriter(ClosingWriter):
                 ]
             )
             self.rows += 1
-        self._file.flush()
+        try:
+            self._file.flush()
+        except OSError as exc:  # a full disk: the error names the file
+            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") \
+                from None
 
     def close(self) -> None:
-        self._file.close()
+        try:
+            self._file.close()
+        except OSError as exc:
+            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") \
+                from None

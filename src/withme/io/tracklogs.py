@@ -56,16 +56,32 @@ class _CsvLog(ClosingWriter):
 
     def write_rows(self, rows: Iterable[Iterable[str]]) -> None:
         """Many rows of cells already formatted (as the ``write`` methods format them)."""
-        self._writer.writerows(rows)
-        self._file.flush()
+        try:
+            self._writer.writerows(rows)
+            self._file.flush()
+        except OSError as exc:
+            raise self._failed(exc) from None
 
     def flush(self) -> None:
-        self._file.flush()
+        try:
+            self._file.flush()
+        except OSError as exc:  # a full disk: the error names the file
+            raise self._failed(exc) from None
+
+    def _failed(self, exc: OSError) -> WithmeError:
+        return WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror or exc}).")
 
     def close(self) -> None:
         if not self._file.closed:
-            self._file.flush()
-            self._file.close()
+            try:
+                self._file.flush()
+            except OSError as exc:
+                raise self._failed(exc) from None
+            finally:
+                try:
+                    self._file.close()
+                except OSError:
+                    pass
 
 
 class PersonFocusWriter(_CsvLog):
