@@ -24,6 +24,7 @@ import dataclasses
 import math
 import random
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,15 @@ def _config() -> StudyConfig:
     # the robot log of these sessions is stamped at the start of its tick
     return dataclasses.replace(load_preset("hri2016"), robot_log_stamp="start",
                                before_first_line="unknown")
+
+
+def _rounds(name: str, n: int, body: Callable[[int, random.Random], str]) -> None:
+    """``n`` (scaled) runs of ``body(k, rng)``, tallied under ``name``; no finding allowed."""
+    tally = TALLY.setdefault(name, Tally())
+    rng = rng_for(name)
+    for k in range(count(n)):
+        run_one(tally, f"{name} #{k}", lambda k=k: body(k, rng))
+    assert_no_findings(tally)
 
 
 def _segments(rng: random.Random, end_ms: int, shortest: int, longest: int,
@@ -166,12 +176,7 @@ def _formats_agree(root: Path, rng: random.Random) -> str:
 
 
 def test_formats_and_encodings_give_the_same_numbers(tmp_path: Path) -> None:
-    tally = TALLY.setdefault("values formats", Tally())
-    rng = rng_for("values formats")
-    for k in range(count(3)):
-        root = tmp_path / f"s{k}"
-        run_one(tally, f"values formats #{k}", lambda root=root: _formats_agree(root, rng))
-    assert_no_findings(tally)
+    _rounds("values formats", 3, lambda k, rng: _formats_agree(tmp_path / f"s{k}", rng))
 
 
 def _agree_and_export(root: Path, rng: random.Random) -> str:
@@ -202,12 +207,7 @@ def _agree_and_export(root: Path, rng: random.Random) -> str:
 
 
 def test_agree_and_export_elan_round_trip(tmp_path: Path) -> None:
-    tally = TALLY.setdefault("values agree/export", Tally())
-    rng = rng_for("values agree/export")
-    for k in range(count(2)):
-        root = tmp_path / f"s{k}"
-        run_one(tally, f"values agree/export #{k}", lambda root=root: _agree_and_export(root, rng))
-    assert_no_findings(tally)
+    _rounds("values agree/export", 2, lambda k, rng: _agree_and_export(tmp_path / f"s{k}", rng))
 
 
 def _evaluate_focus(root: Path, rng: random.Random) -> str:
@@ -242,12 +242,7 @@ def _evaluate_focus(root: Path, rng: random.Random) -> str:
 
 
 def test_evaluate_focus_values(tmp_path: Path) -> None:
-    tally = TALLY.setdefault("values evaluate-focus", Tally())
-    rng = rng_for("values evaluate-focus")
-    for k in range(count(5)):
-        root = tmp_path / f"e{k}"
-        run_one(tally, f"values evaluate-focus #{k}", lambda root=root: _evaluate_focus(root, rng))
-    assert_no_findings(tally)
+    _rounds("values evaluate-focus", 5, lambda k, rng: _evaluate_focus(tmp_path / f"e{k}", rng))
 
 
 def _usable(k: np.ndarray) -> bool:
@@ -296,11 +291,7 @@ def _camera(root: Path, rng: random.Random, k: int) -> str:
 
 
 def test_camera_files_accepted_exactly_when_usable(tmp_path: Path) -> None:
-    tally = TALLY.setdefault("values camera files", Tally())
-    rng = rng_for("values camera files")
-    for k in range(count(40)):
-        run_one(tally, f"values camera files #{k}", lambda k=k: _camera(tmp_path, rng, k))
-    assert_no_findings(tally)
+    _rounds("values camera files", 40, lambda k, rng: _camera(tmp_path, rng, k))
 
 
 NAMES = ["s 1", "s_1", "S_1", "mean", "MEAN", "sd", "a" * 161, "é" * 81, "ok", "p.1",
@@ -332,8 +323,4 @@ def _manifest(root: Path, rng: random.Random, k: int) -> str:
 
 
 def test_manifest_names_are_safe_and_unique(tmp_path: Path) -> None:
-    tally = TALLY.setdefault("values manifests", Tally())
-    rng = rng_for("values manifests")
-    for k in range(count(30)):
-        run_one(tally, f"values manifests #{k}", lambda k=k: _manifest(tmp_path, rng, k))
-    assert_no_findings(tally)
+    _rounds("values manifests", 30, lambda k, rng: _manifest(tmp_path, rng, k))
