@@ -137,7 +137,7 @@ def test_atomic_open_keeps_the_old_file_when_the_write_fails(tmp_path: Path) -> 
 _FULL_DISK = textwrap.dedent("""
     import resource, sys
     from withme.cli import main
-    resource.setrlimit(resource.RLIMIT_FSIZE, (LIMIT, LIMIT))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (BYTES, BYTES))
     sys.exit(main(sys.argv[1:]))
 """)
 
@@ -157,8 +157,8 @@ def _small_disk(tmp_path: Path) -> tuple[Path, str]:
 
 def _run_on_small_disk(kind: str, args: list[str]) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    code = (_FULL_DISK.replace("LIMIT", str(64 << 10)) if kind == "rlimit" else
-            _FULL_DISK.replace("resource.setrlimit(resource.RLIMIT_FSIZE, (LIMIT, LIMIT))", ""))
+    code = (_FULL_DISK.replace("BYTES", str(64 << 10)) if kind == "rlimit" else
+            _FULL_DISK.replace("resource.setrlimit(resource.RLIMIT_FSIZE, (BYTES, BYTES))", ""))
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                           env=env, timeout=300)
 
