@@ -92,3 +92,80 @@ def test_track(tmp_path: Path) -> None:
 
     assert_no_findings(fuzz_command("command track", count(25), tmp_path / "run", files, argv,
                                     binary=frozenset({"v.mp4"})))
+
+
+#: The coding of hardening.EAF ([0, 5) s robot) as a BORIS export, with a POINT event.
+BORIS = ("Observation id,Time,Subject,Behavior,Status\n"
+         "o,0.000,Child,robot,START\no,1.500,Child,robot,POINT\no,5.000,Child,robot,STOP\n")
+FOCUS_TABLE = "t,person,targets,probabilities\n" + "".join(
+    f"{i / 10:.4f},p1,{'Robot' if i % 3 else ''},\n" for i in range(30))
+FRAME_CODING = "frame,t,person,vfoa\n" + "".join(
+    f"{i},{i / 10:.4f},p1,{'robot' if i % 4 else 'other'}\n" for i in range(30))
+
+
+def test_agree(tmp_path: Path) -> None:
+    files = {"a.eaf": h.EAF.encode(), "b.boris.csv": BORIS.encode(),
+             "study.toml": h.CONFIG.encode()}
+
+    def argv(folder: Path, k: int) -> list[str]:
+        return ["agree", str(folder / "a.eaf"), str(folder / "b.boris.csv"), "--config",
+                str(folder / "study.toml"), "--out", str(folder / "out"), "--quiet"]
+
+    assert_no_findings(fuzz_command("command agree", count(20), tmp_path / "run", files, argv))
+
+
+def test_analyze_boris(tmp_path: Path) -> None:
+    files = {"s/capturedFoA.csv": h.ROBOT_LOG.encode(), "s/c.boris.csv": BORIS.encode(),
+             "s/phases.csv": h.PHASES_CSV.encode(), "study.toml": h.CONFIG.encode()}
+
+    def argv(folder: Path, k: int) -> list[str]:
+        return ["analyze", str(folder / "s"), "--config", str(folder / "study.toml"), "--out",
+                str(folder / "out"), "--quiet", "--no-report"]
+
+    assert_no_findings(fuzz_command("command analyze boris", count(30), tmp_path / "run",
+                                    files, argv))
+
+
+def test_export_elan(tmp_path: Path) -> None:
+    files = {"s/capturedFoA.csv": h.ROBOT_LOG.encode(), "s/coding.eaf": h.EAF.encode(),
+             "study.toml": h.CONFIG.encode(), "v.mp4": b"linked, not read"}
+
+    def argv(folder: Path, k: int) -> list[str]:
+        return ["export-elan", str(folder / "s"), "--config", str(folder / "study.toml"),
+                "--video", str(folder / "v.mp4"), "--out", str(folder / "o" / "s.eaf")]
+
+    assert_no_findings(fuzz_command("command export-elan", count(20), tmp_path / "run", files,
+                                    argv, binary=frozenset({"v.mp4"})))
+
+
+def test_evaluate_focus(tmp_path: Path) -> None:
+    files = {"focus.csv": FOCUS_TABLE.encode(), "coding.csv": FRAME_CODING.encode(),
+             "study.toml": h.CONFIG.encode()}
+
+    def argv(folder: Path, k: int) -> list[str]:
+        return ["evaluate-focus", str(folder / "focus.csv"), str(folder / "coding.csv"),
+                "--config", str(folder / "study.toml")]
+
+    assert_no_findings(fuzz_command("command evaluate-focus", count(30), tmp_path / "run",
+                                    files, argv))
+
+
+def test_read_manifest(tmp_path: Path) -> None:
+    """Batch manifests (read and checked, not run: tracking is the track command's)."""
+    from withme.io.manifest import read_manifest
+
+    files = {"study.csv": b"session,video,scene,preset,phases,participant\n"
+                          b"s1,v.mp4,hri2016,hri2016,phases.csv,P01\n"
+                          b"s 2,v.mp4,hri2016,hri2016,,P02\n",
+             "v.mp4": b"x", "phases.csv": h.PHASES_CSV.encode()}
+    tally = TALLY.setdefault("batch manifest", Tally())
+    rng = rng_for("batch manifest")
+    folder = tmp_path / "run"
+    for k in range(count(60)):
+        for file, data in files.items():
+            h.write(folder / file, data)
+        data, ops = mutate(rng, files["study.csv"])
+        h.write(folder / "study.csv", data)
+        run_one(tally, f"batch manifest #{k} ({ops})",
+                lambda: read_manifest(folder / "study.csv"))
+    assert_no_findings(tally)

@@ -108,6 +108,14 @@ def _rows_toml(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], list
     return header, rows, problems
 
 
+def _exists(path: Path) -> bool:
+    """Whether ``path`` exists; False for a name the file system refuses (too long, NUL)."""
+    try:
+        return path.exists()
+    except (OSError, ValueError):
+        return False
+
+
 def read_manifest(path: str | Path) -> Manifest:
     """Read and check a manifest (``.csv``, or ``.toml``); every problem in one WithmeError."""
     from withme.config import PRESETS
@@ -169,8 +177,9 @@ def read_manifest(path: str | Path) -> Manifest:
                 continue
             full = Path(value).expanduser()
             full = full if full.is_absolute() else base / full
-            if not full.exists():
-                problems.append(f"{where}: {col} {value!r}: {full} does not exist")
+            if not _exists(full):
+                problems.append(f"{where}: {col} {shorten(value)}: {shorten(str(full), 200)} "
+                                "does not exist")
             paths[col] = full
         scene_value = row["scene"]
         scene: Path | str = scene_value
@@ -179,11 +188,12 @@ def read_manifest(path: str | Path) -> Manifest:
         else:
             full = Path(scene_value).expanduser()
             full = full if full.is_absolute() else base / full
-            if full.exists():
+            if _exists(full):
                 scene = full
             elif scene_value not in SCENES:
                 problems.append(
-                    f"{where}: scene {scene_value!r}: {full} does not exist and it is not a "
+                    f"{where}: scene {shorten(scene_value)}: {shorten(str(full), 200)} does not "
+                    "exist and it is not a "
                     f"built-in scene ({', '.join(sorted(SCENES))})"
                 )
         preset = row.get("preset", "") or None
