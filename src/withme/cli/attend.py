@@ -47,9 +47,7 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.cli.attentionargs import attention_from_args
-    from withme.config import check_config
     from withme.io.files import refuse_overwriting_inputs
-    from withme.io.scenefile import load_scene
 
     refuse_overwriting_inputs(
         [args.poses, args.scene, args.config, args.phases],
@@ -57,15 +55,9 @@ def run(args: argparse.Namespace) -> int:
                                         for n in ("focus.csv", "withmeness.csv", "phases.csv"))],
     )
     check_fov(args.fov)
-    scene = load_scene(args.scene)
-    from withme.cli.attentionargs import check_tolerance_names
+    from withme.cli.attentionargs import scene_and_config
 
-    check_tolerance_names(args, scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
+    scene, config = scene_and_config(args)
     start = time.perf_counter()
     result, files = attend_file(args.poses, scene, config, args.out, phases=args.phases,
                                 fov=args.fov, use_size=not args.points,

@@ -71,6 +71,23 @@ def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False)
                             "see README 'Eye gaze'; default: off, the head alone)")
 
 
+def scene_and_config(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The scene of ``--scene`` (its ``--tolerance`` names checked, see
+    :func:`check_tolerance_names`) and the study configuration of ``--preset`` or
+    ``--config`` (None when neither is given)."""
+    from withme.config import check_config
+    from withme.io.scenefile import load_scene
+
+    scene = load_scene(args.scene)
+    check_tolerance_names(args, scene)
+    config = None
+    if args.preset is not None:
+        config = check_config(args.preset)
+    elif args.config is not None:
+        config = check_config(args.config)
+    return scene, config
+
+
 def check_tolerance_names(args: argparse.Namespace, scene: Any) -> None:
     """A warning for each ``--tolerance NAME=DEG`` whose NAME is no target nor label of
     the scene (a typo such as ``Robto`` would else be ignored without a word): it can then

@@ -80,10 +80,8 @@ def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.camera import read_camera_info
     from withme.cli.attentionargs import attention_from_args
-    from withme.config import check_config
     from withme.errors import WithmeError
     from withme.io.files import refuse_overwriting_inputs, same_path
-    from withme.io.scenefile import load_scene
     from withme.outputs.session import SESSION_FILES
     from withme.phasefeed import PhaseFeed
     from withme.pose import METHODS
@@ -105,15 +103,9 @@ def run(args: argparse.Namespace) -> int:
         raise WithmeError(
             f"Unknown head-pose method {args.method!r}; expected one of {', '.join(METHODS)}."
         )
-    scene = load_scene(args.scene)
-    from withme.cli.attentionargs import check_tolerance_names
+    from withme.cli.attentionargs import scene_and_config
 
-    check_tolerance_names(args, scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
+    scene, config = scene_and_config(args)
     camera = read_camera_info(args.camera_info) if args.camera_info else None
     phases: Any = None
     if args.phases == "-":
