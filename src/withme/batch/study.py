@@ -36,12 +36,25 @@ class Failure:
 
 def write_failures(path: Path, failures: Sequence[Failure]) -> Path:
     """``failures.csv``: ``session,stage,error`` (a header only when nothing failed)."""
-    with path.open("w", encoding="utf-8", newline="") as f:
+    from withme.io.files import atomic_open
+
+    with atomic_open(path, "failure table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(FAILURES_COLUMNS)
         for x in failures:
             w.writerow((x.session, x.stage, x.error))
     return path
+
+
+def read_failures(path: Path) -> list[Failure]:
+    """The rows of a ``failures.csv`` written by :func:`write_failures` (none when it is
+    missing or unreadable)."""
+    try:
+        with path.open(encoding="utf-8", newline="") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return []
+    return [Failure(*row[:3]) for row in rows[1:] if len(row) >= 3]
 
 
 def add_free_columns(path: Path, free: Sequence[str],
@@ -56,7 +69,9 @@ def add_free_columns(path: Path, free: Sequence[str],
     for row in rows[1:]:
         extra = values.get(row[0], {}) if row else {}
         out.append([row[0], *(extra.get(c, "") for c in free), *row[1:]])
-    with path.open("w", encoding="utf-8", newline="") as f:
+    from withme.io.files import atomic_open
+
+    with atomic_open(path, "summary table") as f:
         csv.writer(f, lineterminator="\n").writerows(out)
 
 
@@ -106,7 +121,9 @@ def _insert_section(report: Path, section: str) -> None:
     text = report.read_text(encoding="utf-8")
     at = text.find("</h1>")
     at = text.find("\n", at) + 1 if at >= 0 else text.rfind("</body>")
-    report.write_text(text[:at] + section + "\n" + text[at:], encoding="utf-8")
+    from withme.io.files import write_text_atomic
+
+    write_text_atomic(report, text[:at] + section + "\n" + text[at:], "report")
 
 
 def analysis_folder(out: Path, config: Any, several: bool) -> Path:
@@ -146,6 +163,8 @@ def check_session(spec: SessionSpec, folder: Path, strict: bool = False) -> Sess
                                 report=False, progress=False)
     except WithmeError as exc:
         return SessionCheck(error=str(exc))
+    except OSError as exc:  # one session's folder never stops the study
+        return SessionCheck(error=f"{exc.filename or folder}: {exc.strerror or exc}")
     return SessionCheck(config, None, tuple(caught))
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from withme.errors import WithmeError
 
@@ -40,8 +40,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.cli.common import progress_choice
     from withme.config import check_config
+    from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)
+    said: list[Any] = []
+    refuse_overwriting_inputs([*args.sessions, args.config], [(args.out, "output folder")])
     summary, written = analyze_folders(
         [Path(s) for s in args.sessions],
         config,
@@ -49,10 +52,13 @@ def run(args: argparse.Namespace) -> int:
         strict=args.strict,
         report=not args.no_report,
         progress=progress_choice(args),
+        results_out=said,
     )
     if not args.quiet:
         print(format_table(summary))
         print(f"\nwith-me-ness, coding vs robot, across sessions: {summary.truth_vs_robot}")
+        for line in session_warnings(said):
+            print(line)
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
@@ -64,9 +70,11 @@ def analyze_folders(
     strict: bool = False,
     report: bool = True,
     progress: bool | None = None,
+    results_out: list[Any] | None = None,
 ) -> tuple[StudySummary, list[Path]]:
     """Analyse session folders into ``out``; the summary and the main files written.
-    ``progress``: a bar on stderr (None: only when it is a terminal)."""
+    ``progress``: a bar on stderr (None: only when it is a terminal); ``results_out``,
+    when given, receives the per-session results."""
     from withme.analysis import analyze_session, summarize
     from withme.io.files import make_folder
     from withme.io.session import load_people
@@ -78,6 +86,13 @@ def analyze_folders(
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise WithmeError(f"Several session folders have the same name: {', '.join(dupes)}.")
+    from withme.io.manifest import RESERVED_NAMES
+
+    reserved = [str(f) for f, n in zip(folders, names, strict=True)
+                if n.casefold() in RESERVED_NAMES]
+    if reserved:
+        raise WithmeError(f"{', '.join(reserved)}: a session folder may not be named like an "
+                          "aggregate row of summary.csv (mean, sd): rename it.")
     check_outputs(out, names, report)  # every file it will write, before any work
     make_folder(out)
     make_folder(out / "sessions")
@@ -95,6 +110,8 @@ def analyze_folders(
             results.append(result)
         bar.update()
     bar.close()
+    if results_out is not None:
+        results_out.extend(results)
     summary = summarize(results)
     written = [write_summary(out / "summary.csv", summary)]
     write_phases_table(out / "phases.csv", results)
@@ -129,11 +146,13 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
     check_output_folder(out)
     check_output_folder(out / "sessions", "folder of tick tables")
     check_output_file(out / "summary.csv", "summary table")
-    for name in names:
-        check_output_file(out / "sessions" / f"{name}_ticks.csv", "tick table")
-    if report:
-        from withme.report import figure_stem
+    from withme.report import figure_stem
 
+    ticks: set[str] = set()
+    for name in names:
+        check_output_file(out / "sessions" / f"{figure_stem(name, ticks)}_ticks.csv",
+                          "tick table")
+    if report:
         check_output_file(out / "report.html", "report")
         check_output_folder(out / "figures", "figures folder")
         used: set[str] = set()
@@ -141,6 +160,17 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
             stem = figure_stem(name, used)
             for suffix in ("png", "svg"):
                 check_output_file(out / "figures" / f"{stem}.{suffix}", "figure")
+
+
+def session_warnings(results: list[Any]) -> list[str]:
+    """The warnings given while reading the sessions, once more, per session (they were
+    shown as they came, among the progress; this is the closing list)."""
+    lines = []
+    for result in results:
+        for note in result.notes:
+            if note.startswith("warning: "):
+                lines.append(f"warning ({result.name}): {note.removeprefix('warning: ')}")
+    return list(dict.fromkeys(lines))
 
 
 def format_table(summary: StudySummary) -> str:

@@ -30,11 +30,15 @@ def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = Fal
 
 
 def study_from_args(args: argparse.Namespace) -> tuple[Any, Any]:
-    """``(scene, configuration or None)`` of ``--scene`` and ``--preset`` / ``--config``."""
+    """``(scene, configuration or None)`` of ``--scene`` and ``--preset`` / ``--config``;
+    the ``--tolerance`` names, where the command has them, checked against the scene (see
+    :func:`check_tolerance_names`)."""
     from withme.config import check_config
     from withme.io.scenefile import load_scene
 
     scene = load_scene(args.scene)
+    if getattr(args, "tolerance", None):
+        check_tolerance_names(args, scene)
     config = None
     if args.preset is not None:
         config = check_config(args.preset)
@@ -84,6 +88,25 @@ def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False)
                             help="eyehead/probabilistic: turn the gaze with the eyes where the "
                             "iris can be trusted (face mesh with iris points; method mesh; "
                             "see docs/attention.md, 'Eye gaze'; default: off, the head alone)")
+
+
+def check_tolerance_names(args: argparse.Namespace, scene: Any) -> None:
+    """A warning for each ``--tolerance NAME=DEG`` whose NAME is no target nor label of
+    the scene (a typo such as ``Robto`` would else be ignored without a word): it can then
+    only apply to a person of that name."""
+    import warnings
+
+    from withme.errors import WithmeWarning
+    from withme.io.files import shorten
+
+    known = {*scene.targets, *scene.labels}
+    for item in args.tolerance:
+        name, sep, _ = str(item).rpartition("=")
+        if sep and name.strip() not in known:
+            warnings.warn(
+                f"--tolerance {shorten(name.strip())}: no target or label of the scene is "
+                f"named so (targets: {', '.join(scene.targets)}); it applies only to a "
+                "person of that name, if one is seen", WithmeWarning, stacklevel=2)
 
 
 def attention_from_args(args: argparse.Namespace) -> Any:
