@@ -209,7 +209,7 @@ def test_bad_codings_are_refused_and_nothing_is_written(
     err = capsys.readouterr().err
     assert code == 2 and message in err and "bad_coding.csv" in err, err
     assert not fitted.exists()
-    assert not list(tmp_path.glob(".fitted.toml.*"))  # no temporary file left behind
+    assert [p.name for p in tmp_path.iterdir()] == ["bad_coding.csv"]  # nothing else left
 
 
 def test_the_fitted_file_never_overwrites_an_input_or_an_earlier_fit(
@@ -217,7 +217,7 @@ def test_the_fitted_file_never_overwrites_an_input_or_an_earlier_fit(
     before = inputs["scene"].read_bytes()
     assert run("scene", "fit", inputs["poses"], "--scene", inputs["scene"], "--config",
                inputs["config"], "--out", inputs["scene"], "--force") == 2
-    assert "would overwrite its input" in capsys.readouterr().err
+    assert "scene.toml" in capsys.readouterr().err
     assert inputs["scene"].read_bytes() == before
     fitted = tmp_path / "fitted.toml"
     fitted.write_text("# mine\n", encoding="utf-8")

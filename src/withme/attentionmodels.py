@@ -328,7 +328,7 @@ class PersonAttention:
         post = filt.update(t, lik, prior)
         assert post is not None
         if misses is not None and self._offsets is not None:
-            self._offsets.learn(t, misses, self._teaching(gaze, raw, g, post[:n], misses))
+            self._offsets.learn(t, misses, self._teaching(gaze, raw, g, post[:n]))
         best = int(np.argmax(post))
         if best == n:
             focus = Focus()
@@ -361,8 +361,8 @@ class PersonAttention:
                 out[k] = gaze.origin + dist[k] * direction(shifted, frame)
         return out, misses
 
-    def _teaching(self, gaze: Gaze, raw: FloatArray, g: _Geometry, post: FloatArray,
-                  misses: dict[str, tuple[float, float]] | None = None) -> dict[str, float]:
+    def _teaching(self, gaze: Gaze, raw: FloatArray, g: _Geometry, post: FloatArray
+                  ) -> dict[str, float]:
         """The weight with which this sample teaches each target its offset: with
         ``assign="nearest"`` (the default) the target nearest the gaze before any offset,
         when the gaze misses it by less than twice its tolerance; with ``"posterior"`` the
@@ -372,17 +372,7 @@ class PersonAttention:
         _, miss = angles_rad(gaze, raw, g.radii)
         k = int(np.argmin(miss))
         gate = 2.0 * math.radians(float(g.tol[k]))
-        if float(miss[k]) >= gate:
-            return {}
-        name = g.names[k]
-        if self.settings.adapt.assign == "mode" and misses is not None and self._offsets:
-            # a mean-shift step: the looks near the offset count most, so that it goes to
-            # the densest cluster of looks, not the mean of every look nearby
-            o_pan, o_tilt = self._offsets.offset(name)
-            d_pan, d_tilt = misses[name][0] - o_pan, misses[name][1] - o_tilt
-            sigma = float(g.tol[k]) / self.settings.unfocused_at
-            return {name: math.exp(-0.5 * (d_pan * d_pan + d_tilt * d_tilt) / (sigma * sigma))}
-        return {name: 1.0}
+        return {g.names[k]: 1.0} if float(miss[k]) < gate else {}
 
     def offset(self, name: str) -> tuple[float, float] | None:
         """The current offset (pan, tilt; degrees) of target ``name`` for this person

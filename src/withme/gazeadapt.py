@@ -76,7 +76,7 @@ class AdaptSettings:
     def __post_init__(self) -> None:
         _finite_positive(self.prior_seconds, "prior_seconds")
         _finite_positive(self.forget, "forget", allow_inf=True)
-        if self.assign not in ("posterior", "nearest", "mode"):
+        if self.assign not in ("posterior", "nearest"):
             raise WithmeError(f"Expected 'assign' to be 'nearest' or 'posterior', but got "
                               f"{self.assign!r}.")
 

@@ -11,7 +11,9 @@ scene's and the other people's heads, as the online core sees them:
   miss vector of the frames coded on it (with a weak prior at no offset,
   :data:`SUPERVISED_PRIOR_SECONDS`), its standard error the spread over the square root of
   the frames; then the person's tolerance (degrees) that makes the model agree best with
-  the coded frames (:data:`TOLERANCES`);
+  the coded frames (:data:`TOLERANCES`), when at least ``min_frames`` frames are coded on
+  no target (else the model's tolerance stays: without such frames the coding says nothing
+  of where a look at a target ends);
 * **without a coding**: expectation-maximisation over the model's states (the targets and
   *no target*), the E step the forward-backward posteriors of :mod:`withme.focusprob` with
   the current offsets, the M step the posterior-weighted mean miss vectors with the
@@ -302,10 +304,13 @@ def coded_responsibilities(s: PersonSamples, coded: FloatArray) -> FloatArray:
 
 def fit_supervised(s: PersonSamples, coded: FloatArray, settings: AttentionSettings | None,
                    where: str, min_frames: int = DEFAULT_MIN_FRAMES,
-                   target_names: Sequence[str] = ()) -> PersonFit:
+                   target_names: Sequence[str] = (), min_other_frames: int | None = None
+                   ) -> PersonFit:
     """One person's offsets from coded samples (``coded``: a focus code per sample,
     ``UNKNOWN`` = not coded), then the tolerance of best agreement on them (see the
-    module). A coded target with fewer than ``min_frames`` frames is an error."""
+    module). A coded target with fewer than ``min_frames`` frames is an error; the
+    tolerance is fitted when ``min_other_frames`` (default ``min_frames``) frames are coded
+    on no target."""
     st = settings or AttentionSettings()
     resp = coded_responsibilities(s, coded)
     frames = resp[:, :len(s.names)].sum(axis=0)
@@ -326,16 +331,21 @@ def fit_supervised(s: PersonSamples, coded: FloatArray, settings: AttentionSetti
     off, sd, seconds = _offsets(s, resp, SUPERVISED_PRIOR_SECONDS)
     mask = coded != UNKNOWN
     codes = np.array([*s.codes, OTHER])
+    used = [k for k in range(len(s.names)) if seconds[k] > 0]
+    offset_sd = {s.names[k]: (float(sd[k, 0]), float(sd[k, 1])) for k in used}
+    counts = {s.names[k]: float(frames[k]) for k in used}
+    if int(np.count_nonzero(coded == OTHER)) < (
+            min_frames if min_other_frames is None else min_other_frames):
+        # without looks at no target the coding says nothing of where a look at a target
+        # ends: the tolerance stays the model's
+        return PersonFit(_gaze(s, off, seconds, None), offset_sd, counts, 0)
     best_tol, best = TOLERANCES[0], -1.0
     for tol in TOLERANCES:
         post = forward(s.t, _likelihoods(s, off, tol, st.unfocused_at), st.dwell)
         agree = float(np.mean(codes[np.argmax(post, axis=1)][mask] == coded[mask]))
         if agree > best + 1e-12:
             best_tol, best = tol, agree
-    used = [k for k in range(len(s.names)) if seconds[k] > 0]
-    return PersonFit(_gaze(s, off, seconds, best_tol),
-                     {s.names[k]: (float(sd[k, 0]), float(sd[k, 1])) for k in used},
-                     {s.names[k]: float(frames[k]) for k in used}, 0)
+    return PersonFit(_gaze(s, off, seconds, best_tol), offset_sd, counts, 0)
 
 
 def focus_codes(s: PersonSamples, gaze: PersonGaze | None,

@@ -60,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
     from withme import __version__
     from withme.config import check_config
     from withme.errors import WithmeError
+    from withme.io.files import refuse_overwriting_inputs
     from withme.io.fittedscene import file_record, fitted_text, scene_text, write_fitted_scene
     from withme.io.posetable import read_pose_table
     from withme.io.scenefile import load_scene
@@ -67,13 +68,8 @@ def run(args: argparse.Namespace) -> int:
     from withme.scenefit import coded_codes, fit_supervised, fit_unsupervised, person_samples
 
     out: Path = args.out
-    inputs = [Path(args.poses)] + ([Path(args.coding)] if args.coding else [])
-    if not isinstance(args.scene, str) or Path(args.scene).exists():
-        inputs.append(Path(args.scene))
-    for given in inputs:
-        if given.exists() and out.exists() and out.resolve() == given.resolve():
-            raise WithmeError(f"{out}: the fitted scene would overwrite its input {given}; "
-                              "write it to another file")
+    refuse_overwriting_inputs([args.poses, args.coding, args.scene, args.config],
+                              [(out, "fitted scene")])
     if out.exists() and not args.force:
         raise WithmeError(f"{out}: exists; give --force to replace it, or another --out")
     if out.is_dir():

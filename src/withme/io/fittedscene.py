@@ -29,16 +29,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import re
-import tempfile
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from withme.errors import WithmeError
-from withme.io.files import read_text
+from withme.io.files import read_text, write_text_atomic
 
 if TYPE_CHECKING:
     from withme.scenefit import PersonFit
@@ -129,18 +126,5 @@ def write_fitted_scene(out: Path, text: str, base: Path | None) -> Path:
     data = parse_toml(text, out, "fitted scene")
     scene_from_dict(data, source=str(out), base=base, text=text)  # raises on a problem
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, out)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise WithmeError(f"{out}: the fitted scene could not be written: {exc.strerror or exc}"
-                          ) from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(out, text, "fitted scene")
     return out
