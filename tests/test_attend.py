@@ -271,7 +271,7 @@ def test_attend_with_a_late_phase_gives_a_folder_that_analyze_accepts(tmp_path: 
                  "--phases", str(phases), "--attention", "paper", "--out", str(out)]) == 0
     written = (out / "phases.csv").read_text(encoding="utf-8").splitlines()
     assert written[0] == "start,end,phase" and len(written) == 4
-    assert written[2].endswith(",Talk") and written[1].endswith(",") and written[3].endswith(",")
+    assert written[2].endswith(",Talk") and written[1].endswith(",-") and written[3].endswith(",-")
     assert main(["analyze", str(out), "--config", str(study), "--out",
                  str(tmp_path / "report"), "--no-report", "--quiet"]) == 0
     summary = list(csv.DictReader((tmp_path / "report" / "summary.csv").open()))

@@ -12,7 +12,6 @@ from withme.attend import attend
 from withme.cli import main
 from withme.config import StudyConfig
 from withme.geometry import Transform
-from withme.io.focustable import parse_probabilities
 from withme.online import OnlineCore
 from withme.posetable import PoseTable
 from withme.scene import Scene
@@ -133,14 +132,18 @@ def test_attend_cli_writes_probabilities_and_checks_the_tolerance(tmp_path: Path
     assert main(["attend", str(poses), "--scene", str(scene_path), "--out", str(out)]) == 0
     with (out / "focus.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["t", "person", "targets", "probabilities"]
-    probs = [parse_probabilities(r["probabilities"]) for r in rows]
+    assert list(rows[0]) == ["t", "person", "targets"]
+    by_row: dict[tuple[str, str], dict[str, float]] = {}
+    with (out / "probabilities.csv").open(encoding="utf-8") as f:
+        for r in csv.DictReader(f):
+            by_row.setdefault((r["t"], r["person"]), {})[r["target"]] = float(r["p"])
+    probs = [by_row.get((r["t"], r["person"])) for r in rows]
     assert sum(p is None for p in probs) == 10  # the unknown rows
     for r, p in zip(rows, probs, strict=True):
         if p is not None:
             assert sum(p.values()) == pytest.approx(1.0, abs=3e-4)
             best = max(p, key=lambda k: p[k])
-            assert r["targets"] == ("" if best == "none" else best)
+            assert r["targets"] == ("other" if best == "none" else best)
     for bad in ("0", "-3"):
         assert main(["attend", str(poses), "--scene", str(scene_path), "--out", str(out),
                      "--tolerance", bad]) == 2
@@ -215,7 +218,7 @@ def test_per_target_tolerance_from_the_command_line(tmp_path: Path, capsys) -> N
                      *[x for t in tol for x in ("--tolerance", t)]]) == 0
         with (out / "focus.csv").open(encoding="utf-8") as f:
             got[" ".join(tol)] = next(csv.DictReader(f))["targets"]
-    assert got == {"Robot=15": "Robot", "Robot=5": "", "5 Robot=15": "Robot", "5": ""}
+    assert got == {"Robot=15": "Robot", "Robot=5": "other", "5 Robot=15": "Robot", "5": "other"}
     for bad, message in (("Robot=0", "tolerance of 'Robot'"),
                          ("wide", "Expected --tolerance DEG or NAME=DEG")):
         assert main(["attend", str(poses), "--scene", str(scene_path), "--out",

@@ -241,8 +241,8 @@ def test_two_person_video_known_answers(tmp_path: Path) -> None:
     poses = list(csv.DictReader((tmp_path / "run" / "pose.csv").open()))
     left = {r["person"] for r in poses if float(r["x"]) < 0}
     right = {r["person"] for r in poses if float(r["x"]) > 0}
-    assert left == {"1"} and right == {"2"}
-    assert any(float(r["t"]) >= 10.5 and r["person"] == "2" for r in poses)
+    assert left == {"person_1"} and right == {"person_2"}
+    assert any(float(r["t"]) >= 10.5 and r["person"] == "person_2" for r in poses)
     assert all(got[(k / 10, "Facilitator")] == "?" for k in range(81, 100))  # away 8-10 s
 
 

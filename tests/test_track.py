@@ -120,7 +120,7 @@ def test_tracker_focus_and_logs(tmp_path: Path, scene, abc_config: StudyConfig) 
                           appearance=None, cuts=None, attention="paper")
     assert summary.frames == n and summary.with_face == 80
     focus = read_rows(tmp_path / "run" / "focus.csv")
-    assert list(focus[0]) == ["t", "person", "targets", "probabilities"] and len(focus) == n
+    assert list(focus[0]) == ["t", "person", "targets"] and len(focus) == n
     assert {r["person"] for r in focus} == {"person_1"}  # one face, one person throughout
     labels = [row["targets"] for row in focus]
     assert labels[:20] == ["A"] * 20
@@ -132,7 +132,7 @@ def test_tracker_focus_and_logs(tmp_path: Path, scene, abc_config: StudyConfig) 
     # pose.csv: one row per face, with the person id
     poses = read_rows(tmp_path / "run" / "pose.csv")
     assert len(poses) == 80 and set(poses[0]) >= {"source", "frame", "t", "yaw", "person"}
-    assert {r["person"] for r in poses} == {"1"}
+    assert {r["person"] for r in poses} == {"person_1"}  # the key of focus.csv
     # JSON lines: one per frame
     records = [json.loads(line) for line in out.getvalue().splitlines()]
     assert len(records) == n
@@ -482,7 +482,7 @@ def test_sigkill_mid_video_leaves_readable_logs(tmp_path: Path) -> None:
     last = reported[-1]
     assert last["frame"] < 471  # killed mid-video
     focus_rows = list(csv.reader((out / "focus.csv").open()))[1:]
-    focus_rows = [r for r in focus_rows if len(r) == 4]
+    focus_rows = [r for r in focus_rows if len(r) == 3]
     expected_rows = [(rec["t"], p) for rec in reported for p in rec["persons"]]
     assert len(focus_rows) >= len(expected_rows)
     for (t, person), row in zip(expected_rows, focus_rows, strict=False):
@@ -539,7 +539,8 @@ def test_realtime_plays_at_the_video_rate(scene, abc_config: StudyConfig, tmp_pa
 def test_nobody_in_view_at_first_is_covered_unknown(tmp_path: Path, scene,
                                                      abc_config: StudyConfig) -> None:
     """A session whose person sits down 15 s after the recording starts, with phases given
-    from 0: focus.csv covers the run from its first frame (a '?' row), so that withme
+    from 0: focus.csv covers the run from its first frame (session.json's t_first; 0.1
+    back-dated a '?' row), so that withme
     analyze takes the folder (it was a coverage error: focus.csv covered 15-20 s of the
     session's 0-20 s), and the time before them counts as unknown, not as any focus."""
     from withme.analysis import analyze_session
@@ -550,7 +551,11 @@ def test_nobody_in_view_at_first_is_covered_unknown(tmp_path: Path, scene,
     run_tracker(frames(n), scene, abc_config, tmp_path / "late", phases=[(0.0, 20.0, "p")],
                 estimator=Scripted(poses), progress=False, appearance=None)
     rows = (tmp_path / "late" / "focus.csv").read_text().splitlines()
-    assert rows[1] == "0.0000,person_1,?," and rows[2].startswith("15.0000,person_1,")
+    # no back-dated row: the record gives the run's first frame, from which the log covers
+    assert rows[1].startswith("15.0000,person_1,")
+    record = json.loads((tmp_path / "late" / "session.json").read_text())
+    assert record["t_first"] == 0.0 and record["frames"] == n
+    assert record["persons"]["person_1"]["seconds_in_view"] == pytest.approx(5.0)
     session = load_people(tmp_path / "late", abc_config)
     assert session.persons == ("person_1",) and session.notes == ()
     data = session.person("person_1")

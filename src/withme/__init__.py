@@ -4,8 +4,23 @@ Implements and extends Lemaignan et al., *From Real-time Attention Assessment to
 With-me-ness in Human-Robot Interaction* (HRI 2016).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 from withme.errors import WithmeError, WithmeWarning
+
+if TYPE_CHECKING:
+    from withme.sessiontables import SessionTables
 
 __version__ = "0.1.0"
 
-__all__ = ["WithmeError", "WithmeWarning", "__version__"]
+__all__ = ["WithmeError", "WithmeWarning", "__version__", "read_session"]
+
+
+def read_session(folder: Any) -> SessionTables:
+    """A session folder's tables as pandas DataFrames: :func:`withme.sessiontables.read_session`
+    (imported on first use: ``import withme`` stays light)."""
+    from withme.sessiontables import read_session as read
+
+    return read(folder)

@@ -369,9 +369,8 @@ def analyze_session(
 
 
 #: The text of *other* and *unknown* in withme's tables (an explicit value, not an empty
-#: cell that CSV readers such as pandas would take for a missing value).
-OTHER_TEXT = "other"
-UNKNOWN_TEXT = "?"
+#: cell that CSV readers such as pandas would take for a missing value): withme.io.cells.
+from withme.io.cells import NO_PHASE_TEXT, OTHER_TEXT, UNKNOWN_TEXT  # noqa: E402
 
 
 def label_of(focus: FocusTimeline, code: int) -> str:
@@ -401,7 +400,7 @@ def tick_columns(result: SessionResult) -> dict[str, list[object]]:
     filtered), the Algorithm 1 indicators, and the coding and agreement if coded."""
     robot = result.robot
     c_r, w_r = tick_indicators(robot.codes, result.expected)
-    phase_names = [*result.phases.phases, ""]
+    phase_names = [*result.phases.phases, NO_PHASE_TEXT]
     cols: dict[str, list[object]] = {
         "t": np.round(robot.times, 3).tolist(),
         "phase": _lookup(result.phases.codes, lambda c: phase_names[c]),

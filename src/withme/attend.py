@@ -35,6 +35,7 @@ import warnings
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,6 +59,9 @@ from withme.online import (
 from withme.posetable import PoseTable
 from withme.scene import Box, Scene, SceneView, Sphere
 from withme.softwithmeness import OnlineExpectedWithmeness
+
+if TYPE_CHECKING:
+    from withme.sessiontables import SessionTables
 from withme.timeline import FocusTimeline, PhaseTimeline, tick_of
 from withme.withmeness import TrailingSums, tick_indicators
 
@@ -83,6 +87,12 @@ class AttendResult:
 
     def __len__(self) -> int:
         return int(self.t.size)
+
+    def tables(self) -> SessionTables:
+        """The rows as DataFrames, as :func:`withme.read_session` gives a folder's."""
+        from withme.sessiontables import tables_of_attend
+
+        return tables_of_attend(self)
 
 
 def _cone(

@@ -44,6 +44,7 @@ from withme.config import StudyConfig
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning, collect
 from withme.gazemodel import Gaze
+from withme.io.cells import PERSON_PREFIX  # name prefix of a person without a role
 from withme.persons import Appearance, PersonTracker
 from withme.phasefeed import PhaseFeed
 from withme.scene import Scene, SceneView, Sphere
@@ -57,8 +58,6 @@ Image = NDArray[np.uint8]
 HEAD_RADIUS = 0.10
 #: The head target's centre lies this far behind the sellion, along the face's -x, metres.
 HEAD_CENTRE_BEHIND = 0.10
-#: Name prefix of a person without a role.
-PERSON_PREFIX = "person_"
 
 
 def person_name(person: int, role: str | None = None) -> str:

@@ -20,7 +20,7 @@ import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +32,9 @@ from withme.online import OnlineCore, TrackFrame
 from withme.outputs import FrameSink
 from withme.phasefeed import PhaseFeed
 from withme.scene import Scene
+
+if TYPE_CHECKING:
+    from withme.sessiontables import SessionTables
 
 Image = NDArray[np.uint8]
 Frames = Iterable[tuple[int, float, Image]]
@@ -54,6 +57,15 @@ class TrackSummary:
     @property
     def fps(self) -> float:
         return self.frames / self.seconds if self.seconds > 0 else math.nan
+
+    @property
+    def tables(self) -> SessionTables:
+        """The session folder's tables as DataFrames (:func:`withme.read_session`)."""
+        from withme.sessiontables import read_session
+
+        if self.out_dir is None:
+            raise WithmeError("This run wrote no session folder (out_dir=None): no tables.")
+        return read_session(self.out_dir)
 
 
 def paced(frames: Frames, speed: float = 1.0) -> Iterator[tuple[int, float, Image]]:
@@ -211,6 +223,11 @@ def read_phases(
     return PhaseFeed.from_intervals(intervals), intervals
 
 
+def estimator_name(estimator: Any) -> str:
+    """The head-pose method of an estimator, for the record (its ``name``, else its class)."""
+    return str(getattr(estimator, "name", type(estimator).__name__))
+
+
 def run_tracker(
     source: str | Path | int | Frames,
     scene: Scene | str | Path,
@@ -237,6 +254,7 @@ def run_tracker(
     realtime: bool = False,
     max_frames: int | None = None,
     on_frame: Callable[[TrackFrame], None] | None = None,
+    overlay: str = "minimal",
 ) -> TrackSummary:
     """Track ``source`` (a video file, a folder of images, a camera index, or an iterable
     of ``(index, t, bgr_image)``, e.g. a decimated one) in ``scene`` and write the session
@@ -244,7 +262,9 @@ def run_tracker(
 
     ``phases``: a ``start,end,phase`` CSV path or intervals (copied to ``phases.csv``), or a
     :class:`~withme.phasefeed.PhaseFeed` (e.g. ``PhaseFeed.from_stream(sys.stdin)``).
-    ``annotate``: an MP4 of the annotated frames; ``json_lines``: a text stream that gets
+    ``annotate``: an MP4 of the annotated frames (H.264, the source's audio copied;
+    ``overlay``: ``minimal`` or ``full``, see :class:`~withme.outputs.video.AnnotatedVideo`);
+    ``json_lines``: a text stream that gets
     one JSON object per frame; ``show``: a live window when a display exists; ``sinks``:
     more outputs. ``max_people``: faces followed at once; ``appearance``: the
     re-identification model (``"auto"``: dlib's face descriptor when dlib is installed,
@@ -289,9 +309,19 @@ def run_tracker(
     session = None
     try:
         if out_dir is not None:
+            from withme.outputs.record import command_line, inputs_of
             from withme.outputs.session import SessionWriter
 
-            session = SessionWriter(out_dir, name, intervals, lock=lock)
+            settings = {"fov": fov, "use_size": use_size, "occlusion": occlusion,
+                        "attention": attention, "method": method or estimator_name(estimator),
+                        "max_people": max_people, "fps": fps, "realtime": realtime,
+                        "max_frames": max_frames, "appearance": appearance is not None,
+                        "cuts": cuts is not None, "annotate": annotate}
+            inputs = inputs_of(source=source if isinstance(source, (str, Path)) else None,
+                               scene=scene, config=config,
+                               phases=phases if isinstance(phases, (str, Path)) else None)
+            session = SessionWriter(out_dir, name, intervals, lock=lock, record={
+                "command": command_line(), "settings": settings, "inputs": inputs})
             outputs.append(session)
         if json_lines is not None:
             from withme.outputs.jsonlines import JsonLinesSink
@@ -300,7 +330,9 @@ def run_tracker(
         if annotate is not None:
             from withme.outputs.video import AnnotatedVideo
 
-            outputs.append(AnnotatedVideo(annotate, rate, scene_obj, fov))
+            audio = source if isinstance(source, (str, Path)) and is_file else None
+            outputs.append(AnnotatedVideo(annotate, rate, scene_obj, fov, overlay=overlay,
+                                          audio_from=audio))
         if show:
             from withme.outputs.window import LiveWindow
 

@@ -63,11 +63,21 @@ def _read(path: Path) -> list[dict[str, str]]:
 
 def _files(out: Path) -> dict[str, bytes]:
     """Every file the batch writes that must not depend on the engine (not the log, the
-    timestamped report or the figures), the output folder's own path written as OUT."""
+    timestamped report or the figures), the output folder's own path written as OUT; of
+    the session records, all but when the run started and ended."""
     keep = [*out.glob("sessions/*/*"), *out.glob("analysis/sessions/*"),
             *out.glob("analysis/*.csv"), out / "failures.csv"]
     name = str(out.resolve()).encode()
-    return {str(p.relative_to(out)): p.read_bytes().replace(name, b"OUT") for p in sorted(keep)}
+
+    def content(p: Path) -> bytes:
+        data = p.read_bytes()
+        if p.name == "session.json":
+            record = json.loads(data)
+            data = json.dumps({k: v for k, v in record.items()
+                               if k not in ("started", "ended")}, sort_keys=True).encode()
+        return data.replace(name, b"OUT")
+
+    return {str(p.relative_to(out)): content(p) for p in sorted(keep)}
 
 
 def _analyze_error(folder: Path) -> str | None:
@@ -105,11 +115,13 @@ def test_good_sessions_complete_and_the_corrupt_one_fails(first_run: tuple[Path,
     for name, (_, frames) in CLIPS.items():
         folder = out / "sessions" / name
         assert {p.name for p in folder.iterdir()} == {
-            "pose.csv", "focus.csv", "withmeness.csv", "phases.csv", STAMP}
+            "pose.csv", "focus.csv", "probabilities.csv", "withmeness.csv", "phases.csv", STAMP}
         stamp = json.loads((folder / STAMP).read_text())
         assert stamp["complete"] and stamp["frames"] == frames  # every frame tracked
-        assert set(stamp["outputs"]) == {"pose.csv", "focus.csv", "withmeness.csv",
-                                         "phases.csv"}
+        assert set(stamp["outputs"]) == {"pose.csv", "focus.csv", "probabilities.csv",
+                                         "withmeness.csv", "phases.csv"}
+        assert stamp["track_settings"]["fov"] == 40.0  # the run's record, completed
+        assert "persons" in stamp and stamp["t_first"] == 0.0
     assert not (out / "sessions" / "broken").exists()
     failures = _read(out / "failures.csv")
     track = [f for f in failures if f["stage"] == "track"]
@@ -126,12 +138,10 @@ def test_good_sessions_complete_and_the_corrupt_one_fails(first_run: tuple[Path,
         return
     rows = _read(out / "analysis" / "summary.csv")
     sessions = [r["session"] for r in rows]
-    assert set(sessions) == {*good, "mean", "sd"}
+    assert set(sessions) == set(good)  # the study's mean and SD: in study.csv
+    assert [r["statistic"] for r in _read(out / "analysis" / "study.csv")] == ["mean", "sd"]
     for r in rows:
-        if r["session"] in good:
-            assert (r["participant"], r["condition"]) == FREE[r["session"]]
-        else:
-            assert r["participant"] == r["condition"] == ""
+        assert (r["participant"], r["condition"]) == FREE[r["session"]]
     assert any(r["withmeness_robot_pct"] for r in rows if r["session"] in good)
     page = (out / "analysis" / "report.html").read_text()
     assert 'id="failures"' in page and "broken.mp4: not a readable video" in page

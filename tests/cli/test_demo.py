@@ -26,7 +26,8 @@ def test_demo_checks_the_known_answer_and_runs_the_tracker(
     track = tmp_path / "track"
     with (track / "focus.csv").open() as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["t", "person", "targets", "probabilities"]
+    assert rows[0] == ["t", "person", "targets"]
+    assert (track / "probabilities.csv").read_text().startswith("t,person,target,p\n")
     assert {r[1] for r in rows[1:]} == {"Child", "Facilitator"}
     assert (track / "annotated.mp4").stat().st_size > 0
 

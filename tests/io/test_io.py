@@ -131,7 +131,7 @@ def test_focus_log_writer_flushes_every_row(tmp_path: Path) -> None:
     writer.write(0.04, [])
     writer.write(0.08, None)
     # not closed: what a killed process leaves behind must already be on disk
-    assert p.read_text().splitlines() == ["t,targets", "0.0000,A|B", "0.0400,", "0.0800,?"]
+    assert p.read_text().splitlines() == ["t,targets", "0.0000,A|B", "0.0400,other", "0.0800,?"]
     writer.close()
 
 
@@ -236,7 +236,7 @@ def test_phases_round_trip(tmp_path: Path) -> None:
 def test_rows_without_a_phase_are_known_time_without_a_phase(tmp_path: Path) -> None:
     rows = [(0.0, 12.5, ""), (12.5, 30.0, "Writing word"), (30.0, 31.0, "")]
     path = write_phases_csv(tmp_path / "p.csv", rows)
-    assert path.read_text().splitlines()[1] == "0.0000,12.5000,"
+    assert path.read_text().splitlines()[1] == "0.0000,12.5000,-"
     assert read_phase_rows(path) == rows
     assert read_phases_csv(path) == [(12.5, 30.0, "Writing word")]  # the phases alone
     with pytest.raises(WithmeError, match=r"p.csv:3: phase 'B' starting at 5.0 s overlaps "

@@ -322,8 +322,11 @@ def test_probabilistic_model_in_the_bag(frames: list[np.ndarray], tmp_path: Path
                           for _, _, raw in reader.messages(connections=[c])]
                 for c in reader.connections}
     assert len(msgs["/withme/focus"]) == len(focus_rows) == 15
+    probs: dict[tuple[str, str], dict[str, str]] = {}
+    for t, person, target, p in (r.split(",") for r in _rows(out / "probabilities.csv")[1:]):
+        probs.setdefault((t, person), {})[target] = p
     for m, row in zip(msgs["/withme/focus"], focus_rows, strict=True):
-        cells = dict(cell.split("=") for cell in row[3].split("|"))
+        cells = probs[(row[0], row[1])]
         assert list(m.probability_targets) == list(cells)
         assert np.allclose(m.probabilities, [float(v) for v in cells.values()], atol=1e-4)
         assert abs(sum(m.probabilities) - 1) < 1e-4

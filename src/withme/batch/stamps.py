@@ -1,7 +1,9 @@
 """Content hashes of a session's inputs and settings, and the stamp that marks it complete.
 
-A session folder is complete when it holds ``withme-batch.json`` (written last, atomically)
-whose key matches the current inputs and settings, and every output file it lists is there
+A session folder is complete when its ``session.json`` (the record ``withme track`` writes,
+:mod:`withme.outputs.record`, which the batch completes with its stamp, written last,
+atomically; folders of withme 0.1 have ``withme-batch.json``, still read) has a key that
+matches the current inputs and settings, and every output file it lists is there
 with the size and SHA-256 recorded. The key is the SHA-256 of the inputs' content hashes
 (video or image folder, scene, configuration, phases, coding, camera: the files, not their
 names or times) and of the settings (rate, method, fov, options, withme's version).
@@ -24,8 +26,10 @@ from typing import Any
 
 from withme.io.manifest import SessionSpec
 
-#: The stamp in each session folder.
-STAMP = "withme-batch.json"
+#: The stamp in each session folder: the session's record.
+STAMP = "session.json"
+#: The stamp of withme 0.1 (read when a folder has no record).
+OLD_STAMP = "withme-batch.json"
 _CHUNK = 1 << 20
 
 
@@ -126,11 +130,13 @@ def session_key(inputs: Mapping[str, InputRecord], settings: Mapping[str, Any],
 
 def read_stamp(folder: Path) -> dict[str, Any] | None:
     """The stamp of a session folder, or None (absent or unreadable: not complete)."""
-    try:
-        data = json.loads((folder / STAMP).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
+    for name in (STAMP, OLD_STAMP):
+        try:
+            data = json.loads((folder / name).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        return data if isinstance(data, dict) else None
+    return None
 
 
 def output_records(folder: Path) -> dict[str, dict[str, Any]]:
@@ -138,18 +144,27 @@ def output_records(folder: Path) -> dict[str, dict[str, Any]]:
     return {
         q.name: {"size": q.stat().st_size, "sha256": sha256_file(q)}
         for q in sorted(folder.iterdir())
-        if q.is_file() and q.name != STAMP
+        if q.is_file() and q.name not in (STAMP, OLD_STAMP)
     }
 
 
 def write_stamp(folder: Path, key: str, inputs: Mapping[str, InputRecord],
                 settings: Mapping[str, Any], frames: int, with_face: int) -> None:
-    """Mark ``folder`` complete: its key, inputs, settings and outputs (atomically, last)."""
+    """Mark ``folder`` complete: its key, inputs, settings and outputs (atomically, last),
+    added to the record the run wrote (the tracker's settings kept, the batch's added)."""
+    try:
+        record = json.loads((folder / STAMP).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        record = {}
+    record = record if isinstance(record, dict) else {}
+    old_settings = record.get("settings")
     data = {
+        **record,
         "complete": True,
         "key": key,
         "inputs": {role: rec.to_dict() for role, rec in sorted(inputs.items())},
         "settings": dict(sorted(settings.items())),
+        "track_settings": old_settings if isinstance(old_settings, dict) else {},
         "frames": frames,
         "with_face": with_face,
         "outputs": output_records(folder),

@@ -67,9 +67,17 @@ def analyze_folders(
     from withme.analysis import analyze_session, summarize
     from withme.io.files import make_folder
     from withme.io.session import load_people
-    from withme.io.tables import write_confusion, write_phases_table, write_summary, write_ticks
+    from withme.io.tables import (
+        write_confusion,
+        write_phases_table,
+        write_study,
+        write_summary,
+        write_ticks,
+    )
+    from withme.outputs.record import command_line, input_entry, now, write_record
     from withme.report import figure_stem
 
+    started = now()
     names = [f.resolve().name for f in folders]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
@@ -92,7 +100,8 @@ def analyze_folders(
         bar.update()
     bar.close()
     summary = summarize(results)
-    written = [write_summary(out / "summary.csv", summary)]
+    written = [write_summary(out / "summary.csv", summary),
+               write_study(out / "study.csv", summary)]
     write_phases_table(out / "phases.csv", results)
     write_confusion(out / "confusion.csv", results)
     if report:
@@ -112,6 +121,11 @@ def analyze_folders(
                                   if f.is_file()),
                 )
             )
+    written.append(write_record(out, {
+        "command": command_line(), "settings": {"config": config.source, "strict": strict,
+                                                "report": report},
+        "inputs": {f.resolve().name: input_entry(f) for f in folders},
+        "started": started, "ended": now()}))
     return summary, written
 
 
@@ -153,6 +167,8 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
     check_output_folder(out)
     check_output_folder(out / "sessions", "folder of tick tables")
     check_output_file(out / "summary.csv", "summary table")
+    check_output_file(out / "study.csv", "study table")
+    check_output_file(out / "session.json", "record of the run")
     for name in names:
         check_output_file(out / "sessions" / f"{name}_ticks.csv", "tick table")
     if report:

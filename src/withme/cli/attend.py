@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
         config = check_config(args.config)
     start = time.perf_counter()
     result, files = attend_file(args.poses, scene, config, args.out, phases=args.phases,
+                                scene_arg=args.scene, config_arg=args.preset or args.config,
                                 fov=args.fov, use_size=not args.points,
                                 occlusion=args.occlusion,
                                 attention=attention_from_args(args))
@@ -80,14 +81,25 @@ def attend_file(
     phases: Path | None = None,
     **options: Any,
 ) -> tuple[Any, list[Path]]:
-    """Read the pose table, compute, and write the session folder ``out``."""
+    """Read the pose table, compute, and write the session folder ``out`` (with its
+    ``session.json``; ``scene_arg``/``config_arg`` in ``options``: the scene and
+    configuration as given, a path or a built-in name, for the record)."""
     from withme.attend import attend
+    from withme.io.cells import phase_cell
     from withme.io.files import make_folder
-    from withme.io.focustable import format_probabilities
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table
-    from withme.io.tracklogs import PersonFocusWriter, PersonWithmenessWriter, format_targets
+    from withme.io.tracklogs import (
+        PROBABILITIES_CSV,
+        PersonFocusWriter,
+        PersonWithmenessWriter,
+        ProbabilitiesWriter,
+        format_targets,
+    )
+    from withme.outputs.record import now
 
+    started = now()
+    scene_arg, config_arg = options.pop("scene_arg", None), options.pop("config_arg", None)
     intervals = read_phases_csv(phases) if phases is not None else []
     table = read_pose_table(poses)
     result = attend(table, scene, config, intervals, **options)
@@ -100,13 +112,20 @@ def attend_file(
             cells[targets] = format_targets(targets)
     ws = ["" if math.isnan(w) else f"{w:.6f}" for w in result.w.tolist()]
     with PersonFocusWriter(files[0]) as focus, PersonWithmenessWriter(files[1]) as w:
-        probs = result.probabilities or [None] * len(result)
         focus.write_rows(zip(times, result.names, [cells[c] for c in result.targets],
-                             [format_probabilities(p) for p in probs], strict=True))
+                             strict=True))
         we = ([""] * len(result) if result.w_expected is None else
               ["" if math.isnan(x) else f"{x:.6f}" for x in result.w_expected.tolist()])
-        w.write_rows(zip(times, result.names, [p or "" for p in result.phases], ws, we,
+        w.write_rows(zip(times, result.names, [phase_cell(p) for p in result.phases], ws, we,
                          strict=True))
+    if result.probabilities is not None:
+        files.append(folder / PROBABILITIES_CSV)
+        with ProbabilitiesWriter(files[-1]) as probs:
+            probs.write_rows((cell, name, target, f"{p:.4f}") for cell, name, row in
+                             zip(times, result.names, result.probabilities, strict=True)
+                             if row for target, p in row.items())
+    files.append(_write_attend_record(folder, result, poses, phases, options, started, {
+        "scene": scene_arg, "config": config_arg}))
     if intervals:
         # as withme track writes it: the time without a phase as explicit rows, so that the
         # folder covers the pose table's span for withme analyze's coverage check
@@ -115,3 +134,24 @@ def attend_file(
         span = (float(result.t[0]), float(result.t[-1])) if len(result) else (0.0, 0.0)
         files.append(write_phases_csv(folder / "phases.csv", without_phase(intervals, *span)))
     return result, files
+
+
+def _write_attend_record(folder: Path, result: Any, poses: Path, phases: Path | None,
+                         options: dict[str, Any], started: str, named: dict[str, Any]) -> Path:
+    """``session.json`` of an attend folder (:mod:`withme.outputs.record`)."""
+    from withme.outputs.record import (
+        command_line,
+        inputs_of,
+        now,
+        persons_in_view,
+        write_record,
+    )
+
+    t = result.t
+    return write_record(folder, {
+        "command": command_line(), "settings": options,
+        "inputs": inputs_of(poses=poses, phases=phases, **named),
+        "started": started, "ended": now(), "frames": len(set(t.tolist())),
+        "t_first": float(t[0]) if len(t) else None, "t_last": float(t[-1]) if len(t) else None,
+        "persons": persons_in_view(t, result.person, result.names,
+                                   [x is not None for x in result.targets])})

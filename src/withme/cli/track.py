@@ -43,7 +43,12 @@ def add_parser(subparsers: Any) -> None:
     add_study_arguments(parser, live_phases=True)
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     parser.add_argument("--annotate", type=Path, metavar="OUT.mp4",
-                        help="write the annotated video")
+                        help="write the annotated video (H.264, with the source's audio)")
+    parser.add_argument("--overlay", choices=("minimal", "full"), default="minimal",
+                        help="what the annotated video draws: 'minimal' = face boxes, cone "
+                             "rims, labels, panel, map and legend; 'full' = also the face "
+                             "landmarks, the head axes and the cone's spokes (default "
+                             "minimal)")
     parser.add_argument("--json-lines", action="store_true",
                         help="one JSON object per frame on stdout")
     add_field_arguments(parser)
@@ -121,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         phases=phases,
         annotate=args.annotate,
+        overlay=args.overlay,
         json_lines=sys.stdout if args.json_lines else None,
         fov=args.fov,
         use_size=not args.points,

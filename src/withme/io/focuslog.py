@@ -1,10 +1,11 @@
 """withme's own focus log: CSV with the header ``t,person,targets`` (or ``t,targets``).
 
-A trailing ``probabilities`` column (the probabilistic attention model's, see
+A trailing ``probabilities`` column (withme 0.1's packed probabilities, see
 :mod:`withme.io.tracklogs`) is allowed and not read.
 
-``t`` is in seconds; ``targets`` lists the targets in focus separated by ``|``; an empty
-field means *other* (an estimate, no target) and ``?`` means *unknown* (no estimate).
+``t`` is in seconds; ``targets`` lists the targets in focus separated by ``|``; ``other``
+(or, as withme 0.1 wrote it, an empty field) means *other* (an estimate, no target) and
+``?`` means *unknown* (no estimate).
 This is what ``withme track`` writes, one row per frame, and ``withme analyze`` reads.
 """
 
@@ -23,20 +24,14 @@ from withme.analysis import ONE_PERSON
 from withme.config import StudyConfig
 from withme.defaults import MAX_HOLD
 from withme.errors import WithmeError, collect
+from withme.io.cells import OTHER_TEXT, UNKNOWN_TEXT
 from withme.io.files import ClosingWriter, check_grid, parse_seconds, read_csv, shorten
 from withme.io.robotlog import report_unknown_labels
+from withme.io.tracklogs import format_targets
 from withme.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 
 HEADER = ("t", "targets")
-UNKNOWN_TEXT = "?"
 SEPARATOR = "|"
-
-
-def format_targets(targets: Iterable[str] | None) -> str:
-    """The ``targets`` field for a set of names (``None`` = unknown)."""
-    if targets is None:
-        return UNKNOWN_TEXT
-    return SEPARATOR.join(targets)
 
 
 #: Header of the per-person focus log (``withme track`` since 0.2).
@@ -52,6 +47,8 @@ def _code_of_field(field: str, config: StudyConfig, persons: set[str]) -> tuple[
     know (then the code is ``UNKNOWN``: a sample we cannot interpret is no estimate)."""
     if field == UNKNOWN_TEXT:
         return UNKNOWN, None
+    if field == OTHER_TEXT:
+        return 0, None
     code = 0
     for name in (s.strip() for s in field.split(SEPARATOR)) if field else ():
         if not config.knows(name):

@@ -2,10 +2,13 @@
 
 A **focus table** is what ``withme attend`` and ``withme track`` write as ``focus.csv``:
 the header ``t,person,targets`` (or withme's older single-person ``t,targets``), ``t`` in
-seconds, ``targets`` the targets in focus joined by ``|`` (empty = *other*, ``?`` =
-*unknown*), and optionally a ``probabilities`` column: ``name=p`` pairs joined by ``|``
-with :data:`NO_TARGET_KEY` (``none``) for *no target*, summing to 1 (empty when unknown or
-for a model without probabilities), e.g. ``Robot=0.9120|person_2=0.0510|none=0.0370``.
+seconds, ``targets`` the targets in focus joined by ``|`` (``other`` = *other*, ``?`` =
+*unknown*; an empty cell, as withme 0.1 wrote *other*, is read as *other*). withme 0.1
+also wrote a ``probabilities`` column: ``name=p`` pairs joined by ``|`` with
+:data:`NO_TARGET_KEY` (``none``) for *no target*, summing to 1 (empty when unknown or for
+a model without probabilities), e.g. ``Robot=0.9120|person_2=0.0510|none=0.0370``; withme
+now writes them to ``probabilities.csv`` (:mod:`withme.io.tracklogs`), and this reader
+takes the old column too.
 
 A **frame coding** is a manual coding, one row per frame and person: the header
 ``frame,t,person,vfoa`` (as in the shared vfoa_idiap recording), ``t`` in seconds and
@@ -23,12 +26,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from withme.errors import WithmeError, collect
+from withme.io.cells import OTHER_TEXT, UNKNOWN_TEXT
 from withme.io.files import parse_csv, read_text
 from withme.timeline import MAX_SESSION
 
 #: The key of the *no target* probability in the ``probabilities`` column.
 NO_TARGET_KEY = "none"
-UNKNOWN_TEXT = "?"
 SEPARATOR = "|"
 
 
@@ -118,7 +121,7 @@ def read_focus_table(path: str | Path) -> list[FocusRow]:
             continue
         person = r[col_person].strip() if col_person is not None else ""
         cell = r[col_targets].strip()
-        targets = None if cell == UNKNOWN_TEXT else tuple(
+        targets = None if cell == UNKNOWN_TEXT else () if cell == OTHER_TEXT else tuple(
             s.strip() for s in cell.split(SEPARATOR) if s.strip())
         probs = None
         if col_prob is not None:

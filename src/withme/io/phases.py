@@ -1,6 +1,7 @@
 """Task phases as CSV: header ``start,end,phase``, times in seconds, half-open ``[start, end)``.
 
-A row with an empty ``phase`` (``12.0000,30.0000,``) is *known time without a phase*: no
+A row with the phase ``-`` (``12.0000,30.0000,-``; withme 0.1 wrote an empty cell, read
+too) is *known time without a phase*: no
 phase was active, nothing is expected (as ``withme track`` writes the time before the
 first live phase and between phases). It counts towards what the file covers (the
 coverage check of :mod:`withme.io.session`), unlike time the file does not mention.
@@ -15,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from withme.errors import WithmeError, collect
+from withme.io.cells import phase_cell, read_phase_cell
 from withme.io.files import parse_seconds, read_csv, shorten
 from withme.timeline import MAX_SESSION
 
@@ -50,15 +52,15 @@ def read_phase_rows(path: str | Path) -> list[tuple[float, float, str]]:
                             f"phase for time without a phase), got {shorten(str(row))}")
             continue
         if max(abs(start), abs(end)) > MAX_SESSION:
-            problems.append(f"{p}:{lineno}: {_what(row[2].strip())} at {start}-{end} s "
+            problems.append(f"{p}:{lineno}: {_what(read_phase_cell(row[2]))} at {start}-{end} s "
                             f"is beyond {MAX_SESSION:.0f} s (7 days): seconds from the session "
                             "start are expected")
             continue
         if end <= start:
-            problems.append(f"{p}:{lineno}: {_what(row[2].strip())} ends ({end} s) before it "
-                            "starts")
+            problems.append(f"{p}:{lineno}: {_what(read_phase_cell(row[2]))} ends ({end} s) "
+                            "before it starts")
             continue
-        out.append((start, end, row[2].strip(), lineno))
+        out.append((start, end, read_phase_cell(row[2]), lineno))
     out.sort()
     for a, b in itertools.pairwise(out):
         if b[0] < a[1]:
@@ -77,11 +79,12 @@ def _what(phase: str) -> str:
 
 
 def write_phases_csv(path: str | Path, phases: Sequence[tuple[float, float, str]]) -> Path:
-    """Write ``start,end,phase`` rows (4 decimals); a phase ``""`` is time without a phase."""
+    """Write ``start,end,phase`` rows (4 decimals); a phase ``""`` is time without a phase
+    (written ``-``)."""
     p = Path(path)
     with p.open("w", encoding="utf-8", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(HEADER)
         for start, end, phase in phases:
-            w.writerow((f"{start:.4f}", f"{end:.4f}", phase))
+            w.writerow((f"{start:.4f}", f"{end:.4f}", phase_cell(phase)))
     return p

@@ -3,7 +3,8 @@
 withme's ``pose.csv`` (``withme pose``, ``withme track``): ``source,frame,t,face,yaw,pitch,
 roll,x,y,z,quality`` (angles in degrees, AFLW2000-3D signs; x, y, z the sellion in the
 optical frame, metres), with an optional ``person`` column (``withme track``): the person id
-of each row is ``person`` when present, else ``face``. OpenFace: :mod:`withme.io.openface`.
+of each row is ``person`` when present (``person_<id>``, or the bare id withme 0.1 wrote),
+else ``face``. OpenFace: :mod:`withme.io.openface`.
 
 Checked, every problem at once with its ``file:line``: the header (missing columns),
 numbers, times going back, and duplicate (frame, person) rows.
@@ -102,7 +103,9 @@ def _fast_table(text: str, source: str) -> PoseTable | None:
         return None
     try:
         df = pd.read_csv(io.StringIO(text), skipinitialspace=True, usecols=list(names),
-                         dtype=np.float64, engine="c")
+                         dtype={n: np.float64 for n in names if n != "person"},
+                         converters={"person": _person_number} if "person" in names else None,
+                         engine="c")
     except (ValueError, pd.errors.ParserError):
         return None
     if len(df) != len(lines) - 1:
@@ -118,6 +121,25 @@ def _fast_table(text: str, source: str) -> PoseTable | None:
             return None
         table = _table(a, line_numbers, source)
     return None if table_problems(table) else table
+
+
+def _person_number(cell: str) -> float:
+    """The id of a ``person`` cell (``person_<id>`` or a bare id) as a float, NaN if none."""
+    from withme.io.cells import person_id
+
+    try:
+        return float(person_id(cell))
+    except ValueError:
+        return math.nan
+
+
+def _person_ids(rows: list[list[str]], k: int) -> None:
+    """Replace the ``person_<id>`` cells of column ``k`` by their bare ids, in place."""
+    from withme.io.cells import PERSON_PREFIX
+
+    for r in rows[1:]:
+        if len(r) > k and r[k].strip().startswith(PERSON_PREFIX):
+            r[k] = r[k].strip()[len(PERSON_PREFIX):]
 
 
 def _line_key(problem: str) -> int:
@@ -139,6 +161,8 @@ def _read_withme(rows: list[list[str]], source: str) -> tuple[PoseTable, list[st
             "recognised by their pose_Rx column."
         )
     id_col = "person" if "person" in col else "face"
+    if id_col == "person":
+        _person_ids(rows, col["person"])
     names = ("frame", id_col, "t", "yaw", "pitch", "roll", "x", "y", "z")
     idx = [col[c] for c in names]
     width = len(header)

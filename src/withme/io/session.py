@@ -18,6 +18,7 @@ carries notes saying what was left out.
 
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
 
@@ -197,6 +198,16 @@ def _check_duplicate_tier(path: Path, tier: str) -> None:
                           "one tier (rename or delete the others in ELAN).")
 
 
+def _record_start(root: Path) -> float:
+    """The time of the run's first frame in the folder's ``session.json`` (``inf`` without
+    one): a log whose first person came into view later covers the run from there."""
+    from withme.outputs.record import read_record
+
+    record = read_record(root) or {}
+    t = record.get("t_first")
+    return float(t) if isinstance(t, (int, float)) and not isinstance(t, bool) else math.inf
+
+
 def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -> Session:
     """Read one session folder, every person of its log, onto the grid of the robot log.
 
@@ -214,6 +225,7 @@ def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -
         raise WithmeError(f"{root}: no robot focus log (looked for {config.robot_log!r} and "
                           f"{FOCUS_LOG!r}).")
     robot, first = read_robot_people(log, config, strict)
+    first = min(first, _record_start(root))
     any_focus = next(iter(robot.values()))
     n, end = len(any_focus), any_focus.end
     spans: list[Span] = [(log.name, first, end)]

@@ -1,10 +1,10 @@
 """CSV tables written by ``withme analyze``: the study summary, per-session ticks, per-phase
 measures and the robot-vs-coding confusion of focus labels.
 
-Every cell has a value that CSV readers take as written: *other* is ``other``, unknown
-focus ``?``, no expected target ``-``, no phase an empty cell only in the ``phase`` column
-(read with ``keep_default_na=False`` to keep it a string), undefined numbers are empty
-(NaN). Focus cells list their targets in the configuration's order, joined by ``|``.
+Every cell has a value that CSV readers take as written (:mod:`withme.io.cells`): *other*
+is ``other``, unknown focus ``?``, no expected target ``-``, no phase ``-``; undefined
+numbers are empty (NaN). Focus cells list their targets in the configuration's order,
+joined by ``|``.
 """
 
 from __future__ import annotations
@@ -27,10 +27,10 @@ def _fmt(value: float) -> str:
 
 
 def write_summary(path: str | Path, summary: StudySummary) -> Path:
-    """``summary.csv``: one row per session and person, then a ``mean`` and an ``sd`` row.
-
-    Columns: :data:`withme.analysis.SUMMARY_COLUMNS`; undefined values are empty.
-    """
+    """``summary.csv``: one row per session and person, columns
+    :data:`withme.analysis.SUMMARY_COLUMNS`; undefined values are empty. The study's mean
+    and SD go to ``study.csv`` beside it (:func:`write_study`; withme 0.1 appended them
+    here as rows ``mean,all`` and ``sd,all``)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     with p.open("w", encoding="utf-8", newline="") as f:
@@ -39,8 +39,22 @@ def write_summary(path: str | Path, summary: StudySummary) -> Path:
         for key, row in summary.rows.items():
             session, person = summary.people.get(key, (key, ""))
             w.writerow([session, person, *(_fmt(row[c]) for c in MEASURE_COLUMNS)])
+    return p
+
+
+#: The columns of ``study.csv``: the statistic (``mean``, ``sd``), then each measure.
+STUDY_COLUMNS = ("statistic", *MEASURE_COLUMNS)
+
+
+def write_study(path: str | Path, summary: StudySummary) -> Path:
+    """``study.csv``: the mean and the SD over the sessions and persons of each measure of
+    ``summary.csv`` (rows ``mean`` and ``sd``, columns :data:`STUDY_COLUMNS`)."""
+    p = Path(path)
+    with p.open("w", encoding="utf-8", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(STUDY_COLUMNS)
         for name, row in (("mean", summary.mean), ("sd", summary.sd)):
-            w.writerow([name, "all", *(_fmt(row[c]) for c in MEASURE_COLUMNS)])
+            w.writerow([name, *(_fmt(row[c]) for c in MEASURE_COLUMNS)])
     return p
 
 

@@ -1,23 +1,27 @@
 """The per-person logs of ``withme track`` and ``withme attend``, written row by row.
 
 Every row is flushed to the OS as it is written, so that a killed process loses nothing it
-had written.
+had written. The cells follow :mod:`withme.io.cells` (docs/formats-tables.md); rows come in
+time order, one frame after the other.
 
-* ``focus.csv``: ``t,person,targets,probabilities``, one row per frame per person in
-  view, plus a ``?`` row per known person out of view. ``t`` in seconds (4 decimals);
-  ``person`` the person's name (their role, else ``person_<id>``); ``targets`` the targets
-  in focus separated by ``|``, nearest the cone's axis first (study targets, and people the
-  configuration does not know by their name ``person_<id>``); empty = *other* (a face, no
-  target); ``?`` = *unknown* (the person is out of view); ``probabilities`` the
-  probabilistic attention model's ``name=p`` pairs joined by ``|``, ``none`` for *no
-  target* (:func:`withme.io.focustable.format_probabilities`; empty for the other models
-  and out of view).
+* ``focus.csv``: ``t,person,targets``, one row per frame per person in view, plus a ``?``
+  row per known person out of view. ``t`` in seconds (4 decimals); ``person`` the person's
+  name (their role, else ``person_<id>``); ``targets`` the targets in focus separated by
+  ``|``, nearest the cone's axis first (study targets, and people the configuration does
+  not know by their name ``person_<id>``); ``other`` = *other* (a face, no target); ``?``
+  = *unknown* (the person is out of view). A person first seen after the run began has no
+  row before that (read: unknown since the run's first row). withme 0.1 wrote *other* as an
+  empty cell, a back-dated ``?`` row, and a ``probabilities`` column of packed ``name=p``
+  pairs; the readers take those too.
+* ``probabilities.csv`` (the probabilistic attention model only): ``t,person,target,p``, one
+  row per frame, person in view and candidate target (``none`` = no target), the
+  probabilities of one frame and person summing to 1.
 * ``withmeness.csv``: ``t,person,phase,w,w_expected``, one row per frame per person as in
-  ``focus.csv``; ``w`` the person's W over the trailing window, empty when undefined;
-  ``w_expected`` the expected W from the probabilistic model's probabilities
-  (:mod:`withme.softwithmeness`), empty when undefined or for the other models.
+  ``focus.csv``; ``phase`` ``-`` for no phase; ``w`` the person's W over the trailing window,
+  empty when undefined; ``w_expected`` the expected W from the probabilistic model's
+  probabilities (:mod:`withme.softwithmeness`), empty when undefined or for the other models.
 * ``pose.csv``: the columns of ``withme pose`` (:data:`withme.io.posecsv.POSE_COLUMNS`)
-  plus ``person``, the person id (an integer) of each face.
+  plus ``person``, the person's key ``person_<id>`` (0.1 wrote the bare id).
 """
 
 from __future__ import annotations
@@ -29,17 +33,20 @@ from pathlib import Path
 from typing import IO, Any
 
 from withme.errors import WithmeError
+from withme.io.cells import OTHER_TEXT, UNKNOWN_TEXT, person_key, phase_cell
 from withme.io.files import ClosingWriter
 
-FOCUS_HEADER = ("t", "person", "targets", "probabilities")
+FOCUS_HEADER = ("t", "person", "targets")
+PROBABILITIES_HEADER = ("t", "person", "target", "p")
 WITHMENESS_HEADER = ("t", "person", "phase", "w", "w_expected")
-UNKNOWN_TEXT = "?"
 SEPARATOR = "|"
 
 
 def format_targets(targets: Iterable[str] | None) -> str:
-    """The ``targets`` cell for a set of names (``None`` = unknown)."""
-    return UNKNOWN_TEXT if targets is None else SEPARATOR.join(targets)
+    """The ``targets`` cell for a set of names (``None`` = unknown, none = other)."""
+    if targets is None:
+        return UNKNOWN_TEXT
+    return SEPARATOR.join(targets) or OTHER_TEXT
 
 
 class _CsvLog(ClosingWriter):
@@ -69,23 +76,54 @@ class _CsvLog(ClosingWriter):
 
 
 class PersonFocusWriter(_CsvLog):
-    """``focus.csv`` rows ``t,person,targets,probabilities``; :meth:`flush` after each
-    frame."""
+    """``focus.csv`` rows ``t,person,targets``; :meth:`flush` after each frame. The
+    probabilities given to :meth:`write` go to ``probabilities.csv`` beside it (made at the
+    first, :class:`ProbabilitiesWriter`)."""
 
     def __init__(self, path: str | Path) -> None:
         super().__init__(path, FOCUS_HEADER)
+        self.probabilities: ProbabilitiesWriter | None = None
 
     def write(self, t: float, person: str, targets: Iterable[str] | None,
               probabilities: Mapping[str, float] | None = None) -> None:
-        from withme.io.focustable import format_probabilities
-
-        self._writer.writerow((f"{t:.4f}", person, format_targets(targets),
-                               format_probabilities(probabilities)))
+        self._writer.writerow((f"{t:.4f}", person, format_targets(targets)))
         self.rows += 1
+        if probabilities:
+            if self.probabilities is None:
+                self.probabilities = ProbabilitiesWriter(self.path.with_name(PROBABILITIES_CSV))
+            self.probabilities.write(t, person, probabilities)
+
+    def flush(self) -> None:
+        super().flush()
+        if self.probabilities is not None:
+            self.probabilities.flush()
+
+    def close(self) -> None:
+        super().close()
+        if self.probabilities is not None:
+            self.probabilities.close()
+
+
+#: The file of the probabilistic model's probabilities, beside ``focus.csv``.
+PROBABILITIES_CSV = "probabilities.csv"
+
+
+class ProbabilitiesWriter(_CsvLog):
+    """``probabilities.csv`` rows ``t,person,target,p`` (4 decimals), one per target."""
+
+    def __init__(self, path: str | Path) -> None:
+        super().__init__(path, PROBABILITIES_HEADER)
+
+    def write(self, t: float, person: str, probabilities: Mapping[str, float]) -> None:
+        cell = f"{t:.4f}"
+        self._writer.writerows((cell, person, name, f"{p:.4f}")
+                               for name, p in probabilities.items())
+        self.rows += len(probabilities)
 
 
 class PersonWithmenessWriter(_CsvLog):
-    """``withmeness.csv`` rows ``t,person,phase,w,w_expected`` (empty when NaN)."""
+    """``withmeness.csv`` rows ``t,person,phase,w,w_expected`` (numbers empty when NaN,
+    ``-`` for no phase)."""
 
     def __init__(self, path: str | Path) -> None:
         super().__init__(path, WITHMENESS_HEADER)
@@ -94,12 +132,12 @@ class PersonWithmenessWriter(_CsvLog):
               w_expected: float = math.nan) -> None:
         cell = "" if math.isnan(w) else f"{w:.6f}"
         cell_e = "" if math.isnan(w_expected) else f"{w_expected:.6f}"
-        self._writer.writerow((f"{t:.4f}", person, phase or "", cell, cell_e))
+        self._writer.writerow((f"{t:.4f}", person, phase_cell(phase), cell, cell_e))
         self.rows += 1
 
 
 class PersonPoseWriter(_CsvLog):
-    """``pose.csv``: the columns of ``withme pose`` plus ``person`` (an integer id)."""
+    """``pose.csv``: the columns of ``withme pose`` plus ``person`` (``person_<id>``)."""
 
     def __init__(self, path: str | Path) -> None:
         from withme.io.posecsv import POSE_COLUMNS
@@ -111,7 +149,7 @@ class PersonPoseWriter(_CsvLog):
         x, y, z = (float(v) for v in pose.translation)
         self._writer.writerow((source, frame, f"{t:.4f}", pose.face_id, f"{yaw:.3f}",
                                f"{pitch:.3f}", f"{roll:.3f}", f"{x:.4f}", f"{y:.4f}", f"{z:.4f}",
-                               f"{pose.quality:.3f}", person))
+                               f"{pose.quality:.3f}", person_key(person)))
         self.rows += 1
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -31,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.errors import WithmeError, last_line, require_module
+from withme.errors import WithmeError, WithmeWarning, last_line, require_module
 from withme.timeline import MAX_SESSION
 
 IMAGE_SUFFIXES = frozenset({".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".ppm"})
@@ -371,14 +372,20 @@ def open_source(source: str | Path | int, fps: float | None = None) -> FrameSour
 
 
 # -- writing: a video that a killed process leaves playable -----------------------------------
-#: Container of each video suffix the writer knows, and the codec it uses.
+#: Container of each video suffix the writer knows, and the codec it uses: H.264 (x264,
+#: which PyAV's wheels carry; browsers and ELAN play it), MJPEG in AVI.
 WRITER_FORMATS: dict[str, tuple[str, str]] = {
-    ".mp4": ("mp4", "mpeg4"),
-    ".m4v": ("mp4", "mpeg4"),
-    ".mov": ("mov", "mpeg4"),
-    ".mkv": ("matroska", "mpeg4"),
+    ".mp4": ("mp4", "libx264"),
+    ".m4v": ("mp4", "libx264"),
+    ".mov": ("mov", "libx264"),
+    ".mkv": ("matroska", "libx264"),
     ".avi": ("avi", "mjpeg"),
 }
+#: x264's constant rate factor (quality; 23 is its default, higher is smaller) and preset.
+H264_CRF = 26
+H264_PRESET = "veryfast"
+#: Audio codecs copied as they are from the source into the annotated video.
+COPIED_AUDIO = ("aac", "mp3", "opus", "ac3", "alac")
 
 #: Longest stretch of video (seconds) a kill may lose: fragments (MP4, MOV) and clusters
 #: (MKV) are closed and flushed to the OS at least this often.
@@ -391,15 +398,19 @@ class VideoWriter:
 
     MP4 and MOV are written *fragmented* (an empty ``moov`` up front, then a ``moof``/``mdat``
     pair per fragment, each flushed when it closes), MKV in short clusters, AVI as MJPEG
-    (readable without its index); all through PyAV's FFmpeg. MPEG-4 part 2 video, at about
-    the bit rate of OpenCV's ``mp4v`` writer (one bit per pixel per frame). Odd widths and
-    heights lose their last column or row (the codec needs even sizes), as with OpenCV.
+    (readable without its index); all through PyAV's FFmpeg. H.264 video (x264 at
+    :data:`H264_CRF`, a key frame every fragment; MPEG-4 part 2 where this FFmpeg has no
+    x264). ``audio_from``: a video file whose audio stream is copied into this one,
+    interleaved with the frames by time (the source's codecs in :data:`COPIED_AUDIO`;
+    another is left out with a warning). Odd widths and heights lose their last column or
+    row (the codec needs even sizes), as with OpenCV.
 
     The target path is checked when the writer is made (see
     :func:`withme.io.files.check_output_file`); the file is created at the first frame.
     """
 
-    def __init__(self, path: str | Path, fps: float) -> None:
+    def __init__(self, path: str | Path, fps: float, audio_from: str | Path | None = None
+                 ) -> None:
         from withme.io.files import check_output_file
 
         self.path = check_output_file(path, "annotated video")
@@ -414,6 +425,9 @@ class VideoWriter:
         self._container: Any = None
         self._stream: Any = None
         self._size: tuple[int, int] | None = None
+        self.audio_from = Path(audio_from) if audio_from is not None else None
+        self._audio_in: Any = None  # (input container, its stream, our stream, packets)
+        self._pending: Any = None  # the next audio packet, not muxed yet
 
     def _open(self, width: int, height: int) -> None:
         require_module("av", "pose")
@@ -436,15 +450,75 @@ class VideoWriter:
         except (OSError, av.FFmpegError) as exc:
             raise WithmeError(f"{self.path}: cannot write the video ({exc}).") from None
         rate = _rate(self.fps)
+        if codec == "libx264" and "libx264" not in av.codecs_available:
+            codec = "mpeg4"
         stream: Any = container.add_stream(codec, rate=rate)
         # on the codec context: PyAV 19 deprecates the stream's own width/height/pix_fmt
         ctx = stream.codec_context
         ctx.width, ctx.height = w, h
         ctx.pix_fmt = "yuvj420p" if codec == "mjpeg" else "yuv420p"
-        ctx.bit_rate = int(min(w * h * self.fps, 2**31 - 1))
+        if codec == "libx264":
+            # zerolatency: no look-ahead, no B-frames: each frame leaves the encoder at once,
+            # so that a killed run loses no more than the open fragment
+            ctx.options = {"crf": str(H264_CRF), "preset": H264_PRESET, "tune": "zerolatency"}
+            ctx.profile = "High"
+        else:
+            ctx.bit_rate = int(min(w * h * self.fps, 2**31 - 1))
         # a key frame at least every fragment, so that each fragment can close on one
         ctx.gop_size = max(1, round(self.fps * FRAGMENT_SECONDS))
         self._container, self._stream, self._size = container, stream, (w, h)
+        if self.audio_from is not None and fmt != "avi":
+            self._open_audio(container)
+
+    def _open_audio(self, container: Any) -> None:
+        """The source's audio stream, copied (see the class)."""
+        import av
+
+        try:
+            source = av.open(str(self.audio_from))
+        except (OSError, av.FFmpegError):
+            return  # not a file PyAV reads (a folder of images, a camera): no audio
+        audio = next((a for a in source.streams.audio), None)
+        if audio is None:
+            source.close()
+            return
+        if audio.codec_context.name not in COPIED_AUDIO:
+            warnings.warn(f"{self.audio_from}: its audio ({audio.codec_context.name}) is not "
+                          f"copied into {self.path.name} (copied: {', '.join(COPIED_AUDIO)})",
+                          WithmeWarning, stacklevel=4)
+            source.close()
+            return
+        out = container.add_stream_from_template(audio)
+        self._audio_in = (source, audio, out, source.demux(audio))
+
+    def _mux_audio(self, until: float) -> None:
+        """Mux the source's audio packets that start before ``until`` seconds."""
+        import av
+
+        if self._audio_in is None:
+            return
+        _, audio, out, packets = self._audio_in
+        while True:
+            packet = self._pending
+            if packet is None:
+                try:
+                    packet = next(packets)
+                except (StopIteration, av.FFmpegError):
+                    self._close_audio()
+                    return
+                if packet.dts is None or packet.size == 0:
+                    continue
+            if float(packet.pts * audio.time_base) >= until:
+                self._pending = packet
+                return
+            self._pending = None
+            packet.stream = out
+            self._container.mux(packet)
+
+    def _close_audio(self) -> None:
+        if self._audio_in is not None:
+            self._audio_in[0].close()
+            self._audio_in = None
 
     def write(self, image: NDArray[np.uint8]) -> None:
         """Append one BGR frame (the size of the first frame)."""
@@ -460,6 +534,7 @@ class VideoWriter:
             )
         frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image[:h, :w, :3]), "bgr24")
         try:
+            self._mux_audio((self.frames + 1) / self.fps)
             for packet in self._stream.encode(frame):
                 self._container.mux(packet)
         except (OSError, av.FFmpegError) as exc:
@@ -470,11 +545,13 @@ class VideoWriter:
         """Finish the file (flush the encoder, write the trailer). Safe to call twice."""
         if self._container is None:
             return
-        container, self._container = self._container, None
         try:
+            self._mux_audio(self.frames / self.fps)  # the audio up to the last frame's end
             for packet in self._stream.encode(None):
-                container.mux(packet)
+                self._container.mux(packet)
         finally:
+            self._close_audio()
+            container, self._container = self._container, None
             container.close()
 
     def __enter__(self) -> VideoWriter:

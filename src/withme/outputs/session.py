@@ -8,9 +8,10 @@ first frame to the last without a phase (before the first live phase, between ph
 after the last; outside the phases given up front, rewritten as often as the live ones) is
 written as rows with an empty phase: known to have no phase, so that the file covers the
 run like ``focus.csv`` does and the analysis's coverage check passes. Without any phase,
-no ``phases.csv`` is written. A person first seen after the run's first frame gets a ``?``
-row (unknown: out of view) at that frame's time before their first row, so that
-``focus.csv`` covers the run from its start even when nobody is in view at first.
+no ``phases.csv`` is written. Rows are written in time order and never back-dated: a
+person first seen after the run's first frame has no row before that, and the readers take
+their focus as unknown from the run's first frame (``session.json``'s ``t_first``, else
+``focus.csv``'s first row) to their first row.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from withme.errors import WithmeWarning
+from withme.io.cells import person_key
 from withme.io.files import ClosingWriter, make_folder
 
 if TYPE_CHECKING:
@@ -42,7 +44,8 @@ def lock_session_folder(out_dir: str | Path, write_pose: bool = True) -> FolderL
     from withme.io.lock import FolderLock
 
     out = check_output_folder(out_dir)
-    for name in (*SESSION_FILES, "phases.csv", "phases.csv.tmp"):
+    for name in (*SESSION_FILES, "probabilities.csv", "phases.csv", "phases.csv.tmp",
+                 "session.json", "session.json.tmp"):
         if name != "pose.csv" or write_pose:
             check_output_file(out / name, f"session file {name}")
     lock = FolderLock(make_folder(out)).acquire()
@@ -64,6 +67,9 @@ class SessionWriter(ClosingWriter):
     changes the frames carry are logged. ``write_pose=False`` leaves ``pose.csv`` out (for
     ``withme attend``, whose input is the pose table). The folder is locked for the
     writer's life (:func:`lock_session_folder`; ``lock``: one taken already, released here).
+    At :meth:`close` it writes ``session.json`` (:mod:`withme.outputs.record`): ``record``
+    (the command, settings and inputs the caller gives) with the start and end times, the
+    frames, the first and last frame times, and each person's seconds in view.
     """
 
     def __init__(
@@ -73,8 +79,10 @@ class SessionWriter(ClosingWriter):
         phases: Sequence[tuple[float, float, str]] | None = None,
         write_pose: bool = True,
         lock: FolderLock | None = None,
+        record: dict[str, object] | None = None,
     ) -> None:
         from withme.io.tracklogs import PersonFocusWriter, PersonPoseWriter, PersonWithmenessWriter
+        from withme.outputs.record import now
 
         self.lock = lock if lock is not None else lock_session_folder(out_dir, write_pose)
         try:
@@ -96,7 +104,11 @@ class SessionWriter(ClosingWriter):
         self._first_t: float | None = None
         self._last_t: float | None = None
         self.frames = 0
-        self._persons: set[str] = set()  # the names focus.csv has rows for
+        self.record: dict[str, object] = dict(record or {})
+        self._started = now()
+        self._seconds: dict[str, float] = {}  # person key -> seconds in view
+        self._names: dict[str, str] = {}  # person key -> the name in the logs
+        self._in_view: list[str] = []  # the person keys of the last frame
         self._given_on_disk: list[tuple[float, float, str]] = list(self._given)
         if self._given:
             self._write_rows(self._given)
@@ -105,8 +117,9 @@ class SessionWriter(ClosingWriter):
     def files(self) -> list[Path]:
         """The files written so far."""
         names = [n for n in SESSION_FILES if n != "pose.csv" or self.pose is not None]
-        if (self.out / "phases.csv").exists():
-            names.append("phases.csv")
+        for extra in ("probabilities.csv", "phases.csv", "session.json"):
+            if (self.out / extra).exists():
+                names.append(extra)
         return [self.out / n for n in names]
 
     def write(self, frame: TrackFrame) -> None:
@@ -116,12 +129,17 @@ class SessionWriter(ClosingWriter):
                 if p.pose is not None:
                     self.pose.write(self.source_name, frame.index, frame.t, p.pose, p.person)
             self.pose.flush()
-        first = self._first_t if self._first_t is not None else frame.t
+        if self._last_t is not None:
+            for key in self._in_view:
+                self._seconds[key] += frame.t - self._last_t
+        self._in_view = []
         for p in frame.persons:
-            if p.name not in self._persons:
-                self._persons.add(p.name)
-                if frame.t > first:  # out of view since the run began: known to be unknown
-                    self.focus.write(first, p.name, None, None)
+            if p.pose is not None:
+                key = person_key(p.person)
+                self._in_view.append(key)
+                self._seconds.setdefault(key, 0.0)
+                self._names.setdefault(key, p.name)
+        for p in frame.persons:
             self.focus.write(frame.t, p.name, p.targets, p.probabilities)
             w_expected = p.expected.w if p.expected is not None else math.nan
             self.withmeness.write(frame.t, p.name, p.update.phase, p.update.w, w_expected)
@@ -194,8 +212,24 @@ class SessionWriter(ClosingWriter):
                 self.pose.close()
             self.focus.close()
             self.withmeness.close()
+            self._write_record()
         finally:
             self.lock.release()
+
+    def _write_record(self) -> None:
+        """``session.json``: the caller's record and what this writer saw."""
+        from withme.outputs.record import now, write_record
+
+        t0, t = self._first_t, self._last_t
+        if t0 is not None and t is not None:
+            period = (t - t0) / (self.frames - 1) if self.frames > 1 else 0.0
+            for key in self._in_view:
+                self._seconds[key] += period
+        persons = {k: {"name": self._names[k], "seconds_in_view": round(self._seconds[k], 4)}
+                   for k in sorted(self._seconds, key=lambda k: int(k.rpartition("_")[2]))}
+        write_record(self.out, {**self.record, "started": self._started, "ended": now(),
+                                "frames": self.frames, "t_first": t0, "t_last": t,
+                                "persons": persons})
 
 
 def without_phase(

@@ -1,0 +1,49 @@
+"""The spellings of withme's table cells, one home for every table it writes
+(docs/formats-tables.md).
+
+Every cell a CSV reader (pandas, polars, a spreadsheet) takes as written: *other* (an
+estimate, no target) is :data:`OTHER_TEXT`, *unknown* (no estimate) :data:`UNKNOWN_TEXT`,
+no phase :data:`NO_PHASE_TEXT`, a person :func:`person_key` (``person_<id>``); no label is
+an empty cell, which readers would take for a missing value. Empty cells are undefined
+numbers only. The readers also take the 0.1 spellings: an empty ``targets`` cell
+(*other*), an empty phase, a bare person id (``1``).
+"""
+
+from __future__ import annotations
+
+#: *other*: an estimate of the focus, but no target.
+OTHER_TEXT = "other"
+#: *unknown*: no estimate (out of view, or lost).
+UNKNOWN_TEXT = "?"
+#: no phase active (known time without a phase).
+NO_PHASE_TEXT = "-"
+#: the prefix of a person's key.
+PERSON_PREFIX = "person_"
+
+
+def person_key(person: int) -> str:
+    """The key of tracker person ``person`` in every table: ``person_<id>``."""
+    return f"{PERSON_PREFIX}{person}"
+
+
+def person_id(cell: str) -> int:
+    """The integer id of a person cell, ``person_<id>`` or a bare ``<id>`` (0.1);
+    ``ValueError`` otherwise."""
+    text = cell.strip()
+    if text.startswith(PERSON_PREFIX):
+        text = text[len(PERSON_PREFIX):]
+    if not text.isascii() or not text.isdigit():
+        raise ValueError(cell)
+    return int(text)
+
+
+def phase_cell(phase: str | None) -> str:
+    """The ``phase`` cell of a phase name (``None`` or ``""``: no phase)."""
+    return phase if phase else NO_PHASE_TEXT
+
+
+def read_phase_cell(cell: str) -> str:
+    """The phase of a cell: ``""`` for no phase (:data:`NO_PHASE_TEXT`, or empty as 0.1
+    wrote it)."""
+    text = cell.strip()
+    return "" if text == NO_PHASE_TEXT else text
