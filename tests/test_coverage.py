@@ -117,7 +117,8 @@ def test_several_persons_give_one_row_and_one_section_each(tmp_path: Path) -> No
     # the facilitator is not her own target: only her glances at the robot count
     assert float(facilitator["withmeness_robot_pct"]) == pytest.approx(50.0, abs=0.1)
     html = (out / "report.html").read_text(encoding="utf-8")
-    assert "<h3>family — Child</h3>" in html and "<h3>family — Facilitator</h3>" in html
+    assert "<summary>family — Child</summary>" in html and (
+        "<summary>family — Facilitator</summary>" in html)
     assert (out / "sessions" / "family_Child_ticks.csv").exists()
 
 

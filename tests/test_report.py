@@ -118,7 +118,7 @@ def test_report_embeds_figures_and_writes_png_and_svg(
 def test_report_escapes_user_strings(report: tuple[Path, list[SessionResult]]) -> None:
     html = report[0].read_text(encoding="utf-8")
     assert "<b>&" not in html
-    assert "<h3>&lt;b&gt;&amp;</h3>" in html
+    assert "<summary>&lt;b&gt;&amp;</summary>" in html
     assert 'aria-label="&lt;b&gt;&amp;: focus and with-me-ness"' in html
     assert "&lt;b&gt;&amp;: robot vs coding" in html  # the figure's title, escaped too
     assert "<i>" not in html.split("<body>")[0]  # title escaped in <head>
@@ -163,8 +163,8 @@ def test_one_session_without_coding_does_not_fill_the_page_with_na(tmp_path: Pat
     result = make_result("alone", coded=False)
     html = write_report([result], summarize([result]), tmp_path, config=CONFIG).read_text(
         encoding="utf-8")
-    before, after = html.split("<h2>How it is computed</h2>")
-    assert "n/a" not in before and "n/a" not in after.split("<h2>Sessions</h2>")[1]
+    before, after = html.split('<h2 id="how">How it is computed</h2>')
+    assert "n/a" not in before and "n/a" not in after.split('<h2 id="sessions">Sessions</h2>')[1]
     assert "W coding" not in before
     assert "Study correlations" not in html
     assert "No manual coding" in html
@@ -180,7 +180,7 @@ def test_report_header_says_where_the_numbers_come_from(tmp_path: Path) -> None:
     result = make_result("s1")
     html = write_report([result], summarize([result]), tmp_path / "out", config=CONFIG,
                         inputs=[data]).read_text(encoding="utf-8")
-    head = html.split("<h2>Summary</h2>")[0]
+    head = html.split('<h2 id="summary">Summary</h2>')[0]
     assert f"withme {__version__}" in head
     assert hashlib.sha256(b"0:robot\n").hexdigest() in head
     assert f"<code>{data}</code></td><td class=\"num\">8</td>" in head

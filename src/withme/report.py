@@ -46,6 +46,13 @@ tr.stat td { font-style: italic; background: #fafafa; }
 figure { margin: 1em 0 2em 0; } figure svg { max-width: 100%; height: auto; }
 figcaption { color: #555; font-size: 0.9em; }
 .meta { color: #666; font-size: 0.9em; }
+nav.toc ul { columns: 2; margin: 0.3em 0; } nav.toc li { break-inside: avoid; }
+details.session { border: 1px solid #e4e4e4; border-radius: 4px; margin: 0.5em 0;
+                  padding: 0.3em 0.8em; }
+details.session > summary { cursor: pointer; font-weight: 600; font-size: 1.1em; }
+td.share { min-width: 6.5em; }
+span.bar { display: inline-block; height: 0.7em; vertical-align: middle;
+           margin-right: 0.3em; border-radius: 1px; }
 """
 
 
@@ -117,6 +124,44 @@ def _summary_table(results: Sequence[SessionResult], summary: StudySummary) -> s
         ]
         attr = f' class="{cls}"' if cls else ""
         lines.append(f"<tr{attr}>{''.join(cells)}</tr>")
+    lines.append("</tbody></table>")
+    return "\n".join(lines)
+
+
+def time_shares(r: SessionResult) -> dict[str, float]:
+    """The share (%) of a session's ticks with each target in the robot's focus (filtered),
+    then *other* and *unknown*: the targets' shares add up to more than the focus's when
+    several targets are in focus at once."""
+    from withme.timeline import OTHER, UNKNOWN
+
+    codes = r.robot.codes
+    n = max(1, len(codes))
+    out = {name: 100.0 * float(((codes >= 0) & ((codes >> k) & 1 == 1)).sum()) / n
+           for k, name in enumerate(r.robot.targets)}
+    out["other"] = 100.0 * float((codes == OTHER).sum()) / n
+    out["unknown"] = 100.0 * float((codes == UNKNOWN).sum()) / n
+    return out
+
+
+def _share_table(results: Sequence[SessionResult]) -> str:
+    """The time share per target, session and person, with a bar per cell (Okabe-Ito)."""
+    from withme.sessionfigure import OKABE_ITO
+
+    if not results:
+        return ""
+    names = list(time_shares(results[0]))
+    palette = [c for k, c in OKABE_ITO.items() if k != "black"]
+    colour = {n: palette[k % len(palette)] for k, n in enumerate(names[:-2])}
+    colour.update({"other": "#999999", "unknown": "#dddddd"})
+    head = "<th>session</th><th>person</th>" + "".join(
+        f"<th>{esc(n)}</th>" for n in names)
+    lines = [f'<table class="shares"><thead><tr>{head}</tr></thead><tbody>']
+    for r in results:
+        shares = time_shares(r)
+        cells = "".join(
+            f'<td class="num share"><span class="bar" style="width:{shares[n] * 0.9:.1f}px;'
+            f'background:{colour[n]}"></span>{shares[n]:.1f}</td>' for n in names)
+        lines.append(f"<tr><td>{esc(r.name)}</td><td>{esc(r.person)}</td>{cells}</tr>")
     lines.append("</tbody></table>")
     return "\n".join(lines)
 
@@ -382,6 +427,7 @@ def write_report(
     fig_dir.mkdir(parents=True, exist_ok=True)
     used: set[str] = set()
     sections: list[str] = []
+    toc: list[str] = []
     counts: dict[str, int] = {}
     for r in results:
         counts[r.name] = counts.get(r.name, 0) + 1
@@ -393,13 +439,14 @@ def write_report(
         figure = _inline_svg(canvas.svg(standalone=False), f"{label}: focus and with-me-ness")
         name = esc(label)
         numbers = _session_numbers(r)
+        toc.append(f'<li><a href="#session-{esc(stem)}">{name}</a></li>')
         sections.append(
-            f'<section class="session" id="session-{esc(stem)}">\n<h3>{name}</h3>\n'
+            f'<details class="session" id="session-{esc(stem)}">\n<summary>{name}</summary>\n'
             f"<p>{numbers}</p>\n{_phase_rows(r)}\n{_confusion_table(r)}\n"
             f"<figure>{figure}<figcaption>"
             f"{_caption(r)}"
             f" Files: <code>figures/{esc(stem)}.png</code>, <code>.svg</code>."
-            "</figcaption></figure>\n</section>"
+            "</figcaption></figure>\n</details>"
         )
         if progress is not None:
             progress(r)
@@ -409,17 +456,24 @@ def write_report(
         meta += f" · configuration {esc(config_name)}"
     meta += f" · generated {stamp} by withme {esc(__version__)}"
     coded = any(r.coding is not None for r in results)
+    contents = [("summary", "Summary")] + ([("correlations", "Study correlations")]
+                                           if coded else [])
+    contents += [("shares", "Time share per target"), ("how", "How it is computed"),
+                 ("sessions", "Sessions")]
+    links = "".join(f'<li><a href="#{a}">{esc(t)}</a></li>' for a, t in contents)
     body = [
         f"<h1>{esc(title)}</h1>",
         f'<p class="meta">{meta}</p>',
         _provenance(inputs or [], config),
-        "<h2>Summary</h2>",
+        f'<nav class="toc"><b>Contents</b><ul>{links}</ul>'
+        f'<b>Sessions</b> (each folded: click to open)<ul>{"".join(toc)}</ul></nav>',
+        '<h2 id="summary">Summary</h2>',
         _summary_table(results, summary),
         "<p>In brackets: 95 % circular block bootstrap intervals (see below).</p>",
     ]
     if coded:
         body += [
-            "<h2>Study correlations</h2>",
+            '<h2 id="correlations">Study correlations</h2>',
             "<p>With-me-ness from the coding vs from the robot, across sessions (Pearson): "
             f"<b>{esc(format_correlation(summary.truth_vs_robot))}</b>.</p>",
             "<p>Per session: tracking rate and the Pearson r between the sliding with-me-ness "
@@ -427,9 +481,14 @@ def write_report(
         ]
     body += [
         _session_table(results),
-        "<h2>How it is computed</h2>",
+        '<h2 id="shares">Time share per target</h2>',
+        "<p>The share (%) of each session's time with each target in the robot's focus "
+        "(after the gaze-shift filter), <i>other</i> (a face, no target) and <i>unknown</i> "
+        "(no estimate); a tick with several targets in focus counts for each.</p>",
+        _share_table(results),
+        '<h2 id="how">How it is computed</h2>',
         _how_computed(results, config_name or (config.name if config else None), config),
-        "<h2>Sessions</h2>",
+        '<h2 id="sessions">Sessions</h2>',
         *sections,
     ]
     doc = (

@@ -28,14 +28,21 @@ from withme.analysis import SessionResult
 from withme.evaluation import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
 from withme.timeline import OTHER, UNKNOWN, FocusTimeline, runs
 
-ROBOT_COLOR = "#1f77b4"
-CODING_COLOR = "#ff7f0e"
-AGREE_COLOR = "#2ca02c"
-DISAGREE_COLOR = "#d62728"
+#: The Okabe-Ito palette (Okabe & Ito, *Color Universal Design*, 2008): told apart by
+#: readers with any common colour-vision deficiency. The figures, the report and the
+#: annotated video (withme.draw) take their colours from it.
+OKABE_ITO = {"orange": "#e69f00", "sky blue": "#56b4e9", "bluish green": "#009e73",
+             "yellow": "#f0e442", "blue": "#0072b2", "vermillion": "#d55e00",
+             "reddish purple": "#cc79a7", "black": "#000000"}
+ROBOT_COLOR = OKABE_ITO["blue"]
+CODING_COLOR = OKABE_ITO["orange"]
+AGREE_COLOR = OKABE_ITO["bluish green"]
+DISAGREE_COLOR = OKABE_ITO["vermillion"]
 NOT_COMPARED_COLOR = "#c7c7c7"
-EXPECTED_COLOR = "#fde9a9"
-PHASE_COLORS = ("#8dd3c7", "#bebada", "#fb8072", "#80b1d3", "#fdb462", "#b3de69", "#fccde5",
-                "#d9d9d9", "#bc80bd", "#ccebc5", "#ffed6f", "#a6cee3")
+#: light tints (mixed with 50-55 % white) of the palette, for backgrounds
+EXPECTED_COLOR = "#f8f2a0"  # yellow
+#: (the phases' tints leave yellow out: it is the expected targets' band)
+PHASE_COLORS = ("#f4d48c", "#b3ddf5", "#8cd3c0", "#8cc0dc", "#ecb78c", "#e8c3d7")
 TEXT_COLOR = "#222222"
 GREY_TEXT = "#666666"
 FONT_FAMILY = "DejaVu Sans, Verdana, Arial, sans-serif"
