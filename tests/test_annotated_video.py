@@ -39,8 +39,11 @@ def test_the_annotated_video_is_h264_with_the_audio_and_small(tmp_path: Path, cl
     ours, theirs = _streams(video), _streams(source)
     assert ours["video"][0] == "h264"
     assert ours["audio"][0] == theirs["audio"][0] == "aac"
-    assert ours["audio"][1] == pytest.approx(theirs["audio"][1], abs=0.1)  # all of it
     assert ours["video"][1] == pytest.approx(theirs["video"][1], abs=0.1)
+    # the audio under every frame (the source's audio may run on past its last frame: the
+    # Hamilton clip's by 0.8 s; the annotated video ends with its frames)
+    assert ours["audio"][1] == pytest.approx(min(theirs["audio"][1], ours["video"][1]),
+                                             abs=0.1)
     assert video.stat().st_size <= 3 * source.stat().st_size
     record = json.loads((tmp_path / "session.json").read_text())
     assert record["settings"]["annotate"] == str(video)

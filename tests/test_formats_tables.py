@@ -128,6 +128,8 @@ def test_every_table_of_every_command_reads_with_pandas_and_polars(tmp_path: Pat
     """track (the Hamilton clip: six people, late arrivals, the probabilistic model), attend
     (its pose table), analyze (the demo's generated session and the tracked one), and the
     demo's own folders."""
+    from withme.sessiontables import read_session
+
     clip = shared_path("videos", "face_recognition_short_hamilton_clip.mp4")
     track, attend = tmp_path / "track", tmp_path / "attend"
     assert main(["track", str(clip), "--scene", "hri2016", "--preset", "hri2016", "--out",
@@ -157,3 +159,19 @@ def test_every_table_of_every_command_reads_with_pandas_and_polars(tmp_path: Pat
     probs = pd.read_csv(track / "probabilities.csv")
     sums = probs.groupby(["t", "person"])["p"].sum()
     assert ((sums - 1).abs() < 2e-3).all()
+    # the Python API gives the tables the folder holds: read_session, attend(...).tables()
+    from withme.attend import attend as attend_poses
+    from withme.config import load_preset
+    from withme.io.posetable import read_pose_table
+    from withme.io.scenefile import builtin_scene
+
+    folder = read_session(attend)
+    memory = attend_poses(read_pose_table(track / "pose.csv"), builtin_scene("hri2016"),
+                          load_preset("hri2016")).tables()
+    assert memory.focus[["person", "targets"]].equals(folder.focus[["person", "targets"]])
+    assert (memory.focus["t"] - folder.focus["t"]).abs().max() < 1e-4
+    assert list(memory.probabilities.columns) == list(folder.probabilities.columns)
+    assert (memory.probabilities.filter(like="p_") - folder.probabilities.filter(like="p_")
+            ).abs().max().max() < 1e-4
+    assert folder.record["frames"] == len(set(folder.focus["t"]))
+    assert set(folder.record["persons"]) == persons

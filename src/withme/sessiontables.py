@@ -117,10 +117,14 @@ def read_session(folder: str | Path) -> SessionTables:
         probabilities = pd.DataFrame(rows)
     else:
         long = _csv(root / "probabilities.csv", text)
-        probabilities = (pd.DataFrame() if long.empty else long.pivot_table(
-            index=["t", "person"], columns="target", values="p", sort=False)
-            .add_prefix("p_").reset_index())
-        probabilities.columns.name = None
+        if long.empty:
+            probabilities = pd.DataFrame()
+        else:  # wide, in the order of focus.csv's rows (the targets in order of appearance)
+            wide = long.pivot_table(index=["t", "person"], columns="target", values="p",
+                                    sort=False)
+            wide = wide[list(dict.fromkeys(long["target"]))].add_prefix("p_").reset_index()
+            wide.columns.name = None
+            probabilities = focus[["t", "person"]].merge(wide, on=["t", "person"])
     withmeness = _csv(root / "withmeness.csv", text)
     _labels(withmeness, ("person",), "")
     _labels(withmeness, ("phase",), NO_PHASE_TEXT)
