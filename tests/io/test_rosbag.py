@@ -95,11 +95,8 @@ def test_bag_gives_the_focus_of_the_video_and_bag_out_round_trips(
         got: dict[str, list[tuple[int, object]]] = {}
         for conn, ts, raw in reader.messages():
             got.setdefault(conn.topic, []).append((ts, reader.deserialize(raw, conn.msgtype)))
-    from withme.io.cells import read_phase_cell
-
     stamps = [stamp_ns(i) for i in range(72)]
-    for topic in ("/tf", "/humans/faces/tracked", "/humans/faces/person_1/roi",
-                  "/withme/focus",
+    for topic in ("/tf", "/humans/faces/tracked", "/humans/faces/1/roi", "/withme/focus",
                   "/withme/withmeness"):
         assert [ts for ts, _ in got[topic]] == stamps, topic
         assert all(_stamp(m) == ts for ts, m in got[topic] if hasattr(m, "header")), topic
@@ -107,15 +104,15 @@ def test_bag_gives_the_focus_of_the_video_and_bag_out_round_trips(
         got["/tf"], got["/withme/focus"], got["/withme/withmeness"], focus_rows, w_rows,
         strict=True,
     ):
-        assert [t.child_frame_id for t in tf.transforms] == ["face_person_1", "gaze_person_1"]
+        assert [t.child_frame_id for t in tf.transforms] == ["face_1", "gaze_1"]
         assert tf.transforms[0].header.frame_id == OPTICAL
         assert _stamp(tf.transforms[0]) == ts
-        assert focus.person == "person_1" == row[1] and focus.known  # the tables' key
+        assert focus.person == "1" and focus.known
         assert "|".join(focus.targets) == row[2]
-        assert w.phase == read_phase_cell(wrow[2])  # no phase: "-" in the table, "" on the bus
+        assert w.phase == wrow[2]
         assert (math.isnan(w.w) and wrow[3] == "") or f"{w.w:.6f}" == wrow[3]
-    assert [ids.ids for _, ids in got["/humans/faces/tracked"]] == [["person_1"]] * 72
-    roi = got["/humans/faces/person_1/roi"][0][1]
+    assert [ids.ids for _, ids in got["/humans/faces/tracked"]] == [["1"]] * 72
+    roi = got["/humans/faces/1/roi"][0][1]
     assert 0 < roi.xmin < roi.xmax < 1 and 0 < roi.ymin < roi.ymax < 1
     phase_msgs = [(ts, m.data) for ts, m in got["/withme/phase"]]
     # Talk ends where Show starts (t = 1.2 s, frame 36): both changes, in order

@@ -173,8 +173,6 @@ def test_node_publishes_what_track_gives(ros: Ros, tmp_path: Path, clip: Path,
                  extra=extra)
     assert ros.interrupt("node") == 0
 
-    from withme.io.cells import read_phase_cell
-
     stamps = [stamp_ns(i) for i in range(72)]
     focus = {r["stamp"]: r for r in _by(got, "focus")}
     w = {r["stamp"]: r for r in _by(got, "withmeness")}
@@ -182,18 +180,17 @@ def test_node_publishes_what_track_gives(ros: Ros, tmp_path: Path, clip: Path,
                                          strict=True)):
         t, person, targets = frow.split(",")[:3]
         assert float(t) == frame_time(i) and person == "person_1"
-        assert focus[stamps[i]]["person"] == "person_1" and focus[stamps[i]]["known"]
+        assert focus[stamps[i]]["person"] == "1" and focus[stamps[i]]["known"]
         assert "|".join(focus[stamps[i]]["targets"]) == targets, i
         assert focus[stamps[i]]["frame_id"] == OPTICAL
         phase, wv = wrow.split(",")[2:4]
-        assert w[stamps[i]]["phase"] == read_phase_cell(phase), i  # no phase: "" on the bus
+        assert w[stamps[i]]["phase"] == phase, i
         assert (w[stamps[i]]["w"] is None and wv == "") or f"{w[stamps[i]]['w']:.6f}" == wv, i
     assert any("Toy" in focus[s]["targets"] for s in stamps)  # TF moved the toy into focus
     tracked = {r["stamp"]: r["ids"] for r in _by(got, "tracked")}
-    assert all(tracked[s] == ["person_1"] for s in stamps)
+    assert all(tracked[s] == ["1"] for s in stamps)
     tf = {(r["stamp"], r["child"]): r["parent"] for r in _by(got, "tf")}
-    assert all(tf[(s, "face_person_1")] == OPTICAL and tf[(s, "gaze_person_1")] == "face_person_1"
-               for s in stamps)
+    assert all(tf[(s, "face_1")] == OPTICAL and tf[(s, "gaze_1")] == "face_1" for s in stamps)
     description = json.loads(_by(got, "description")[0]["data"])
     assert description["scene"]["name"] == "toy-study"
     tf_of = {t["name"]: t["tf_frame"] for t in description["scene"]["targets"]}
@@ -227,7 +224,7 @@ def test_compressed_images_and_their_camera_info(ros: Ros, tmp_path: Path,
                  camera=list(calibration))
     focus = {r["stamp"]: "|".join(r["targets"]) for r in _by(got, "focus")}
     assert [focus[stamp_ns(i)] for i in range(12)] == [row[0] for row in expected]
-    faces = {r["stamp"]: r["xyz"] for r in _by(got, "tf") if r["child"] == "face_person_1"}
+    faces = {r["stamp"]: r["xyz"] for r in _by(got, "tf") if r["child"] == "face_1"}
     for i in range(12):
         assert np.allclose(faces[stamp_ns(i)], expected[i][1], atol=2e-3), i
         # the default camera would put the face elsewhere: the camera_info was used

@@ -19,15 +19,14 @@ z along the face's x, x right, y down)
 ``/withme/description`` (latched)      ``std_msgs/String`` (JSON)                 run
 =====================================  =========================================  =========
 
-``<id>`` is the person's key ``person_<id>`` (the id an integer, stable over a session), as
-in the session folder's tables (docs/formats-tables.md; withme 0.1 used the bare id).
-``hri_msgs`` is not packaged by Debian: withme carries the two definitions it needs
-(``withme/msg/hri_msgs``, written from REP-155 and the hri_msgs message list; their MD5 sums
-are those of hri_msgs, so ROS4HRI tools subscribe to them) and its own ``withme_msgs`` (a
-focus and a with-me-ness need fields no standard message has: a person, ranked targets, a
-phase, W over a window). The ROI is ``NormalizedRegionOfInterest2D``, as the ROS4HRI tools
-read it (the REP's draft names ``sensor_msgs/RegionOfInterest``, which has no header: its
-stamp could not be matched to the image).
+``<id>`` is the person's id (an integer, stable over a session). ``hri_msgs`` is not packaged
+by Debian: withme carries the two definitions it needs (``withme/msg/hri_msgs``, written from
+REP-155 and the hri_msgs message list; their MD5 sums are those of hri_msgs, so ROS4HRI tools
+subscribe to them) and its own ``withme_msgs`` (a focus and a with-me-ness need fields no
+standard message has: a person, ranked targets, a phase, W over a window). The ROI is
+``NormalizedRegionOfInterest2D``, as the ROS4HRI tools read it (the REP's draft names
+``sensor_msgs/RegionOfInterest``, which has no header: its stamp could not be matched to
+the image).
 
 :func:`frame_messages` gives one frame's messages in a neutral form (:class:`Message`: nested
 dicts, :class:`Time` stamps) that :mod:`withme.ros` turns into rospy messages and
@@ -43,7 +42,6 @@ from importlib import resources
 from typing import Any
 
 from withme.geometry import OPTICAL_FROM_BODY, Transform
-from withme.io.cells import person_key
 
 #: The message types withme carries (``package/Name``), in dependency order.
 CARRIED_TYPES: tuple[str, ...] = (
@@ -156,7 +154,7 @@ def frame_messages(
     transforms: list[dict[str, Any]] = []
     in_view: list[str] = []
     for p in frame.persons:
-        pid = person_key(p.person)  # the key of the session's tables
+        pid = str(p.person)
         u = p.update
         if p.pose is not None:
             in_view.append(pid)
