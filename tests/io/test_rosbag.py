@@ -95,6 +95,8 @@ def test_bag_gives_the_focus_of_the_video_and_bag_out_round_trips(
         got: dict[str, list[tuple[int, object]]] = {}
         for conn, ts, raw in reader.messages():
             got.setdefault(conn.topic, []).append((ts, reader.deserialize(raw, conn.msgtype)))
+    from withme.io.cells import read_phase_cell
+
     stamps = [stamp_ns(i) for i in range(72)]
     for topic in ("/tf", "/humans/faces/tracked", "/humans/faces/1/roi", "/withme/focus",
                   "/withme/withmeness"):
@@ -109,7 +111,7 @@ def test_bag_gives_the_focus_of_the_video_and_bag_out_round_trips(
         assert _stamp(tf.transforms[0]) == ts
         assert focus.person == "1" and focus.known
         assert "|".join(focus.targets) == row[2]
-        assert w.phase == wrow[2]
+        assert w.phase == read_phase_cell(wrow[2])  # no phase: "-" in the table, "" on the bus
         assert (math.isnan(w.w) and wrow[3] == "") or f"{w.w:.6f}" == wrow[3]
     assert [ids.ids for _, ids in got["/humans/faces/tracked"]] == [["1"]] * 72
     roi = got["/humans/faces/1/roi"][0][1]
