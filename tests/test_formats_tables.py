@@ -94,6 +94,20 @@ def test_the_back_dated_rows_of_0_1_are_left_out_and_other_spelled_out(tmp_path:
     assert tables.probabilities.filter(like="p_").columns.tolist()[:2] == ["p_Robot", "p_Tablet"]
 
 
+def test_read_session_names_a_bad_file_and_line(tmp_path: Path) -> None:
+    from withme.errors import WithmeError
+    from withme.sessiontables import read_session
+
+    with pytest.raises(WithmeError, match="not a session folder"):
+        read_session(tmp_path)
+    shutil.copytree(OLD / "track", tmp_path / "s")
+    rows = (tmp_path / "s" / "pose.csv").read_text().splitlines()
+    rows[3] = rows[3].rsplit(",", 1)[0] + ",somebody"
+    (tmp_path / "s" / "pose.csv").write_text("\n".join(rows) + "\n")
+    with pytest.raises(WithmeError, match=r"pose.csv:4: 'person' is not a person .*'somebody'"):
+        read_session(tmp_path / "s")
+
+
 def _check_table(path: Path) -> pd.DataFrame:
     df = pd.read_csv(path)
     assert len(df) > 0, path

@@ -86,7 +86,7 @@ def read_session(folder: str | Path) -> SessionTables:
     """The tables of a session folder of ``withme track`` or ``withme attend``."""
     import pandas as pd
 
-    from withme.io.cells import NO_PHASE_TEXT, OTHER_TEXT, person_key
+    from withme.io.cells import NO_PHASE_TEXT, OTHER_TEXT, person_id, person_key
     from withme.io.focustable import parse_probabilities
 
     root = Path(folder)
@@ -95,8 +95,14 @@ def read_session(folder: str | Path) -> SessionTables:
     text = {"person": str, "targets": str, "phase": str, "target": str, "source": str}
     poses = _csv(root / "pose.csv", {"source": str, "person": str})
     if "person" in poses.columns:
-        poses["person"] = [p if p.startswith("person_") else person_key(int(p))
-                           for p in poses["person"].astype(str)]
+        keys = []
+        for line, cell in enumerate(poses["person"].astype(str), start=2):
+            try:
+                keys.append(person_key(person_id(cell)))
+            except ValueError:
+                raise WithmeError(f"{root / 'pose.csv'}:{line}: 'person' is not a person "
+                                  f"(person_<id> or an integer id): {cell!r}") from None
+        poses["person"] = keys
     focus = _csv(root / "focus.csv", text)
     _labels(focus, ("person",), "")
     _labels(focus, ("targets",), OTHER_TEXT)
