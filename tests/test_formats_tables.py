@@ -17,8 +17,8 @@ from withme.cli import main
 OLD = TESTS / "data" / "session_0_1"
 
 #: columns that hold labels: strings in every row, never a missing value
-LABELS = {"person", "targets", "target", "phase", "expected", "robot_raw", "robot", "coding",
-          "session", "statistic", "source"}
+LABELS = {"person", "targets", "target", "label", "phase", "expected", "robot_raw", "robot",
+          "coding", "session", "statistic", "source"}
 #: columns that hold integers
 INTEGERS = {"frame", "face", "ticks", "robot_counted", "robot_with_me", "coding_counted",
             "coding_with_me", "agree"}
