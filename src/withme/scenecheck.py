@@ -250,12 +250,12 @@ class SceneCheck:
 
     def table(self) -> list[dict[str, str]]:
         """The rows of ``scene_check.csv`` (:data:`CSV_COLUMNS`): per target, one row for all
-        people (``person`` empty) and one per person; percentages, empty when unknown."""
+        people (``person`` ``all``) and one per person; percentages, empty when unknown."""
         out = []
         for tc in self.targets:
             base = {"target": tc.name, "label": tc.label, "in_view_pct": _pct(tc.in_view),
                     "occluded_pct": _pct(tc.occluded)}
-            out.append({**base, "person": "", "rows": str(tc.rows), "focus_pct": _pct(tc.focus),
+            out.append({**base, "person": "all", "rows": str(tc.rows), "focus_pct": _pct(tc.focus),
                         "distance_m": "", "angular_radius_deg": "", "tolerance_deg": ""})
             for p in self.persons:
                 out.append({**base, "person": p.name, "rows": str(p.rows),

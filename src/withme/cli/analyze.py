@@ -78,10 +78,18 @@ def analyze_folders(
     from withme.analysis import analyze_session, summarize
     from withme.io.files import make_folder
     from withme.io.session import load_people
-    from withme.io.tables import write_confusion, write_phases_table, write_summary, write_ticks
+    from withme.io.tables import (
+        write_confusion,
+        write_phases_table,
+        write_study,
+        write_summary,
+        write_ticks,
+    )
+    from withme.outputs.record import command_line, input_entry, now, write_record
     from withme.progress import bar as progress_bar
     from withme.report import figure_stem
 
+    started = now()
     names = [f.resolve().name for f in folders]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
@@ -113,7 +121,8 @@ def analyze_folders(
     if results_out is not None:
         results_out.extend(results)
     summary = summarize(results)
-    written = [write_summary(out / "summary.csv", summary)]
+    written = [write_summary(out / "summary.csv", summary),
+               write_study(out / "study.csv", summary)]
     write_phases_table(out / "phases.csv", results)
     write_confusion(out / "confusion.csv", results)
     if report:
@@ -134,6 +143,11 @@ def analyze_folders(
                                   if f.is_file()),
                 )
             )
+    written.append(write_record(out, {
+        "command": command_line(), "settings": {"config": config.source, "strict": strict,
+                                                "report": report},
+        "inputs": {f.resolve().name: input_entry(f) for f in folders},
+        "started": started, "ended": now()}))
     return summary, written
 
 
@@ -146,6 +160,8 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
     check_output_folder(out)
     check_output_folder(out / "sessions", "folder of tick tables")
     check_output_file(out / "summary.csv", "summary table")
+    check_output_file(out / "study.csv", "study table")
+    check_output_file(out / "session.json", "record of the run")
     from withme.report import figure_stem
 
     ticks: set[str] = set()

@@ -15,9 +15,10 @@ DESCRIPTION = """\
 Frame by frame, for every face (up to --max-people) with a stable person id: head pose,
 the targets of the scene and the other people in the field of attention, and each person's
 with-me-ness over the trailing window. Writes, flushed at every frame, DIR/pose.csv (the
-columns of `withme pose` plus person), DIR/focus.csv (t,person,targets,probabilities:
-the log `withme analyze DIR` reads) and DIR/withmeness.csv (t,person,phase,w,w_expected),
-plus DIR/phases.csv when phases are given.
+columns of `withme pose` plus person), DIR/focus.csv (t,person,targets: the log `withme
+analyze DIR` reads), DIR/probabilities.csv (t,person,target,p; the probabilistic model)
+and DIR/withmeness.csv (t,person,phase,w,w_expected), plus DIR/phases.csv when phases are
+given, and at the end DIR/session.json (the record of the run).
 
 Phases: --phases FILE (start,end,phase in seconds), or --phases - to read phase changes live
 from stdin, one per line: `phase Story telling`, `phase` (no phase), or JSON
@@ -43,7 +44,12 @@ def add_parser(subparsers: Any) -> None:
     add_study_arguments(parser, live_phases=True)
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     parser.add_argument("--annotate", type=Path, metavar="OUT.mp4",
-                        help="write the annotated video")
+                        help="write the annotated video (H.264, with the source's audio)")
+    parser.add_argument("--overlay", choices=("minimal", "full"), default="minimal",
+                        help="what the annotated video draws: 'minimal' = face boxes, cone "
+                             "rims, labels, panel, map and legend; 'full' = also the face "
+                             "landmarks, the head axes and the cone's spokes (default "
+                             "minimal)")
     parser.add_argument("--json-lines", action="store_true",
                         help="one JSON object per frame on stdout")
     add_field_arguments(parser)
@@ -131,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         phases=phases,
         annotate=args.annotate,
+        overlay=args.overlay,
         json_lines=sys.stdout if args.json_lines else None,
         fov=args.fov,
         use_size=not args.points,

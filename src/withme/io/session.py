@@ -19,6 +19,7 @@ carries notes saying what was left out.
 from __future__ import annotations
 
 import itertools
+import math
 import warnings
 from pathlib import Path
 
@@ -199,6 +200,16 @@ def _phase_holes(name: str, rows: list[tuple[float, float, str]], tolerance: flo
     return holes
 
 
+def _record_start(root: Path) -> float:
+    """The time of the run's first frame in the folder's ``session.json`` (``inf`` without
+    one): a log whose first person came into view later covers the run from there."""
+    from withme.outputs.record import read_record
+
+    record = read_record(root) or {}
+    t = record.get("t_first")
+    return float(t) if isinstance(t, (int, float)) and not isinstance(t, bool) else math.inf
+
+
 def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -> Session:
     """Read one session folder, every person of its log, onto the grid of the robot log.
 
@@ -233,6 +244,7 @@ def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Sessi
         raise WithmeError(f"{root}: no robot focus log (looked for {config.robot_log!r} and "
                           f"{FOCUS_LOG!r}).")
     robot, first = read_robot_people(log, config, strict)
+    first = min(first, _record_start(root))
     any_focus = next(iter(robot.values()))
     n, end = len(any_focus), any_focus.end
     spans: list[Span] = [(log.name, first, end)]
