@@ -27,6 +27,7 @@ from rosbus import HERE, PHASES, Ros, by, drive, fixtures, start_node
 
 from rosfixtures import OPTICAL, frame_time, stamp_ns, write_study
 from withme.cli import main
+from withme.io.cells import OTHER_TEXT, read_phase_cell
 
 pytestmark = pytest.mark.ros
 
@@ -68,10 +69,10 @@ def test_node_publishes_what_track_gives(ros: Ros, tmp_path: Path, clip: Path,
         t, person, targets = frow.split(",")[:3]
         assert float(t) == frame_time(i) and person == "person_1"
         assert focus[stamps[i]]["person"] == pid and focus[stamps[i]]["known"]
-        assert "|".join(focus[stamps[i]]["targets"]) == targets, i
+        assert ("|".join(focus[stamps[i]]["targets"]) or OTHER_TEXT) == targets, i
         assert focus[stamps[i]]["frame_id"] == OPTICAL
         phase, wv = wrow.split(",")[2:4]
-        assert w[stamps[i]]["phase"] == phase, i
+        assert w[stamps[i]]["phase"] == read_phase_cell(phase), i
         assert (w[stamps[i]]["w"] is None and wv == "") or f"{w[stamps[i]]['w']:.6f}" == wv, i
     assert any("Toy" in focus[s]["targets"] for s in stamps)  # TF moved the toy into focus
     tracked = {r["stamp"]: r["ids"] for r in by(got, "tracked")}
