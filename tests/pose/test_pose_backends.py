@@ -310,3 +310,45 @@ def test_frame_helpers_keep_warnings_quiet() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert registry.summaries()["paper"]
+
+
+def _sky_with_title(shape: tuple[int, ...]) -> np.ndarray:
+    """A generated non-face frame: a sky gradient, blurred-noise clouds and a word."""
+    rng = np.random.default_rng(146)
+    h, w = shape[:2]
+    ramp = np.linspace(0.0, 1.0, h)[:, None, None]
+    sky = np.array([200.0, 140.0, 60.0]) * (1 - ramp) + np.array([250.0, 210.0, 160.0]) * ramp
+    img = sky * np.ones((1, w, 1))
+    clouds = cv2.resize(cv2.GaussianBlur(rng.normal(0, 1, (h // 8, w // 8)), (0, 0), 3), (w, h))
+    img = np.clip(img + 90.0 * (clouds[..., None] > 0.3), 0, 255).astype(np.uint8)
+    cv2.putText(img, "withme", (w // 6, h // 2), cv2.FONT_HERSHEY_DUPLEX, 3.0, (40, 120, 230),
+                14, cv2.LINE_AA)
+    return img
+
+
+@needs_mesh
+@pytest.mark.parametrize("photo", ["2007_007763.jpg", "2008_002079.jpg"])
+def test_second_look_keeps_the_faces_of_photos(photo: str) -> None:
+    """The faces of the shared photos with the lowest second-look scores (small, 27-34
+    pixels wide): each passes it, so the check keeps every face the detector meshes."""
+    image = cv2.imread(str(shared("faces", photo)))
+    checked = create_estimator("mesh", max_faces=50)
+    unchecked = create_estimator("mesh", max_faces=50, min_face_check=0.0)
+    faces = unchecked.estimate(image)
+    assert len(faces) >= 6
+    assert len(checked.estimate(image)) == len(faces)
+    for cand in unchecked.candidates(image, unchecked.camera_for(image), False):
+        assert cand.mesh is not None
+        assert checked.face_check(image, cand.mesh, bgr=True) >= 0.5
+
+
+@needs_mesh
+def test_second_look_rejects_a_mesh_on_a_generated_non_face(astronaut: np.ndarray) -> None:
+    est = create_estimator("mesh")
+    (cand,) = est.candidates(astronaut, est.camera_for(astronaut), False)
+    assert cand.mesh is not None
+    assert est.face_check(astronaut, cand.mesh, bgr=True) > 0.9
+    # the same crop on a sky with a title (the full-range model's kind of false positive)
+    assert est.face_check(_sky_with_title(astronaut.shape), cand.mesh, bgr=True) < 0.5
+    with pytest.raises(WithmeError, match="'min_face_check' between 0 and 1"):
+        create_estimator("mesh", min_face_check=1.5)

@@ -54,15 +54,12 @@ def test_track_starts_and_stops_with_the_face(
     on = [f for f in frames if first - 2 <= f <= last + 2]
     assert abs(on[0] - first) <= 2 and abs(on[-1] - last) <= 2
     assert len(on) >= 0.95 * (last - first + 1)
-    # no pose on the frames without a face, but for mesh, whose full-range detector takes
-    # the title lettering of pyfeat_face_noface.mov for a face on frames 146-148 (score
-    # 0.59 against MediaPipe's threshold 0.5; its face mesh then scores presence 0.97)
-    off = sorted(set(frames) - set(on))
-    if method == "mesh" and name == "pyfeat_face_noface.mov":
-        assert set(off) <= {146, 147, 148}
-    else:
-        assert off == []
-    assert ids == ({0, 1} if off else {0})
+    # no pose on the frames without a face: mesh's full-range detector takes the title
+    # lettering of pyfeat_face_noface.mov for a face on frame 146 (score 0.56 against
+    # MediaPipe's threshold 0.5; its face mesh then scores presence 0.93), which the second
+    # look (the short-range detector on the mesh's upright crop) rejects
+    assert sorted(set(frames) - set(on)) == []
+    assert ids == {0}
 
 
 def test_single_face_video_smooth_and_complete() -> None:
@@ -80,10 +77,11 @@ def test_paper_method_tracks_video() -> None:
     assert len(frames) >= 68 and ids == {0}
 
 
-@pytest.mark.parametrize(("method", "least"), [("paper", 154), ("mesh", 193)])
+@pytest.mark.parametrize(("method", "least"), [("paper", 154), ("mesh", 210)])
 def test_several_small_faces_in_the_hamilton_clip(method: str, least: int) -> None:
     # the seed (gazr, HOG on a 320-pixel copy) has a face on 154 of the 275 frames; the
-    # former mesh (mediapipe 0.10.14, short-range detector) on 193
+    # former mesh (mediapipe 0.10.14, short-range detector) on 193; mesh 215 without the
+    # second look at new faces, 213 with it (a strong profile, yaw 63, on frames 54-56)
     frames, _ = _frames_with_pose(
         shared("videos", "face_recognition_short_hamilton_clip.mp4"), method
     )

@@ -336,6 +336,30 @@ class FaceDetector:
             parts.append(np.repeat(grid, repeat, axis=0))
         self.anchors = np.concatenate(parts)
 
+    def _run(self, crop: NDArray[np.uint8]) -> tuple[NDArray[np.float32], FloatArray]:
+        """The network on one RGB input (``size`` x ``size``): its raw boxes and each
+        anchor's score in [0, 1]."""
+        blob = crop.astype(np.float32) * np.float32(1 / 127.5) - np.float32(1.0)
+        raw_boxes, raw_scores = self.net(blob)
+        if raw_boxes.shape[-1] != 16:
+            raw_boxes, raw_scores = raw_scores, raw_boxes
+        logits = np.clip(raw_scores.reshape(-1).astype(np.float64), -80.0, 80.0)
+        return raw_boxes, 1.0 / (1.0 + np.exp(-logits))
+
+    def face_score(self, rgb: NDArray[np.uint8], roi: Roi, *, bgr: bool = False) -> float:
+        """A second look at a face found elsewhere: this detector's best score in [0, 1]
+        on the upright crop ``roi`` filling its input (border replicated, as the mesh's
+        crops). A face fills such a crop as the short-range model's training faces fill its
+        input, so a real face scores high there even where the full-range pass on the
+        whole frame scored it near its threshold; a false detection of the full-range
+        model (a title over clouds) does not."""
+        import cv2
+
+        m = roi.corner_matrix(self.size)
+        inter = cv2.INTER_AREA if roi.size > self.size else cv2.INTER_LINEAR
+        crop = _crop_rgb(rgb, m, self.size, bgr, flags=inter, borderMode=cv2.BORDER_REPLICATE)
+        return float(self._run(crop)[1].max())
+
     def _square(
         self, rgb: NDArray[np.uint8], x0: int, y0: int, side: int, bgr: bool = False
     ) -> list[Detection]:
@@ -349,12 +373,7 @@ class FaceDetector:
         m = square_matrix(x0, y0, side, size)
         inter = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
         crop = _crop_rgb(rgb, m, size, bgr, flags=inter, borderValue=(0, 0, 0))
-        blob = crop.astype(np.float32) * np.float32(1 / 127.5) - np.float32(1.0)
-        raw_boxes, raw_scores = self.net(blob)
-        if raw_boxes.shape[-1] != 16:
-            raw_boxes, raw_scores = raw_scores, raw_boxes
-        logits = np.clip(raw_scores.reshape(-1), -80.0, 80.0)
-        scores = 1.0 / (1.0 + np.exp(-logits))
+        raw_boxes, scores = self._run(crop)
         keep = np.flatnonzero(scores >= self.min_score)
         if keep.size == 0:
             return []

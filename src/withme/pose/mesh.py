@@ -86,7 +86,13 @@ class MeshEstimator(PoseEstimator):
     :class:`~withme.pose.flow.FlowTracker` follows the faces by optical flow.
 
     Thresholds: BlazeFace keeps faces scored >= ``min_detection_confidence`` (0.5,
-    MediaPipe's default). A mesh is kept while its face-presence score is >=
+    MediaPipe's default). A face new to the tracker (or on a still) is kept only if the
+    short-range detector, run again on the upright crop around its mesh, scores it >=
+    ``min_face_check`` (0.5, MediaPipe's detection threshold again, not tuned): the
+    full-range detector's false positives (e.g. a cartoon title over clouds, scored 0.56,
+    with a mesh of presence 0.93) fail that second look, while the 68 faces it meshes on the
+    shared photos score 0.64 or more there (a mesh crop is a face filling the input). A mesh
+    is kept while its face-presence score is >=
     ``min_tracking_confidence`` (0.5, MediaPipe's default) on video, >= ``min_presence_still``
     (0.1) on a still image, where the detector has already accepted the face and a strong
     profile often scores low presence although its mesh is usable; such fits are still
@@ -106,6 +112,7 @@ class MeshEstimator(PoseEstimator):
         min_detection_confidence: float = 0.5,
         min_tracking_confidence: float = 0.5,
         min_presence_still: float = 0.1,
+        min_face_check: float = 0.5,
         mesh_every: int = 3,
         mesh_interval: float = 0.1,
         detect_every: int = 4,
@@ -118,6 +125,7 @@ class MeshEstimator(PoseEstimator):
             ("min_detection_confidence", min_detection_confidence),
             ("min_tracking_confidence", min_tracking_confidence),
             ("min_presence_still", min_presence_still),
+            ("min_face_check", min_face_check),
         ):
             if not 0.0 <= v <= 1.0:
                 raise WithmeError(f"Expected '{name}' between 0 and 1, but got {v}.")
@@ -133,6 +141,7 @@ class MeshEstimator(PoseEstimator):
         self.detector.min_score = float(min_detection_confidence)
         self.near_detector.min_score = float(min_detection_confidence)
         self.min_presence = (float(min_tracking_confidence), float(min_presence_still))
+        self.min_face_check = float(min_face_check)
         if mesh_interval < 0:
             raise WithmeError(f"Expected 'mesh_interval' >= 0 s, but got {mesh_interval}.")
         self.mesh_every = int(mesh_every)
@@ -160,18 +169,29 @@ class MeshEstimator(PoseEstimator):
 
     def _mesh_at(
         self, rgb: NDArray[np.uint8], roi: Roi, min_presence: float, camera: CameraIntrinsics,
-        bgr: bool = False,
+        bgr: bool = False, check: bool = False,
     ) -> tuple[Candidate, Roi] | None:
         """The face in one crop (one run of the network, as MediaPipe's static mode), or
-        None when its presence score is below ``min_presence``. ``rgb`` is BGR with
-        ``bgr`` (the networks' crops are converted, not the frame)."""
+        None when its presence score is below ``min_presence`` or, with ``check`` (a face
+        new to the tracker), when the short-range detector's second look at the mesh's own
+        upright crop (:meth:`~withme.pose.facemesh.FaceDetector.face_score`) scores it
+        below ``min_face_check``. ``rgb`` is BGR with ``bgr`` (the networks' crops are
+        converted, not the frame)."""
         mesh, presence = self.landmarker.mesh(rgb, roi, bgr=bgr)
         if presence < min_presence:
             return None
+        if check and self.face_check(rgb, mesh, bgr) < self.min_face_check:
+            return None  # a new face that the second look does not confirm
         c = fit_mesh(mesh, camera)
         if self.iris_net is not None:
             c.iris, c.eyelids = self.iris_net.eyes(rgb, mesh, bgr=bgr)
         return c, roi
+
+    def face_check(self, rgb: NDArray[np.uint8], mesh: FloatArray, bgr: bool = False) -> float:
+        """The second look at a new face: the short-range detector's best score in [0, 1]
+        on the upright crop around its mesh (MediaPipe's next-frame crop, which the face
+        fills as that model's training faces fill its input)."""
+        return self.near_detector.face_score(rgb, FaceLandmarker.roi(mesh), bgr=bgr)
 
     def _from_rois(
         self,
@@ -181,9 +201,11 @@ class MeshEstimator(PoseEstimator):
         min_presence: float,
         tracked: list[tuple[Candidate, Roi]] | None = None,
         bgr: bool = False,
+        check: bool = True,
     ) -> list[tuple[Candidate, Roi]]:
-        """The faces meshed in ``rois`` (detections, best first), added to ``tracked``
-        (faces meshed in crops placed from their last landmarks). A crop centred in a face
+        """The faces meshed in ``rois`` (detections, best first; ``check``: each confirmed
+        by the second look, see :meth:`_mesh_at`), added to ``tracked`` (faces meshed in
+        crops placed from their last landmarks). A crop centred in a face
         already meshed is skipped; a mesh overlapping a tracked face's (IoU > 0.3, as
         MediaPipe's suppression) is that face, found afresh by the detector: it replaces
         the tracked mesh, which may have drifted; one overlapping a face found in this
@@ -193,7 +215,7 @@ class MeshEstimator(PoseEstimator):
         for roi in rois:
             if any(_inside(roi, c.box) for c, _ in out):
                 continue  # a face already meshed
-            found = self._mesh_at(rgb, roi, min_presence, camera, bgr)
+            found = self._mesh_at(rgb, roi, min_presence, camera, bgr, check)
             if found is None:
                 continue
             same = [k for k, (c, _) in enumerate(out) if iou(found[0].box, c.box) > NMS_IOU]
@@ -259,7 +281,8 @@ class MeshEstimator(PoseEstimator):
             _roi_from_68(tr.points, rel)
             for tr, rel in zip(self.flow.tracks, self._rois, strict=False)
         ]
-        found = self._from_rois(rgb, tracked, camera, self.min_presence[0], bgr=bgr)
+        found = self._from_rois(rgb, tracked, camera, self.min_presence[0], bgr=bgr,
+                                check=False)  # faces confirmed when they were found
         t1 = time.perf_counter()
         det_ms = 0.0
         lost = len(found) < len(tracked)
