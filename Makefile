@@ -10,7 +10,7 @@ $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade "pip>=23" "setuptools>=77,<81" wheel
-	$(BIN)/python -m pip install --quiet -e '.[pose,dev,bags,batch]'
+	$(BIN)/python -m pip install --quiet -e '.[pose,mesh,video,dev,bags,batch]'
 	touch $(STAMP)
 
 setup: $(STAMP)

@@ -130,7 +130,7 @@ def astronaut_rgb() -> NDArray[np.uint8]:
     if importlib.util.find_spec("skimage") is None:
         raise WithmeError(
             "The built-in demo video is made from a photo that scikit-image ships, and "
-            "scikit-image is not installed: pip install scikit-image (the 'pose' extra "
+            "scikit-image is not installed: pip install scikit-image (the 'demo' extra "
             "brings it on Python < 3.15; it had no wheel for Python 3.15 when this was "
             "written)"
         )
@@ -231,6 +231,9 @@ def _texture(name: str) -> tuple[np.ndarray, tuple[float, float], float, np.ndar
         # face width (landmarks 0-16) in pixels, and the photo's own head pose
         sellion, width_px, angles = (225.9, 101.0), 91.4, (-3.8, -22.9, 4.1)
     else:
+        from withme.errors import require_module
+
+        require_module("matplotlib", "demo")  # it ships the photo
         import matplotlib.cbook as cbook
 
         path = cbook.get_sample_data("grace_hopper.jpg", asfileobj=False)

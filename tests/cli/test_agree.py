@@ -54,6 +54,29 @@ def test_identical_codings_agree_perfectly(tmp_path: Path, config_path: Path) ->
     assert (tmp_path / "out" / "agreement.svg").exists()
 
 
+def test_agree_without_matplotlib_names_the_extra(
+    tmp_path: Path, config_path: Path, capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """matplotlib (its figure) is in the `plots` extra: without it, one line naming the
+    extra, exit status 2, and nothing written."""
+    import importlib.util
+
+    tiers = {"Attention focus": [(0.0, 4.0, "a"), (4.0, 10.0, "b")]}
+    a = write_elan(tmp_path / "a.eaf", tiers)
+    b = write_elan(tmp_path / "b.eaf", tiers)
+    real = importlib.util.find_spec
+
+    def find_spec(name: str, *args: object) -> object:
+        return None if name == "matplotlib" else real(name, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+    assert run_agree(a, b, config_path, tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert "'matplotlib'" in err and "pip install 'withme[plots]'" in err
+    assert not (tmp_path / "out").exists()
+
+
 def test_two_tiers_of_one_file_by_hand(tmp_path: Path, config_path: Path) -> None:
     # 10 s = 100 ticks: A codes a 0-5, b 5-10; B codes a 0-4, b 4-9, other 9-10.
     f = write_elan(tmp_path / "s.eaf", {

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from withme.errors import WithmeError
+from withme.errors import WithmeError, require_module
 
 if TYPE_CHECKING:
     from withme.config import StudyConfig
@@ -115,6 +115,7 @@ def agree(
     tier_b: str | None = None,
 ) -> tuple[list[AgreementRow], list[Path]]:
     """Compare two codings into ``out``; the rows and the files written."""
+    require_module("matplotlib", "plots")  # the figure, checked before anything is written
     from withme.io.files import make_folder
     from withme.io.session import coding_from_annotations, coverage, phases_from_annotations
 

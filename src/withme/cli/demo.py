@@ -70,7 +70,9 @@ def run_tracker_demo(out: Path, method: str | None = None, progress: bool = True
     import csv
     import math
 
+    from withme.errors import WithmeError
     from withme.io.scenefile import scene_from_toml
+    from withme.pose import methods, unavailable_reason
     from withme.synthetic import (
         TWO_PERSON_PHASES,
         truth_focus,
@@ -79,6 +81,14 @@ def run_tracker_demo(out: Path, method: str | None = None, progress: bool = True
     )
     from withme.tracker import run_tracker
 
+    preferred = method or methods()[0]
+    why = unavailable_reason(preferred) if preferred == "mesh" else None
+    if why is not None:  # its checks hold for the default method, not for `paper`
+        raise WithmeError(
+            f"The demo's tracker part runs the head-pose method 'mesh', which cannot run "
+            f"here: {why}. Install it with: pip install 'withme[demo]' (or run the "
+            "analysis part alone: withme demo --no-track)"
+        )
     track_dir = out / "track"
     video = two_person_video()
     scene = scene_from_toml(video.scene_toml, "the two-person scene")

@@ -416,7 +416,7 @@ class VideoWriter:
         self._size: tuple[int, int] | None = None
 
     def _open(self, width: int, height: int) -> None:
-        require_module("av", "pose")
+        require_module("av", "video")
         import av
 
         fmt, codec = WRITER_FORMATS[self.path.suffix.lower()]
