@@ -6,13 +6,16 @@ Protocol: intrinsics of focal length 500 px, principal point at the image centre
 distortion; images with any ``Pose_Para`` angle beyond 99 degrees are dropped; one face per
 image (the detection nearest the image centre). Prints, for each method, the detection rate
 and the mean absolute error of yaw, pitch, roll and their mean, over the images that the
-``paper`` method detects and over all that each method detects.
+``paper`` method detects, over all that each method detects, and over those of the
+held-out half (:func:`held_out`: a split fixed by the images' names, made before any score
+was looked at, which no choice of a parameter may look at).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import math
 import os
 import sys
@@ -25,6 +28,12 @@ import numpy as np  # noqa: E402
 
 FOCAL_PX = 500.0
 LIMIT_DEG = 99.0
+
+
+def held_out(name: str) -> bool:
+    """Whether an image is in the held-out half: the first byte of the SHA-256 of its file
+    name is odd (a split by name only, independent of the labels and of any result)."""
+    return hashlib.sha256(name.encode()).digest()[0] % 2 == 1
 
 
 def load_labels(label: Path) -> tuple[float, float, float]:
@@ -106,12 +115,16 @@ def main(argv: list[str] | None = None) -> int:
     truth = res.pop("_truth")
     n = len(truth)
     paper_names = set(res["paper"])
-    print(f"{n} images within {LIMIT_DEG:g} degrees; focal {FOCAL_PX:g} px")
+    held = {name for name in truth if held_out(name)}
+    print(f"{n} images within {LIMIT_DEG:g} degrees ({len(held)} held out); "
+          f"focal {FOCAL_PX:g} px")
     print(f"{'method':8} {'subset':14} {'n':>3} {'pitch':>6} {'yaw':>6} {'roll':>6} {'mean':>6}")
     for m in methods:
         names = set(res[m])
-        print(f"{m:8} detected {len(names)}/{n} = {100 * len(names) / n:.1f}%")
-        for subset, sel in (("paper-detected", names & paper_names), ("all-detected", names)):
+        print(f"{m:8} detected {len(names)}/{n} = {100 * len(names) / n:.1f}% "
+              f"(held out: {len(names & held)}/{len(held)})")
+        for subset, sel in (("paper-detected", names & paper_names), ("all-detected", names),
+                            ("held-out", names & held)):
             p, y, r, mean = mae(res[m], truth, sel)
             print(f"{m:8} {subset:14} {len(sel):3d} {p:6.2f} {y:6.2f} {r:6.2f} {mean:6.2f}")
     if args.csv:
