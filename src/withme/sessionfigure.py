@@ -179,7 +179,7 @@ _FONTS: dict[int, Any] = {}
 
 
 def _font(size_px: float) -> Any:
-    """DejaVu Sans (shipped with matplotlib, a dependency) at ``size_px``; Pillow's own
+    """DejaVu Sans (shipped with matplotlib, where installed) at ``size_px``; Pillow's own
     scalable default font when it is not found."""
     from PIL import ImageFont
 
