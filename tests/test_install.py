@@ -9,7 +9,7 @@
    with the default method `mesh` and no warning (the `mesh` extra brings TensorFlow,
    which the package shipping the face networks declares: about 3.3 GB in all).
 
-Slow (2-5 minutes with pip's cache warm; the venv is removed at the end), so it runs only
+Slow (10-25 minutes on 2 busy cores; the venv is removed at the end), so it runs only
 when asked: ``make install-test`` (or ``WITHME_INSTALL_TEST=1 pytest tests/test_install.py``).
 The venv is made from the interpreter ``WITHME_INSTALL_PYTHON`` names (a path or a command
 on PATH; default: the Python running the tests), e.g.
