@@ -9,9 +9,21 @@ before the next one, so that no frame is dropped and the results can be compared
 Plan keys: ``clip``; ``frames`` (how many of the clip); ``topic``; ``compressed``;
 ``encoding``; ``camera_info_from`` (the first frame index with camera_info);
 ``phases`` (lines published before the first frame); ``camera`` (fx, fy, cx, cy of the
-camera_info published; default: withme's uncalibrated default); ``extra``: a list of steps after the
-clip, each ``{"encoding": E, "count": N, "gap": S}`` (N more frames, S seconds apart, not
-waited for if ``"wait": false``) or ``{"pause": S}``, for the bad-input tests.
+camera_info published; default: withme's uncalibrated default); ``ns``: the node's
+namespace (its topics are subscribed there); ``extra``: a list of steps after the clip:
+
+- ``{"encoding": E, "count": N, "gap": S}``: N more frames, S seconds apart (not waited
+  for with ``"wait": false``);
+- ``{"pause": S}``;
+- ``{"bad": N, "kind": K}``: N images withme cannot read, K ``encoding`` (16UC1, the
+  default), ``empty`` (0x0) or ``step`` (rows too short);
+- ``{"bad_info": "zero"|"nan", "count": N}``: bad camera_info;
+- ``{"replay": N}``: the clip's first N frames again with their stamps (a bag played twice);
+- ``{"burst": N, "rate": HZ}``: N frames sent at HZ, stamped at 30 Hz (a bag played
+  faster), not waited for; ``"skip_every": K`` leaves every K-th out after the first 3 K;
+- ``{"blank": N}``: N black frames, 0.1 s apart, not waited for.
+
+Every ``/diagnostics`` status and ``/cropped`` image is recorded too.
 """
 
 from __future__ import annotations
@@ -38,6 +50,7 @@ from rosfixtures import (
 
 def main() -> int:
     import rospy
+    from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import String
     from tf2_msgs.msg import TFMessage
 
@@ -63,16 +76,30 @@ def main() -> int:
         return int(msg.header.stamp.to_nsec())
 
     rospy.init_node("withme_test_driver", disable_signals=True)
+    ns = plan.get("ns", "")  # the node's namespace
+    cropped: dict[str, Any] = {}  # face id -> its /cropped subscriber
+
+    def on_tracked(m: Any) -> None:
+        from sensor_msgs.msg import Image
+
+        record("tracked", {"stamp": stamp(m), "ids": list(m.ids)})
+        for pid in m.ids:
+            if pid not in cropped:
+                cropped[pid] = rospy.Subscriber(
+                    f"{ns}/humans/faces/{pid}/cropped", Image, lambda c, pid=pid: record(
+                        "cropped", {"stamp": stamp(c), "person": pid, "width": c.width,
+                                    "height": c.height, "encoding": c.encoding}))
+
     subs = [
-        rospy.Subscriber("/withme/focus", message_class("withme_msgs/Focus"), lambda m: record(
+        rospy.Subscriber(f"{ns}/withme/focus", message_class("withme_msgs/Focus"), lambda m: record(
             "focus", {"stamp": stamp(m), "person": m.person, "known": m.known,
                       "targets": list(m.targets), "frame_id": m.header.frame_id})),
-        rospy.Subscriber("/withme/withmeness", message_class("withme_msgs/WithMeness"),
+        rospy.Subscriber(f"{ns}/withme/withmeness", message_class("withme_msgs/WithMeness"),
                          lambda m: record("withmeness", {
                              "stamp": stamp(m), "person": m.person, "phase": m.phase,
                              "w": None if m.w != m.w else m.w, "window": m.window})),
-        rospy.Subscriber("/humans/faces/tracked", message_class("hri_msgs/IdsList"),
-                         lambda m: record("tracked", {"stamp": stamp(m), "ids": list(m.ids)})),
+        rospy.Subscriber(f"{ns}/humans/faces/tracked", message_class("hri_msgs/IdsList"),
+                         on_tracked),
         rospy.Subscriber("/tf", TFMessage, lambda m: [record("tf", {
             "stamp": int(t.header.stamp.to_nsec()), "parent": t.header.frame_id,
             "child": t.child_frame_id, "xyz": [t.transform.translation.x,
@@ -80,8 +107,11 @@ def main() -> int:
                                                t.transform.translation.z]})
             for t in m.transforms
             if t.child_frame_id.startswith(("face_", "gaze_"))]),
-        rospy.Subscriber("/withme/description", String,
+        rospy.Subscriber(f"{ns}/withme/description", String,
                          lambda m: record("description", {"data": m.data})),
+        rospy.Subscriber("/diagnostics", DiagnosticArray, lambda m: [record("diagnostics", {
+            "name": st.name, "level": int(st.level), "message": st.message,
+            "values": {kv.key: kv.value for kv in st.values}}) for st in m.status]),
     ]
     compressed = plan.get("compressed")  # None, "png" or "jpeg"
     intrinsics = None
@@ -92,7 +122,8 @@ def main() -> int:
         intrinsics = CameraIntrinsics(fx, fy, cx, cy, width=640, height=360)
     camera = CameraPublisher(plan.get("topic", "/camera/image_raw"),
                              encoding=plan.get("encoding", "bgr8"), frame_id=OPTICAL,
-                             compressed=compressed, camera=intrinsics)
+                             compressed=compressed, camera=intrinsics,
+                             phase_topic=f"{ns}/withme/phase")
     static = rospy.Publisher("/tf_static", TFMessage, queue_size=1, latch=True)
     frames = clip_frames(Path(plan["clip"]))[: int(plan.get("frames", 72))]
     n = len(frames)
@@ -116,6 +147,8 @@ def main() -> int:
     def send(index: int, image: Any, wait: bool, encoding: str | None = None,
              info: bool = True) -> bool:
         ns = stamp_ns(index)
+        with cond:
+            before = seen_w.get(ns, 0)
         if encoding is not None:
             camera.encoding = encoding
         if info:
@@ -124,8 +157,8 @@ def main() -> int:
             camera.image_pub.publish(camera.image_message(image, ns))
         if not wait:
             return True
-        with cond:
-            return cond.wait_for(lambda: ns in seen_w, timeout=20.0)
+        with cond:  # a bag played again sends the same stamps: one more W of it
+            return cond.wait_for(lambda: seen_w.get(ns, 0) > before, timeout=20.0)
 
     info_from = int(plan.get("camera_info_from", 0))
     for i, image in enumerate(frames):
@@ -134,8 +167,36 @@ def main() -> int:
             return 4
     index = n
     for step in plan.get("extra", []):
+        if "replay" in step:  # the clip's first N frames again, with their stamps: a bag
+            for i in range(int(step["replay"])):  # played a second time
+                ok = send(i, frames[i % n], True)
+                record("sent", {"stamp": stamp_ns(i), "encoding": "bgr8", "answered": ok})
+            continue
+        if "burst" in step:  # N frames at RATE Hz on the wall clock, not waited for
+            start = time.perf_counter()
+            skip = int(step.get("skip_every", 0))  # leave every SKIP-th out (a lossy link)
+            for k in range(int(step["burst"])):
+                delay = start + k / float(step["rate"]) - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+                if not (skip and k >= 3 * skip and k % skip == skip - 1):
+                    ns = stamp_ns(index + k)  # stamped at the camera's 30 Hz
+                    camera.publish(frames[k % n], ns)
+                    record("sent", {"stamp": ns, "encoding": "bgr8"})
+            index += int(step["burst"])
+            time.sleep(float(step.get("after", 1.0)))
+            continue
         if "pause" in step:
             time.sleep(float(step["pause"]))
+            continue
+        if "blank" in step:  # N black frames (nobody in view), 0.1 s apart, not waited for
+            import numpy as np
+
+            for _ in range(int(step["blank"])):
+                send(index, np.zeros_like(frames[0]), False)
+                record("sent", {"stamp": stamp_ns(index), "encoding": "blank"})
+                index += 1
+                time.sleep(0.1)
             continue
         if "bad" in step:  # images in an encoding withme does not read
             from sensor_msgs.msg import Image
@@ -143,12 +204,33 @@ def main() -> int:
             from withme.io.rosmsg import header
             from withme.ros.messages import build
 
+            kind = step.get("kind", "encoding")  # encoding, empty (0x0), step (too short)
+            fields = {"encoding": {"height": 2, "width": 2, "encoding": "16UC1", "step": 4,
+                                   "data": bytes(8)},
+                      "empty": {"height": 0, "width": 0, "encoding": "bgr8", "step": 0,
+                                "data": b""},
+                      "step": {"height": 2, "width": 4, "encoding": "bgr8", "step": 6,
+                               "data": bytes(12)}}[kind]
             for _ in range(int(step["bad"])):
                 camera.image_pub.publish(build(Image, {
-                    "header": header(stamp_ns(index), OPTICAL), "height": 2, "width": 2,
-                    "encoding": "16UC1", "step": 4, "data": bytes(8)}))
-                record("sent", {"stamp": stamp_ns(index), "encoding": "16UC1"})
+                    "header": header(stamp_ns(index), OPTICAL), **fields}))
+                record("sent", {"stamp": stamp_ns(index), "encoding": fields["encoding"]})
                 index += 1
+                time.sleep(float(step.get("gap", 0.0)))
+            continue
+        if "bad_info" in step:  # camera_info with K all zeros ("zero") or a NaN focal length
+            from sensor_msgs.msg import CameraInfo
+
+            from withme.io.rosmsg import header
+            from withme.ros.messages import build
+
+            fx = float("nan") if step["bad_info"] == "nan" else 0.0
+            k = [fx, 0.0, 320.0, 0.0, fx, 180.0, 0.0, 0.0, 1.0] if fx != 0.0 else [0.0] * 9
+            for _ in range(int(step.get("count", 1))):
+                camera.info_pub.publish(build(CameraInfo, {
+                    "header": header(stamp_ns(index), OPTICAL), "height": 360, "width": 640,
+                    "distortion_model": "plumb_bob", "D": [0.0] * 5, "K": k}))
+                time.sleep(0.05)
             continue
         for k in range(int(step.get("count", 1))):
             ok = send(index, frames[k % n], bool(step.get("wait", True)),

@@ -90,6 +90,12 @@ def check_out_dir(out: Path, manifest: Path) -> str | None:
     """None if ``out`` may hold the batch of ``manifest``, else the problem."""
     if out.exists() and not out.is_dir():
         return f"{out}: the output folder exists and is not a folder"
+    from withme.io.files import check_output_folder
+
+    try:
+        check_output_folder(out)
+    except WithmeError as exc:
+        return str(exc)
     marker = out / MARKER
     if marker.is_file():
         try:
@@ -100,7 +106,9 @@ def check_out_dir(out: Path, manifest: Path) -> str | None:
             return (f"{out} holds the batch of another study (manifest {owner}); choose another "
                     "--out, or delete that folder")
         return None
-    if out.is_dir() and any(out.iterdir()):
+    from withme.io.lock import LOCK_NAME
+
+    if out.is_dir() and any(p.name != LOCK_NAME for p in out.iterdir()):
         return (f"{out} is not empty and holds no withme batch ({MARKER} is missing); choose "
                 "another --out")
     return None
@@ -127,7 +135,7 @@ def import_opencv() -> None:
     it starts: OpenCV's loader puts its own folder on ``sys.path`` while it imports, and a
     worker process spawned in that moment (``multiprocessing``'s spawn, Dask's nanny) gets
     that ``sys.path``, where ``typing`` is ``cv2/typing``: the worker dies on its first
-    import (seen once in a test of the README's ``run_batch`` example)."""
+    import (seen once in a test of the ``run_batch`` example of the documentation's batch page)."""
     try:
         import cv2  # noqa: F401
     except ImportError:  # pragma: no cover - the pose extra is needed to track anyway
@@ -186,7 +194,7 @@ def run_batch(
     dask: str | None = None,
     force: bool = False,
     report: bool = True,
-    progress: bool = True,
+    progress: bool | None = None,
     console: IO[str] | Literal["stderr"] | None = "stderr",
     on_progress: ProgressCallback | None = None,
     connect_timeout: float = 10.0,
@@ -218,16 +226,22 @@ def run_batch(
     start = time.perf_counter()
     out = out.resolve()  # workers elsewhere see the same absolute paths (shared storage)
     engine = _engine(workers, dask, connect_timeout)
+    from withme.io.files import make_folder, write_text_atomic
+    from withme.io.lock import FolderLock
+
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        engine.check_paths([out, *(s.video for s in man.sessions)])
-        (out / MARKER).write_text(json.dumps({"manifest": str(mpath.resolve())}) + "\n",
-                                  encoding="utf-8")
-        log = _Log(out / "batch.log", sys.stderr if console == "stderr" else console)
-        try:
-            result = _run(man, out, settings, engine, force, report, progress, log, on_progress)
-        finally:
-            log.close()
+        make_folder(out)
+        # one batch per folder: a second one on it would delete this one's session folders
+        with FolderLock(out, "batch output folder"):
+            engine.check_paths([out, *(s.video for s in man.sessions)])
+            write_text_atomic(out / MARKER, json.dumps({"manifest": str(mpath.resolve())})
+                              + "\n", "batch marker")
+            log = _Log(out / "batch.log", sys.stderr if console == "stderr" else console)
+            try:
+                result = _run(man, out, settings, engine, force, report, progress, log,
+                              on_progress)
+            finally:
+                log.close()
     finally:
         engine.close()
     result.seconds = time.perf_counter() - start
@@ -235,7 +249,7 @@ def run_batch(
 
 
 def _run(man: Manifest, out: Path, settings: BatchSettings, engine: Engine, force: bool,
-         report: bool, progress: bool, log: _Log,
+         report: bool, progress: bool | None, log: _Log,
          on_progress: ProgressCallback | None) -> BatchResult:
     result = BatchResult(out)
     sessions = out / "sessions"
@@ -286,6 +300,7 @@ def _run(man: Manifest, out: Path, settings: BatchSettings, engine: Engine, forc
         result.analysis_skipped = True
         result.written = written
         log("skipped the study analysis: its sessions and the manifest are unchanged")
+        _recorded_failures(out / "failures.csv", result)  # still failed: exit 1 again
     else:
         akey_path.unlink(missing_ok=True)
         shutil.rmtree(out / "analysis", ignore_errors=True)  # no stale table or figure
@@ -300,6 +315,17 @@ def _run(man: Manifest, out: Path, settings: BatchSettings, engine: Engine, forc
     return result
 
 
+def _recorded_failures(path: Path, result: BatchResult) -> None:
+    """Add the failures ``failures.csv`` records (the study analysis skipped as unchanged
+    still has them) to ``result``, those it has not already."""
+    from withme.batch.study import read_failures
+
+    known = {(f.session, f.stage) for f in result.failures}
+    for f in read_failures(path):
+        if (f.session, f.stage) not in known:
+            result.failures.append(f)
+
+
 def _recorded(path: Path, key: str) -> list[Path] | None:
     """The files of the last study analysis if its key is ``key`` and they all exist."""
     try:
@@ -312,18 +338,18 @@ def _recorded(path: Path, key: str) -> list[Path] | None:
     return files
 
 
-def _run_tasks(tasks: Sequence[SessionTask], engine: Engine, progress: bool, log: _Log,
+def _run_tasks(tasks: Sequence[SessionTask], engine: Engine, progress: bool | None, log: _Log,
                on_progress: ProgressCallback | None, result: BatchResult,
                status: dict[str, str], checked: dict[str, SessionCheck]) -> None:
     """Run the tasks on the engine; each session done is analysed alone at once
     (:func:`~withme.batch.study.check_session`, into ``checked``) while the others run."""
-    from tqdm import tqdm
+    from withme.progress import bar as progress_bar
 
     counts = _FrameCounts(tasks)
     finished: set[str] = set()
     pids: dict[str, int] = {}
-    bar = tqdm(total=None, unit="frame", desc="batch", file=sys.stderr,
-               disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    bar = progress_bar(total=None, label="batch", unit="frame", show=progress,
+                       dynamic_ncols=True, smoothing=0.1)
     log.bar = bar
     by_name = {t.spec.name: t for t in tasks}
 

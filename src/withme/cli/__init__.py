@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "pose": "withme.cli.pose",
     "ros": "withme.cli.ros",
     "ros-play": "withme.cli.rosplay",
+    "scene": "withme.cli.scene",
     "track": "withme.cli.track",
 }
 
@@ -42,6 +43,12 @@ def _format_warning(
     if issubclass(category, WithmeWarning):
         return f"warning: {message}\n"
     return f"warning: {category.__name__}: {message}\n"
+
+
+def describe_os_error(exc: OSError) -> str:
+    """``FILE: reason`` of an operating-system error (the file it names, when it does)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    return f"{exc.filename}: {reason}" if exc.filename else f"{reason}"
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -87,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with console.terminate_as_interrupt():  # SIGTERM / SIGHUP stop a run like Ctrl-C
             return int(args.run(args))
     except WithmeError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        console.say(f"error: {exc}")
         return 2
     except KeyboardInterrupt as exc:
         return console.exit_status_of_interrupt(exc)
@@ -96,6 +103,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         silence_stdout()
         return 0
+    except OSError as exc:  # a full disk, a folder turned read-only mid-run: no traceback
+        print(f"error: {describe_os_error(exc)}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from withme.errors import WithmeError, require_module
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from withme.config import StudyConfig
     from withme.io.elan import Annotation
     from withme.timeline import FocusTimeline, PhaseTimeline
@@ -84,6 +84,8 @@ def _read_coding(
 
 def compare(a: FocusTimeline, b: FocusTimeline, phases: PhaseTimeline | None) -> list[AgreementRow]:
     """Agreement of two codings of one grid: overall, per target, per phase."""
+    import numpy as np  # here, not at parser time: `withme --help` imports this module
+
     from withme.evaluation import compared_ticks
     from withme.statistics import cohen_kappa_labels, krippendorff_alpha_nominal
 
@@ -116,7 +118,7 @@ def agree(
 ) -> tuple[list[AgreementRow], list[Path]]:
     """Compare two codings into ``out``; the rows and the files written."""
     require_module("matplotlib", "plots")  # the figure, checked before anything is written
-    from withme.io.files import make_folder
+    from withme.io.files import atomic_open, make_folder
     from withme.io.session import coding_from_annotations, coverage, phases_from_annotations
 
     ta = tier_a or config.focus_tier
@@ -146,7 +148,7 @@ def agree(
     rows = compare(a, b, phases)
     make_folder(out)
     table = out / "agreement.csv"
-    with table.open("w", encoding="utf-8", newline="") as f:
+    with atomic_open(table, "agreement table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(("scope", "name", "ticks", "agreement_pct", "kappa", "alpha"))
         for r in rows:
@@ -194,8 +196,12 @@ def _figure(a: FocusTimeline, b: FocusTimeline, overall: AgreementRow, base: Pat
 
 def run(args: argparse.Namespace) -> int:
     from withme.config import check_config
+    from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)
+    refuse_overwriting_inputs([args.coding_a, args.coding_b, args.config],
+                              [(args.out, "output folder"),
+                               (args.out / "agreement.csv", "agreement table")])
     rows, written = agree(args.coding_a, args.coding_b, config, args.out, args.tier_a,
                           args.tier_b)
     if not args.quiet:

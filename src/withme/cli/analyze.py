@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -32,25 +31,34 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--strict", action="store_true", help="unknown labels are errors, not warnings")
     p.add_argument("--no-report", action="store_true", help="write the CSV tables only")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
+    from withme.cli.common import add_progress_options
+
+    add_progress_options(p, "no progress bar, no table on stdout")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from withme.cli.common import progress_choice
     from withme.config import check_config
+    from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)
+    said: list[Any] = []
+    refuse_overwriting_inputs([*args.sessions, args.config], [(args.out, "output folder")])
     summary, written = analyze_folders(
         [Path(s) for s in args.sessions],
         config,
         args.out,
         strict=args.strict,
         report=not args.no_report,
-        progress=not args.quiet,
+        progress=progress_choice(args),
+        results_out=said,
     )
     if not args.quiet:
         print(format_table(summary))
         print(f"\nwith-me-ness, coding vs robot, across sessions: {summary.truth_vs_robot}")
+        for line in session_warnings(said):
+            print(line)
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
@@ -61,25 +69,36 @@ def analyze_folders(
     out: Path,
     strict: bool = False,
     report: bool = True,
-    progress: bool = True,
+    progress: bool | None = None,
+    results_out: list[Any] | None = None,
 ) -> tuple[StudySummary, list[Path]]:
-    """Analyse session folders into ``out``; the summary and the main files written."""
+    """Analyse session folders into ``out``; the summary and the main files written.
+    ``progress``: a bar on stderr (None: only when it is a terminal); ``results_out``,
+    when given, receives the per-session results."""
     from withme.analysis import analyze_session, summarize
     from withme.io.files import make_folder
     from withme.io.session import load_people
     from withme.io.tables import write_confusion, write_phases_table, write_summary, write_ticks
+    from withme.progress import bar as progress_bar
     from withme.report import figure_stem
 
     names = [f.resolve().name for f in folders]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise WithmeError(f"Several session folders have the same name: {', '.join(dupes)}.")
+    from withme.io.manifest import RESERVED_NAMES
+
+    reserved = [str(f) for f, n in zip(folders, names, strict=True)
+                if n.casefold() in RESERVED_NAMES]
+    if reserved:
+        raise WithmeError(f"{', '.join(reserved)}: a session folder may not be named like an "
+                          "aggregate row of summary.csv (mean, sd): rename it.")
     check_outputs(out, names, report)  # every file it will write, before any work
     make_folder(out)
     make_folder(out / "sessions")
     results = []
     used: set[str] = set()
-    bar = _bar(progress, folders, desc="sessions", unit="session")
+    bar = progress_bar(folders, label="sessions", unit="session", show=progress)
     for folder in folders:
         bar.set_postfix_str(folder.name)
         session = load_people(folder, config, strict=strict)
@@ -91,6 +110,8 @@ def analyze_folders(
             results.append(result)
         bar.update()
     bar.close()
+    if results_out is not None:
+        results_out.extend(results)
     summary = summarize(results)
     written = [write_summary(out / "summary.csv", summary)]
     write_phases_table(out / "phases.csv", results)
@@ -98,7 +119,8 @@ def analyze_folders(
     if report:
         from withme.report import write_report
 
-        with _bar(progress, total=len(results), desc="figures", unit="session") as fig_bar:
+        with progress_bar(total=len(results), label="figures", unit="session",
+                          show=progress) as fig_bar:
             written.append(
                 write_report(
                     results,
@@ -115,35 +137,6 @@ def analyze_folders(
     return summary, written
 
 
-class _NoBar:
-    """What the commands use of a tqdm bar, doing nothing (``--quiet``: tqdm is not even
-    imported, about 45 ms of the command)."""
-
-    def set_postfix_str(self, _text: str) -> None:
-        pass
-
-    def update(self, _n: int = 1) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-    def __enter__(self) -> _NoBar:
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        pass
-
-
-def _bar(progress: bool, iterable: object = None, **options: Any) -> Any:
-    """A tqdm progress bar on stderr, or nothing when ``progress`` is off."""
-    if not progress:
-        return _NoBar()
-    from tqdm import tqdm
-
-    return tqdm(iterable, file=sys.stderr, **options)
-
-
 def check_outputs(out: Path, names: list[str], report: bool) -> None:
     """A WithmeError, before any work, when a file the analysis writes cannot be written:
     a folder where a file goes (``summary.csv``, ``report.html``, a figure, a tick table),
@@ -153,11 +146,13 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
     check_output_folder(out)
     check_output_folder(out / "sessions", "folder of tick tables")
     check_output_file(out / "summary.csv", "summary table")
-    for name in names:
-        check_output_file(out / "sessions" / f"{name}_ticks.csv", "tick table")
-    if report:
-        from withme.report import figure_stem
+    from withme.report import figure_stem
 
+    ticks: set[str] = set()
+    for name in names:
+        check_output_file(out / "sessions" / f"{figure_stem(name, ticks)}_ticks.csv",
+                          "tick table")
+    if report:
         check_output_file(out / "report.html", "report")
         check_output_folder(out / "figures", "figures folder")
         used: set[str] = set()
@@ -165,6 +160,17 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
             stem = figure_stem(name, used)
             for suffix in ("png", "svg"):
                 check_output_file(out / "figures" / f"{stem}.{suffix}", "figure")
+
+
+def session_warnings(results: list[Any]) -> list[str]:
+    """The warnings given while reading the sessions, once more, per session (they were
+    shown as they came, among the progress; this is the closing list)."""
+    lines = []
+    for result in results:
+        for note in result.notes:
+            if note.startswith("warning: "):
+                lines.append(f"warning ({result.name}): {note.removeprefix('warning: ')}")
+    return list(dict.fromkeys(lines))
 
 
 def format_table(summary: StudySummary) -> str:

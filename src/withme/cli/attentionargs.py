@@ -29,6 +29,24 @@ def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = Fal
                             help="phases CSV (start,end,phase, seconds)")
 
 
+def study_from_args(args: argparse.Namespace) -> tuple[Any, Any]:
+    """``(scene, configuration or None)`` of ``--scene`` and ``--preset`` / ``--config``;
+    the ``--tolerance`` names, where the command has them, checked against the scene (see
+    :func:`check_tolerance_names`)."""
+    from withme.config import check_config
+    from withme.io.scenefile import load_scene
+
+    scene = load_scene(args.scene)
+    if getattr(args, "tolerance", None):
+        check_tolerance_names(args, scene)
+    config = None
+    if args.preset is not None:
+        config = check_config(args.preset)
+    elif args.config is not None:
+        config = check_config(args.config)
+    return scene, config
+
+
 def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) -> None:
     """``--fov``, ``--points``, ``--occlusion``: the field of attention (see
     withme.attention). ``defaults=False`` leaves them None when not given (the ROS node
@@ -47,13 +65,14 @@ def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) 
 def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False) -> None:
     """``--attention`` and the parameters of the models (see withme.attentionmodels);
     ``eyes``: also ``--eyes`` (for commands that run the face mesh on images)."""
-    from withme.attentionmodels import ATTENTION_MODELS, DEFAULT_ATTENTION
-    from withme.focusprob import DEFAULT_DWELL
+    from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_DWELL
 
     parser.add_argument("--attention", choices=ATTENTION_MODELS, default=DEFAULT_ATTENTION,
                         help="attention model: 'paper' = the paper's cone exactly; 'eyehead' "
                         "= a cone about the gaze of an eye-head model; 'probabilistic' = "
-                        "probabilities per target over time (default %(default)s)")
+                        "probabilities per target over time; 'adaptive' = 'probabilistic' "
+                        "with each person's eye-head mapping learnt online from their own "
+                        "head poses (default %(default)s)")
     parser.add_argument("--tolerance", action="append", default=[], metavar="[NAME=]DEG",
                         help="eyehead/probabilistic: the angle by which the gaze may miss a "
                         "target (default: half the --fov); NAME=DEG for one target (by name "
@@ -68,7 +87,26 @@ def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False)
         parser.add_argument("--eyes", action="store_true",
                             help="eyehead/probabilistic: turn the gaze with the eyes where the "
                             "iris can be trusted (face mesh with iris points; method mesh; "
-                            "see README 'Eye gaze'; default: off, the head alone)")
+                            "see docs/attention.md, 'Eye gaze'; default: off, the head alone)")
+
+
+def check_tolerance_names(args: argparse.Namespace, scene: Any) -> None:
+    """A warning for each ``--tolerance NAME=DEG`` whose NAME is no target nor label of
+    the scene (a typo such as ``Robto`` would else be ignored without a word): it can then
+    only apply to a person of that name."""
+    import warnings
+
+    from withme.errors import WithmeWarning
+    from withme.io.files import shorten
+
+    known = {*scene.targets, *scene.labels}
+    for item in args.tolerance:
+        name, sep, _ = str(item).rpartition("=")
+        if sep and name.strip() not in known:
+            warnings.warn(
+                f"--tolerance {shorten(name.strip())}: no target or label of the scene is "
+                f"named so (targets: {', '.join(scene.targets)}); it applies only to a "
+                "person of that name, if one is seen", WithmeWarning, stacklevel=2)
 
 
 def attention_from_args(args: argparse.Namespace) -> Any:

@@ -4,6 +4,8 @@ Every option is also a private ROS parameter of the node (``~scene``, ``~preset`
 ``~image_topic``, ...: the option's name with ``_`` for ``-``); an option given on the command
 line wins over the parameter. ``~tf_targets`` is a dictionary ``{target: tf_frame}``.
 Remapping arguments (``name:=value``, as roslaunch passes them) are left to rospy.
+The node refuses to start when a live node of its name is registered (rospy would shut that
+one down); ``--anonymous`` gives it a unique name instead.
 """
 
 from __future__ import annotations
@@ -22,7 +24,11 @@ sensor_msgs/CompressedImage), their camera_info, and phase changes on a std_msgs
 TF face_<id> and gaze_<id> (REP-155), /humans/faces/tracked (hri_msgs/IdsList),
 /humans/faces/<id>/roi (hri_msgs/NormalizedRegionOfInterest2D), /withme/focus
 (withme_msgs/Focus) and /withme/withmeness (withme_msgs/WithMeness) per person, and the
-latched /withme/description (std_msgs/String, JSON). Scene targets named in --tf-target (or
+latched /withme/description (std_msgs/String, JSON), and a diagnostic_msgs status on
+/diagnostics once a second. Topic names other than /tf and /diagnostics are relative: they
+follow the node's namespace (__ns:=NS) and remappings (from:=to). Face ids are short random
+ids (REP-155), unique across nodes; /humans/faces/<id>/cropped carries the face's crop, and
+a face's topics are unregistered when it leaves. Scene targets named in --tf-target (or
 ~tf_targets) follow TF frames, looked up at the image's stamp from its frame_id.
 """
 
@@ -38,9 +44,9 @@ DEFAULTS: dict[str, Any] = {
     "method": None,
     "max_people": DEFAULT_MAX_PEOPLE,
     "camera_info": None,
-    "image_topic": "/camera/image_raw",
+    "image_topic": "camera/image_raw",
     "camera_info_topic": None,
-    "phase_topic": "/withme/phase",
+    "phase_topic": "withme/phase",
     "tf_targets": {},
     "tf_tolerance": 0.5,
     "out": None,
@@ -70,11 +76,11 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--camera-info", metavar="FILE",
                         help="calibration file used until camera_info arrives")
     parser.add_argument("--image-topic", metavar="TOPIC",
-                        help="images (default /camera/image_raw)")
+                        help="images (default camera/image_raw, in the node's namespace)")
     parser.add_argument("--camera-info-topic", metavar="TOPIC",
                         help="default: camera_info next to the image topic")
     parser.add_argument("--phase-topic", metavar="TOPIC",
-                        help="phase changes, std_msgs/String (default /withme/phase)")
+                        help="phase changes, std_msgs/String (default withme/phase)")
     parser.add_argument("--tf-target", action="append", metavar="NAME=FRAME",
                         help="scene target NAME follows TF frame FRAME (repeatable)")
     parser.add_argument("--tf-tolerance", type=float, metavar="S",
@@ -82,6 +88,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--out", metavar="DIR",
                         help="also write the session folder (focus.csv, withmeness.csv...)")
     parser.add_argument("--node-name", metavar="NAME", help="the node's name (withme)")
+    parser.add_argument("--anonymous", action="store_true",
+                        help="a unique node name (NAME_<random>): several nodes side by side; "
+                        "without it, the node refuses to start when its name is taken")
     parser.add_argument("remaps", nargs="*", metavar="NAME:=VALUE",
                         help="ROS remapping arguments (for rospy)")
     parser.set_defaults(run=run)
@@ -114,19 +123,96 @@ def run(args: argparse.Namespace) -> int:
 
     from withme.ros.node import route_warnings_to_rospy
 
-    rospy.init_node(str(args.node_name or DEFAULTS["node_name"]), anonymous=False)
+    name = str(args.node_name or DEFAULTS["node_name"])
+    if not args.anonymous:
+        check_name_free(name)
+    reasons: list[str] = []
+    rospy.init_node(name, anonymous=bool(args.anonymous))
+    rospy.core.add_preshutdown_hook(reasons.append)
     route_warnings_to_rospy()
     node = build_node(settings_from(args, lambda n, d: rospy.get_param("~" + n, d)))
     try:
         rospy.spin()
     finally:
         node.close()
+    from withme.cli.scene import report_check
+    from withme.scenecheck import SceneCheckSink
+
+    for sink in node.sinks:  # the scene check of the session folder (with --out)
+        if isinstance(sink, SceneCheckSink):
+            report_check(sink.check)
+    if reasons and "new node registered with same name" in reasons[0]:
+        raise WithmeError(f"{rospy.get_name()}: shut down by the ROS master: another node "
+                          "took this name (give each node its own --node-name, or "
+                          "--anonymous).")
     return 0
 
 
+def check_name_free(name: str) -> None:
+    """Refuse (WithmeError) when a live node of this name (resolved in the namespace of
+    ``__ns:=``/``ROS_NAMESPACE``, or ``__name:=``) is registered: rospy would shut it down.
+    A registration whose node does not answer (killed) is no obstacle."""
+    import socket
+    import sys
+    import xmlrpc.client
+
+    import rosgraph
+    import rosgraph.names
+
+    mappings = rosgraph.names.load_mappings(sys.argv)
+    base = mappings.get("__name", name)
+    resolved = rosgraph.names.ns_join(rosgraph.names.get_ros_namespace(argv=sys.argv), base)
+    master = rosgraph.Master("/withme_name_check")
+    try:
+        uri = master.lookupNode(resolved)
+    except rosgraph.MasterError:
+        return  # not registered
+    except (OSError, rosgraph.MasterException):
+        return  # no master: init_node says so, as it always does
+    previous = socket.getdefaulttimeout()
+    socket.setdefaulttimeout(2.0)
+    try:
+        reply: Any = xmlrpc.client.ServerProxy(str(uri)).getPid("/withme_name_check")
+        pid = int(reply[2])
+    except (OSError, xmlrpc.client.Error, TypeError, ValueError, IndexError):
+        return  # registered, but gone (or not a ROS node)
+    finally:
+        socket.setdefaulttimeout(previous)
+    from withme.errors import WithmeError
+
+    raise WithmeError(f"A node named {resolved} is running already (pid {pid}, {uri}): "
+                      "starting another one would shut it down. Give this one another name "
+                      "(--node-name NAME or __name:=NAME), a namespace (__ns:=NS), or "
+                      "--anonymous.")
+
+
 def build_node(settings: dict[str, Any]) -> Any:
-    """The node of ``settings`` (see :data:`DEFAULTS`), on the core that ``withme track``
-    builds: the same estimator, person tracker, shot cuts and attention options."""
+    """The node of ``settings`` (see :data:`DEFAULTS`), on the core of :func:`build_core`."""
+    from withme.ros.node import WithmeNode
+
+    s = settings
+    core, tf_frames = build_core(s)
+    sinks: list[Any] = []
+    if s["out"]:
+        from withme.outputs.session import SessionWriter
+
+        sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
+        from withme.camera import read_camera_info
+        from withme.scenecheck import SceneCheckSink
+
+        camera = read_camera_info(s["camera_info"]) if s["camera_info"] else None
+        sinks.append(SceneCheckSink(core.scene, core.attention_settings, camera, s["out"]))
+    described = {k: v for k, v in s.items() if k not in ("tf_targets",)}
+    return WithmeNode(core, image_topic=s["image_topic"],
+                      camera_info_topic=s["camera_info_topic"], phase_topic=s["phase_topic"],
+                      tf_frames=tf_frames, tf_tolerance=float(s["tf_tolerance"]), sinks=sinks,
+                      settings=described)
+
+
+def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
+    """The online core of the node of ``settings`` (see :data:`DEFAULTS`; no ROS needed),
+    the one ``withme track`` builds: the same estimator, person tracker, shot cuts and
+    attention options; and the TF frame of each scene target that follows one."""
     from withme.appearance import ShotCutDetector, default_appearance
     from withme.attention import check_fov
     from withme.camera import read_camera_info
@@ -135,7 +221,6 @@ def build_node(settings: dict[str, Any]) -> Any:
     from withme.io.scenefile import load_scene
     from withme.online import OnlineCore
     from withme.phasefeed import PhaseFeed
-    from withme.ros.node import WithmeNode
     from withme.tracker import make_estimator
 
     s = settings
@@ -170,13 +255,4 @@ def build_node(settings: dict[str, Any]) -> Any:
                       appearance=default_appearance(), cuts=ShotCutDetector(), fov=fov,
                       use_size=not s["points"], occlusion=bool(s["occlusion"]),
                       phases=PhaseFeed(), attention=attention)
-    sinks = []
-    if s["out"]:
-        from withme.outputs.session import SessionWriter
-
-        sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
-    described = {k: v for k, v in s.items() if k not in ("tf_targets",)}
-    return WithmeNode(core, image_topic=s["image_topic"],
-                      camera_info_topic=s["camera_info_topic"], phase_topic=s["phase_topic"],
-                      tf_frames=tf_frames, tf_tolerance=float(s["tf_tolerance"]), sinks=sinks,
-                      settings=described)
+    return core, tf_frames

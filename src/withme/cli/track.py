@@ -67,9 +67,9 @@ def add_parser(subparsers: Any) -> None:
     show.add_argument("--show", dest="show", action="store_true", default=None,
                       help="live window (default: for a camera, when a display exists)")
     show.add_argument("--no-show", dest="show", action="store_false", help="no live window")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    parser.add_argument("--quiet", action="store_true",
-                        help="no progress bar and no closing summary")
+    from withme.cli.common import add_progress_options
+
+    add_progress_options(parser, "no progress bar and no closing summary")
     from withme.cli.bagargs import add_bag_arguments
 
     add_bag_arguments(parser)
@@ -79,14 +79,24 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.camera import read_camera_info
-    from withme.cli.attentionargs import attention_from_args
-    from withme.config import check_config
+    from withme.cli.attentionargs import attention_from_args, study_from_args
+    from withme.cli.common import progress_choice
     from withme.errors import WithmeError
-    from withme.io.scenefile import load_scene
+    from withme.io.files import refuse_overwriting_inputs, same_path
+    from withme.outputs.session import SESSION_FILES
     from withme.phasefeed import PhaseFeed
     from withme.pose import METHODS
     from withme.tracker import run_tracker
 
+    refuse_overwriting_inputs(
+        [args.source, args.scene, args.config, args.phases, args.camera_info],
+        [(args.out, "output folder"), (args.annotate, "annotated video"),
+         (getattr(args, "bag_out", None), "bag"),
+         *((args.out / n, f"session file {n}") for n in (*SESSION_FILES, "phases.csv"))],
+    )
+    if args.annotate is not None and same_path(args.annotate, args.out):
+        raise WithmeError(f"{args.annotate}: --annotate is the output folder --out; give the "
+                          "annotated video a file name of its own.")
     check_fov(args.fov)
     if args.max_people < 1:
         raise WithmeError(f"Expected --max-people of at least 1, but got {args.max_people}.")
@@ -94,12 +104,7 @@ def run(args: argparse.Namespace) -> int:
         raise WithmeError(
             f"Unknown head-pose method {args.method!r}; expected one of {', '.join(METHODS)}."
         )
-    scene = load_scene(args.scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
+    scene, config = study_from_args(args)
     camera = read_camera_info(args.camera_info) if args.camera_info else None
     phases: Any = None
     if args.phases == "-":
@@ -112,6 +117,11 @@ def run(args: argparse.Namespace) -> int:
     from withme.cli.bagargs import bag_input, bag_summary
 
     source, camera, sinks = bag_input(args, scene, config, camera)
+    from withme.scenecheck import SceneCheckSink
+
+    attention = attention_from_args(args)
+    checker = SceneCheckSink(scene, attention, camera, args.out)
+    sinks = [*sinks, checker]
     is_camera = args.source.isdigit()
     show = is_camera if args.show is None else args.show
     summary = run_tracker(
@@ -125,11 +135,11 @@ def run(args: argparse.Namespace) -> int:
         fov=args.fov,
         use_size=not args.points,
         occlusion=args.occlusion,
-        attention=attention_from_args(args),
+        attention=attention,
         camera=camera,
         method=args.method,
         show=show,
-        progress=not (args.no_progress or args.quiet),
+        progress=progress_choice(args),
         fps=args.fps,
         max_people=args.max_people,
         realtime=args.realtime,
@@ -138,6 +148,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(format_summary(summary, args.out, args.annotate) + bag_summary(sinks),
               file=sys.stderr)
+    from withme.cli.scene import report_check
+
+    report_check(checker.check, args.quiet)
     return 0
 
 

@@ -24,7 +24,10 @@ class PoseCsvWriter(ClosingWriter):
     """Writes one row per face per frame; use as a context manager."""
 
     def __init__(self, path: str | Path) -> None:
+        from withme.io.files import make_folder
+
         self.path = Path(path)
+        make_folder(self.path.parent, "folder of the pose table")
         try:
             self._file: IO[str] = self.path.open("w", newline="", encoding="utf-8")
         except OSError as exc:
@@ -55,7 +58,15 @@ class PoseCsvWriter(ClosingWriter):
                 ]
             )
             self.rows += 1
-        self._file.flush()
+        try:
+            self._file.flush()
+        except OSError as exc:  # a full disk: the error names the file
+            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") \
+                from None
 
     def close(self) -> None:
-        self._file.close()
+        try:
+            self._file.close()
+        except OSError as exc:
+            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") \
+                from None
