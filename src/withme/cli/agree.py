@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from withme.errors import WithmeError
+from withme.errors import WithmeError, require_module
 
 if TYPE_CHECKING:
     import numpy as np
@@ -117,6 +117,7 @@ def agree(
     tier_b: str | None = None,
 ) -> tuple[list[AgreementRow], list[Path]]:
     """Compare two codings into ``out``; the rows and the files written."""
+    require_module("matplotlib", "plots")  # the figure, checked before anything is written
     from withme.io.files import atomic_open, make_folder
     from withme.io.session import coding_from_annotations, coverage, phases_from_annotations
 

@@ -430,7 +430,7 @@ class VideoWriter:
         self._pending: Any = None  # the next audio packet, not muxed yet
 
     def _open(self, width: int, height: int) -> None:
-        require_module("av", "pose")
+        require_module("av", "video")
         import av
 
         fmt, codec = WRITER_FORMATS[self.path.suffix.lower()]
