@@ -103,7 +103,7 @@ def test_the_readme_is_a_front_door() -> None:
     lines = readme.splitlines()
     assert len(lines) <= 200
     head = "\n".join(lines[:60])
-    assert "pip install 'withme[pose]'" in head and "withme demo" in head
+    assert "pip install 'withme[demo]'" in head and "withme demo" in head
     assert "make demo" in readme and "make test" in readme
     linked = set(re.findall(r"\]\((docs/[^)#]+\.md)", readme))
     assert all((ROOT / link).is_file() for link in linked), linked
