@@ -4,13 +4,13 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test lint bench fuzz install-test clean ros test-ros ros-demo
+.PHONY: setup demo test lint bench fuzz install-test clean ros test-ros ros-demo browser
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade "pip>=23" "setuptools>=77,<81" wheel
-	$(BIN)/python -m pip install --quiet -e '.[pose,dev,bags,batch]'
+	$(BIN)/python -m pip install --quiet -e '.[pose,dev,bags,batch,live]'
 	touch $(STAMP)
 
 setup: $(STAMP)
@@ -22,7 +22,15 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/mypy
 
-test: lint
+# Debian's chromium and chromedriver, for the tests in a real browser (tests/browser.py);
+# where they are missing and cannot be installed (not root, no apt-get) those tests skip
+browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver; \
+	else echo "browser: chromium or chromedriver missing and not root: the browser tests skip"; fi
+
+test: lint browser
 	$(BIN)/pytest -q
 	$(MAKE) --no-print-directory test-ros
 

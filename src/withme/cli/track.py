@@ -71,21 +71,21 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--quiet", action="store_true",
                         help="no progress bar and no closing summary")
     from withme.cli.bagargs import add_bag_arguments
+    from withme.cli.serveargs import add_serve_arguments
 
     add_bag_arguments(parser)
+    add_serve_arguments(parser)
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.camera import read_camera_info
-    from withme.cli.attentionargs import attention_from_args
     from withme.config import check_config
     from withme.errors import WithmeError
     from withme.io.scenefile import load_scene
     from withme.phasefeed import PhaseFeed
     from withme.pose import METHODS
-    from withme.tracker import run_tracker
 
     check_fov(args.fov)
     if args.max_people < 1:
@@ -110,11 +110,32 @@ def run(args: argparse.Namespace) -> int:
     elif args.phases is not None:
         phases = Path(args.phases)
     from withme.cli.bagargs import bag_input, bag_summary
+    from withme.cli.serveargs import start_live_view
 
+    if args.serve is not None and phases is None:
+        phases = PhaseFeed()  # the page's buttons feed it
     source, camera, sinks = bag_input(args, scene, config, camera)
+    live = start_live_view(args, scene, config, phases if isinstance(phases, PhaseFeed) else None,
+                           args.out, args.fov, None if args.phases is None else str(args.phases))
     is_camera = args.source.isdigit()
     show = is_camera if args.show is None else args.show
-    summary = run_tracker(
+    try:
+        summary = _track(args, source, scene, config, phases, camera, show, sinks, live)
+    finally:
+        if live is not None and not live.ended:  # the run failed before its first frame
+            live.close()
+    if not args.quiet:
+        print(format_summary(summary, args.out, args.annotate) + bag_summary(sinks),
+              file=sys.stderr)
+    return 0
+
+
+def _track(args: argparse.Namespace, source: Any, scene: Any, config: Any, phases: Any,
+           camera: Any, show: bool, sinks: list[Any], live: Any) -> Any:
+    from withme.cli.attentionargs import attention_from_args
+    from withme.tracker import run_tracker
+
+    return run_tracker(
         source,
         scene,
         config,
@@ -133,12 +154,8 @@ def run(args: argparse.Namespace) -> int:
         fps=args.fps,
         max_people=args.max_people,
         realtime=args.realtime,
-        sinks=sinks,
+        sinks=[*sinks, *([live] if live is not None else [])],
     )
-    if not args.quiet:
-        print(format_summary(summary, args.out, args.annotate) + bag_summary(sinks),
-              file=sys.stderr)
-    return 0
 
 
 def _stdin_open() -> bool:
