@@ -32,13 +32,16 @@ class DemoFiles:
     scene: Path
     config: Path
     camera: Path
+    webm: Path
+    phases: Path
     frames: int
     fps: float
 
 
 def write_demo_files(folder: Path, fps: float = 10.0) -> DemoFiles:
     """The generated two-person video (:func:`withme.synthetic.two_person_video`) as an
-    MP4 in ``folder``, with its scene and configuration as TOML files."""
+    MP4 (the tracker's input) and a VP8 WebM (the review page's video: Chromium plays it)
+    in ``folder``, with its scene and configuration as TOML files and its camera."""
     pytest.importorskip("skimage")
     from withme.pose import unavailable_reason
 
@@ -49,12 +52,17 @@ def write_demo_files(folder: Path, fps: float = 10.0) -> DemoFiles:
 
     video = two_person_video(fps=fps)
     folder.mkdir(parents=True, exist_ok=True)
+    images = [image for _, _, image in video.frames()]
     writer = VideoWriter(folder / "two-person.mp4", fps)
-    for _, _, image in video.frames():
+    for image in images:
         writer.write(image)
     writer.close()
     (folder / "scene.toml").write_text(video.scene_toml, encoding="utf-8")
     (folder / "config.toml").write_text(CONFIG_TOML, encoding="utf-8")
+    from withme.io.phases import write_phases_csv
+    from withme.synthetic import TWO_PERSON_PHASES
+
+    write_phases_csv(folder / "phases.csv", list(TWO_PERSON_PHASES))
     c = video.camera
     k = [c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0]
     (folder / "camera.yaml").write_text(  # ROS camera_info: the video's 100-degree camera
@@ -62,12 +70,30 @@ def write_demo_files(folder: Path, fps: float = 10.0) -> DemoFiles:
         f"camera_matrix: {{rows: 3, cols: 3, data: {k}}}\n"
         f"distortion_coefficients: {{rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}}\n",
         encoding="utf-8")
+    import av
+
+    with av.open(str(folder / "two-person.webm"), "w") as out:  # a video Chromium plays
+        stream = out.add_stream("libvpx", rate=int(fps))
+        stream.width, stream.height = video.size
+        stream.pix_fmt = "yuv420p"
+        for image in images:
+            for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="bgr24")):
+                out.mux(packet)
+        for packet in stream.encode():
+            out.mux(packet)
     return DemoFiles(folder / "two-person.mp4", folder / "scene.toml", folder / "config.toml",
-                     folder / "camera.yaml", video.n, fps)
+                     folder / "camera.yaml", folder / "two-person.webm", folder / "phases.csv",
+                     video.n, fps)
 
 
 def withme_command(*args: str | Path) -> list[str]:
     return [sys.executable, "-m", "withme", *map(str, args)]
+
+
+def track_command(files: DemoFiles, out: Path, *extra: str | Path) -> list[str]:
+    """``withme track`` on the demo video with its scene, configuration and camera."""
+    return withme_command("track", files.video, "--scene", files.scene, "--config",
+                          files.config, "--camera-info", files.camera, "--out", out, *extra)
 
 
 def child_env() -> dict[str, str]:
@@ -84,9 +110,7 @@ def start_track(files: DemoFiles, out: Path, *extra: str | Path,
     log = stderr_path or out.parent / f"{out.name}.stderr"
     handle = log.open("wb")
     proc = subprocess.Popen(
-        withme_command("track", files.video, "--scene", files.scene, "--config", files.config,
-                       "--camera-info", files.camera, "--out", out, "--no-progress",
-                       "--serve", "127.0.0.1:0", *extra),
+        track_command(files, out, "--no-progress", "--serve", "127.0.0.1:0", *extra),
         stdout=subprocess.DEVNULL, stderr=handle, env=child_env())
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:

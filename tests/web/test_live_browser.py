@@ -11,15 +11,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import pytest
-from livesession import DemoFiles, start_track, write_demo_files
+from livesession import DemoFiles, start_track
 
 from browser import browser  # noqa: F401  (the fixture)
-
-
-@pytest.fixture(scope="module")
-def demo(tmp_path_factory: pytest.TempPathFactory) -> DemoFiles:
-    return write_demo_files(tmp_path_factory.mktemp("demo"))
 
 
 def wait_for(what: str, check: Callable[[], Any], timeout: float = 60.0) -> Any:

@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "evaluate-focus": "withme.cli.evaluate_focus",
     "export-elan": "withme.cli.export_elan",
     "pose": "withme.cli.pose",
+    "review": "withme.cli.review",
     "ros": "withme.cli.ros",
     "ros-play": "withme.cli.rosplay",
     "track": "withme.cli.track",

@@ -82,6 +82,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--out", metavar="DIR",
                         help="also write the session folder (focus.csv, withmeness.csv...)")
     parser.add_argument("--node-name", metavar="NAME", help="the node's name (withme)")
+    from withme.cli.serveargs import add_serve_arguments
+
+    add_serve_arguments(parser)  # the live view (command line only, not ROS parameters)
     parser.add_argument("remaps", nargs="*", metavar="NAME:=VALUE",
                         help="ROS remapping arguments (for rospy)")
     parser.set_defaults(run=run)
@@ -116,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
 
     rospy.init_node(str(args.node_name or DEFAULTS["node_name"]), anonymous=False)
     route_warnings_to_rospy()
-    node = build_node(settings_from(args, lambda n, d: rospy.get_param("~" + n, d)))
+    node = build_node(settings_from(args, lambda n, d: rospy.get_param("~" + n, d)),
+                      serve=args)
     try:
         rospy.spin()
     finally:
@@ -124,9 +128,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_node(settings: dict[str, Any]) -> Any:
+def build_node(settings: dict[str, Any], serve: argparse.Namespace | None = None) -> Any:
     """The node of ``settings`` (see :data:`DEFAULTS`), on the core that ``withme track``
-    builds: the same estimator, person tracker, shot cuts and attention options."""
+    builds: the same estimator, person tracker, shot cuts and attention options. ``serve``:
+    the ``--serve`` options of the live view (fed the node's frames and phase topic)."""
     from withme.appearance import ShotCutDetector, default_appearance
     from withme.attention import check_fov
     from withme.camera import read_camera_info
@@ -166,15 +171,20 @@ def build_node(settings: dict[str, Any]) -> Any:
     if attention not in ATTENTION_MODELS:
         raise WithmeError(f"Unknown attention model {attention!r}; expected one of "
                           f"{', '.join(ATTENTION_MODELS)}.")
+    feed = PhaseFeed()
     core = OnlineCore(scene, config, estimator=estimator, max_people=max_people,
                       appearance=default_appearance(), cuts=ShotCutDetector(), fov=fov,
                       use_size=not s["points"], occlusion=bool(s["occlusion"]),
-                      phases=PhaseFeed(), attention=attention)
-    sinks = []
+                      phases=feed, attention=attention)
+    sinks: list[Any] = []
     if s["out"]:
         from withme.outputs.session import SessionWriter
 
         sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
+    if serve is not None and getattr(serve, "serve", None) is not None:
+        from withme.cli.serveargs import start_live_view
+
+        sinks.append(start_live_view(serve, scene, core.config, feed, s["out"], fov))
     described = {k: v for k, v in s.items() if k not in ("tf_targets",)}
     return WithmeNode(core, image_topic=s["image_topic"],
                       camera_info_topic=s["camera_info_topic"], phase_topic=s["phase_topic"],

@@ -8,12 +8,13 @@ from pathlib import Path
 from typing import Any
 
 
-def add_serve_arguments(parser: argparse.ArgumentParser, alerts: bool = True) -> None:
-    """``--serve [HOST:]PORT`` and ``--token``; with ``alerts``, the live view's
-    ``--alert-below`` and ``--alert-after``."""
+def add_serve_arguments(parser: argparse.ArgumentParser, alerts: bool = True,
+                        group: Any = None) -> None:
+    """``--serve [HOST:]PORT`` (in ``group`` when given: a mutually exclusive one) and
+    ``--token``; with ``alerts``, the live view's ``--alert-below`` and ``--alert-after``."""
     from withme.web.livestate import AlertSettings
 
-    parser.add_argument("--serve", metavar="[HOST:]PORT",
+    (group or parser).add_argument("--serve", metavar="[HOST:]PORT",
                         help="serve the page in a browser on this address (host 127.0.0.1 "
                         "unless given; port 0: any free one, printed)")
     parser.add_argument("--token", metavar="TOKEN",
