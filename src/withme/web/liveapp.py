@@ -112,6 +112,14 @@ def live_app(view: LiveView) -> Any:
 
     wake = _Wake()
     view.listeners.append(wake)
+    cache: dict[str, Any] = {"version": None, "text": ""}
+
+    def state_text() -> str:
+        """The state as JSON, made once per version for every page."""
+        version = view.version
+        if cache["version"] != version:
+            cache["text"], cache["version"] = json.dumps(view.state()), version
+        return str(cache["text"])
 
     async def page(request: Request) -> Any:
         wake.bind()
@@ -136,7 +144,7 @@ def live_app(view: LiveView) -> Any:
                     if wait > 0:
                         await asyncio.sleep(wait)
                     sent, last = view.version, loop.time()
-                    yield f"data: {json.dumps(view.state())}\n\n"
+                    yield f"data: {state_text()}\n\n"
                     if view.ended:
                         return
                 else:
@@ -233,6 +241,7 @@ def serve_live(view: LiveView, settings: ServeSettings, announce: Any = sys.stde
     from withme.web.server import BackgroundServer
 
     app = live_app(view)
+    view.start()
     server = BackgroundServer(app, settings).start()
 
     def stop() -> None:

@@ -5,9 +5,10 @@ only keeps a reference to the frame and updates a few numbers per person under a
 (no drawing, no encoding, no I/O): the pipeline never waits for a page. The pages' server
 threads ask for :meth:`~LiveView.jpeg` (the latest frame drawn as ``--annotate`` draws it,
 :func:`withme.draw.draw_track_frame`, JPEG-encoded once per frame however many pages ask,
-and only when one asks: at the pace of the fastest page) and :meth:`~LiveView.state` (a
-JSON-ready dict). A page that is slower than the camera gets the latest frame when it is
-ready: it skips frames, counted in ``dropped``.
+and only when one asks: at the pace of the fastest page; drawn in a process of its own, so
+that the drawing's Python work does not hold the interpreter's lock the pipeline needs)
+and :meth:`~LiveView.state` (a JSON-ready dict). A page that is slower than the camera
+gets the latest frame when it is ready: it skips frames, counted in ``dropped``.
 
 Per person: the current focus and probabilities, W over the trailing window (the core's),
 W over the session so far (an :class:`~withme.withmeness.OnlineWithmeness` over the whole
@@ -50,6 +51,90 @@ RATE_SPAN = 2.0
 
 def _num(value: float | None, digits: int = 4) -> float | None:
     return None if value is None or math.isnan(value) else round(float(value), digits)
+
+
+_WORKER: dict[str, Any] = {}  # in the drawing process: the scene and the cone's aperture
+
+
+def _init_worker(scene: Scene, fov: float) -> None:
+    _WORKER.update(scene=scene, fov=fov)
+
+
+def draw_jpeg(image: Any, frame: TrackFrame, scene: Scene, fov: float) -> bytes | None:
+    """``image`` with the overlay of ``--annotate`` (:func:`withme.draw.draw_track_frame`)
+    as JPEG bytes (``None`` if the encoder fails)."""
+    import cv2
+
+    from withme.draw import draw_track_frame
+
+    drawn = draw_track_frame(image, frame, scene, frame.camera, fov)
+    ok, data = cv2.imencode(".jpg", drawn, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+    return data.tobytes() if ok else None
+
+
+def _warm_up() -> None:
+    import cv2  # noqa: F401
+
+    import withme.draw  # noqa: F401
+
+
+def _draw_in_worker(image: Any, frame: TrackFrame) -> bytes | None:
+    return draw_jpeg(image, frame, _WORKER["scene"], _WORKER["fov"])
+
+
+class _Drawer:
+    """Draws and encodes the pages' image in a process of its own (the drawing is Python
+    work that would hold the interpreter's lock the pipeline needs); in this thread when
+    that process cannot be had. Started at the first image a page asks for."""
+
+    def __init__(self, scene: Scene, fov: float) -> None:
+        self.scene, self.fov = scene, fov
+        self._pool: Any = None
+        self._failed = False
+
+    def start(self) -> None:
+        """Start the drawing process and wait until it is ready (imports done)."""
+        if self._pool is None and not self._failed:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            try:
+                self._pool = ProcessPoolExecutor(
+                    1, mp_context=multiprocessing.get_context("spawn"),
+                    initializer=_init_worker, initargs=(self.scene, self.fov))
+                self._pool.submit(_warm_up).result(timeout=120)
+            except Exception as exc:
+                self._give_up(exc)
+
+    def _give_up(self, exc: BaseException) -> None:
+        import warnings
+
+        from withme.errors import WithmeWarning
+
+        warnings.warn(f"live view: drawing in this process ({type(exc).__name__}: {exc})",
+                      WithmeWarning, stacklevel=3)
+        self._failed = True
+
+    def draw(self, frame: TrackFrame) -> bytes | None:
+        import dataclasses
+
+        if frame.image is None:
+            return None
+        if not self._failed:
+            try:
+                if self._pool is None:
+                    self.start()
+                bare = dataclasses.replace(frame, image=None)
+                result: bytes | None = self._pool.submit(_draw_in_worker, frame.image,
+                                                         bare).result(timeout=30)
+                return result
+            except Exception as exc:  # no process (a sandbox), or it died: draw here
+                self._give_up(exc)
+        return draw_jpeg(frame.image, frame, self.scene, self.fov)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
 
 
 @dataclass
@@ -106,6 +191,7 @@ class LiveView:
         self.phases: tuple[str, ...] = tuple(config.phases)
         self._lock = threading.Lock()
         self._encode_lock = threading.Lock()
+        self._drawer = _Drawer(scene, self.fov)
         self._frame: TrackFrame | None = None
         self._written = 0.0  # time.time() when the latest frame came, seconds
         self._jpeg: tuple[int, float, bytes] | None = None  # (index, written, bytes)
@@ -182,8 +268,15 @@ class LiveView:
             listener()
         for hook in self.on_close:
             hook()
+        self._drawer.close()
 
     # -- the pages (server threads) ---------------------------------------------------------
+    def start(self) -> None:
+        """Start the process that draws the pages' image (before the run: it takes a few
+        seconds of imports, which a run should not share its cores with)."""
+        if self._drawer._pool is None and not self._drawer._failed:
+            self._drawer.start()
+
     def set_phase(self, phase: str | None) -> None:
         """Ask for ``phase`` (``None``: no phase) from the next frame on, as ``--phases -``
         does; a WithmeError with the reason when it is unknown or the buttons are off."""
@@ -220,15 +313,10 @@ class LiveView:
             cached = self._jpeg
             if cached is not None and cached[0] == frame.index:
                 return cached
-            import cv2
-
-            from withme.draw import draw_track_frame
-
-            drawn = draw_track_frame(frame.image, frame, self.scene, frame.camera, self.fov)
-            ok, data = cv2.imencode(".jpg", drawn, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
-            if not ok:
+            data = self._drawer.draw(frame)
+            if data is None:
                 return cached
-            self._jpeg = (frame.index, written, data.tobytes())
+            self._jpeg = (frame.index, written, data)
             return self._jpeg
 
     def count_skipped(self, n: int) -> None:
