@@ -66,6 +66,12 @@ def test_live_page_shows_the_run_and_sends_phases(demo: DemoFiles, browser: Any,
         for name in ("Child", "Facilitator"):
             assert 0.0 <= float(cells[name]["w"]) <= 1.0
             assert 0.0 <= float(cells[name]["w-session"]) <= 1.0
+        # the alert: W below 0.99 for half a second of run time (set in the page)
+        alerts = "return document.querySelectorAll('#persons .person.alert .alert-text').length"
+        assert browser.execute_script(alerts) == 0
+        browser.execute_script("document.getElementById('alert-below').value = '0.99';"
+                               "document.getElementById('alert-after').value = '0.5';")
+        wait_for("an alert", lambda: browser.execute_script(alerts) >= 1, timeout=30)
         shot = tmp_path / "live.png"
         browser.save_screenshot(str(shot))
         print(f"screenshot: {shot}")
