@@ -131,3 +131,54 @@ def test_served_review_seeks_the_video(reference_run: Path, demo: DemoFiles, tmp
     finally:
         proc.terminate()
         proc.wait(timeout=20)
+
+
+def test_review_data_from_an_elan_coding(reference_run: Path, demo: DemoFiles,
+                                         tmp_path: Path) -> None:
+    """The same coding as ELAN tiers named like the persons (runs of the frame coding):
+    the same single disagreement, also without a configuration (names compared)."""
+    from withme.config import check_config
+    from withme.errors import WithmeError
+    from withme.io.elan import write_elan
+    from withme.web.review import read_coding, review_data
+
+    write_coding(reference_run, tmp_path / "coding.csv")
+    persons = ["Child", "Facilitator"]
+    runs = read_coding(tmp_path / "coding.csv", persons, None)
+    write_elan(tmp_path / "coding.eaf", runs)
+    for config in (check_config(demo.config), None):
+        data = review_data(reference_run, tmp_path / "coding.eaf", config)
+        by_name = {p["name"]: p for p in data["persons"]}
+        assert by_name["Facilitator"]["disagreements"] == []
+        (start, end), = by_name["Child"]["disagreements"]
+        assert (start, end) == (pytest.approx(CHANGED[0]), pytest.approx(CHANGED[1]))
+        assert by_name["Child"]["coding"] == [
+            (pytest.approx(a, abs=1e-3), pytest.approx(b, abs=1e-3), lab)
+            for a, b, lab in runs["Child"]]
+    # a coded person the session does not have: refused, naming the file and the persons
+    with (tmp_path / "coding.csv").open("a", encoding="utf-8") as f:
+        f.write("999,1.0,Nobody,Robot\n")
+    with pytest.raises(WithmeError, match=r"coding\.csv: persons Nobody are not in the "
+                       r"session \(persons: Child, Facilitator\)"):
+        review_data(reference_run, tmp_path / "coding.csv", None)
+
+
+def test_review_refuses_what_is_not_a_session(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    from withme.cli import main
+
+    page = str(tmp_path / "p.html")
+    assert main(["review", str(tmp_path), "--out", page]) == 2
+    assert f"{tmp_path}: not a session folder (no focus.csv)" in capsys.readouterr().err
+    assert main(["review", str(tmp_path / "none"), "--out", page]) == 2
+    assert "no such session folder" in capsys.readouterr().err
+    (tmp_path / "focus.csv").write_text("t,person,targets\n0.0,Child,Robot\n")
+    assert main(["review", str(tmp_path), "--out", page, "--video", "nope.webm"]) == 2
+    assert "nope.webm: no such video file" in capsys.readouterr().err
+    coding = tmp_path / "c.txt"
+    assert main(["review", str(tmp_path), "--out", page, "--coding", str(coding)]) == 2
+    assert f"{coding}: no such coding file" in capsys.readouterr().err
+    coding.write_text("x\n")
+    assert main(["review", str(tmp_path), "--out", page, "--coding", str(coding)]) == 2
+    assert f"{coding}: expected an ELAN .eaf file" in capsys.readouterr().err
+    assert not Path(page).exists()
