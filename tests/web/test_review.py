@@ -117,6 +117,19 @@ def test_served_review_seeks_the_video(reference_run: Path, demo: DemoFiles, tmp
         assert browser.execute_script(current) == pytest.approx(0.75 * duration, abs=0.3)
         cursor = browser.find_element(By.ID, "cursor").location["x"]
         assert cursor == pytest.approx(track.location["x"] + 0.75 * width, abs=3)
+        # playing moves the cursor
+        browser.execute_script("document.getElementById('video').play()")
+        deadline = time.monotonic() + 20
+        while browser.execute_script(current) < 0.75 * duration + 1.0 and \
+                time.monotonic() < deadline:
+            time.sleep(0.1)
+        browser.execute_script("document.getElementById('video').pause()")
+        time.sleep(0.3)
+        played = browser.execute_script(current)
+        assert played > 0.75 * duration + 1.0
+        moved = browser.find_element(By.ID, "cursor").location["x"]
+        assert moved == pytest.approx(track.location["x"] + played / duration * width, abs=3)
+        assert browser.find_element(By.ID, "time").text == f"{played:.2f} s"
         # p: back to the disagreement (the only one, before the cursor: none after it)
         browser.find_element(By.TAG_NAME, "body").send_keys("p")
         deadline = time.monotonic() + 10
