@@ -106,7 +106,10 @@ def test_every_request_needs_the_token(live: tuple[Any, Any]) -> None:
     assert request(server, "POST", "/phase", b'{"phase": "Talk"}', token=None)[0] == 403
     status, body = request(server, "GET", "/state")
     assert status == 200 and json.loads(body)["phases"] == ["Talk", "Idle"]
-    assert request(server, "GET", "/")[0] == 200
+    status, page = request(server, "GET", "/")
+    # one request: the page's style and scripts are in it (no request without the token)
+    assert status == 200 and b"<style>" in page and b"EventSource" in page
+    assert b'src="static/' not in page and b'href="static/' not in page
     status, body = request(server, "GET", "/files/focus.csv")
     assert status == 200 and body.startswith(b"t,person,targets")
 

@@ -1,8 +1,7 @@
 """The live page's routes, on a :class:`~withme.web.livestate.LiveView`.
 
 ===================  ==========================================================================
-``GET /``            the page (``static/live.html``)
-``GET /static/F``    the page's script and style (package data)
+``GET /``            the page (``static/live.html``, its script and style inlined)
 ``GET /state``       the run's state, JSON (:meth:`LiveView.state`)
 ``GET /events``      server-sent events: the state after every change, at most
                      :data:`EVENT_RATE` per second
@@ -24,7 +23,6 @@ import asyncio
 import json
 import sys
 from collections.abc import AsyncIterator
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -39,11 +37,6 @@ KEEPALIVE = 10.0
 #: Seconds the server stays up after the run's last frame, for the pages to see it end.
 LINGER = 0.5
 _BOUNDARY = "withmeframe"
-
-
-def static_dir() -> Path:
-    """The folder of the pages' HTML, JavaScript and CSS (package data)."""
-    return Path(str(resources.files("withme.web") / "static"))
 
 
 class _Wake:
@@ -82,16 +75,6 @@ class _Wake:
             pass
 
 
-def static_response(name: str) -> Any:
-    """A page file of :func:`static_dir` by name (404 when there is none)."""
-    from starlette.responses import FileResponse, PlainTextResponse
-
-    path = session_file(static_dir(), name)
-    if path is None:
-        return PlainTextResponse("not found\n", status_code=404)
-    return FileResponse(path)
-
-
 def folder_file_response(root: Path | None, name: str) -> Any:
     """A file of the session folder ``root`` by relative name (404 when refused)."""
     from starlette.responses import FileResponse, PlainTextResponse
@@ -121,12 +104,15 @@ def live_app(view: LiveView) -> Any:
             cache["text"], cache["version"] = json.dumps(view.state()), version
         return str(cache["text"])
 
+    from starlette.responses import HTMLResponse
+
+    from withme.web.pages import inline_page
+
+    html = inline_page("live.html")
+
     async def page(request: Request) -> Any:
         wake.bind()
-        return static_response("live.html")
-
-    async def static(request: Request) -> Any:
-        return static_response(request.path_params["name"])
+        return HTMLResponse(html, headers={"Cache-Control": "no-store"})
 
     async def state(request: Request) -> Any:
         return JSONResponse(view.state())
@@ -220,7 +206,6 @@ def live_app(view: LiveView) -> Any:
 
     app = Starlette(routes=[
         Route("/", page),
-        Route("/static/{name}", static),
         Route("/state", state),
         Route("/events", events),
         Route("/frame.jpg", frame_jpg),

@@ -248,25 +248,12 @@ def review_data(folder: str | Path, coding: str | Path | None = None,
             "coded": coding is not None}
 
 
-def _static(name: str) -> str:
-    from withme.web.liveapp import static_dir
-
-    return (static_dir() / name).read_text(encoding="utf-8")
-
-
 def review_page(data: dict[str, Any], video_url: str | None) -> str:
     """The review page as one HTML text: style, script and ``data`` inlined; the video at
     ``video_url`` (``None``: no video)."""
-    blob = json.dumps({**data, "video": video_url}).replace("</", "<\\/")
-    page = _static("review.html")
-    page = page.replace('<link rel="stylesheet" href="static/style.css">',
-                        f"<style>\n{_static('style.css')}</style>")
-    page = page.replace('<script src="static/common.js"></script>',
-                        f"<script>\n{_static('common.js')}</script>")
-    page = page.replace('<script src="static/review.js"></script>',
-                        f'<script id="review-data" type="application/json">{blob}</script>\n'
-                        f"<script>\n{_static('review.js')}</script>")
-    return page
+    from withme.web.pages import inline_page
+
+    return inline_page("review.html", json.dumps({**data, "video": video_url}))
 
 
 def write_review_page(data: dict[str, Any], out: str | Path, video: Path | None) -> Path:

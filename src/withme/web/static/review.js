@@ -1,7 +1,7 @@
 // The review page: the session's lanes on one time axis under the video.
 "use strict";
 (() => {
-  const data = JSON.parse(document.getElementById("review-data").textContent);
+  const data = JSON.parse(document.getElementById("page-data").textContent);
   const $ = id => document.getElementById(id);
   const video = $("video"), timeline = $("timeline"), cursor = $("cursor");
   const duration = Math.max(data.duration, 1e-6);
