@@ -43,8 +43,10 @@ def test_live_page_shows_the_run_and_sends_phases(demo: DemoFiles, browser: Any,
     from selenium.webdriver.common.by import By
 
     out = tmp_path / "run"
-    proc, url = start_track(demo, out, "--realtime")
+    # with a token: the page must pass it on with every request it makes
+    proc, url = start_track(demo, out, "--realtime", "--token", "live-page-token")
     try:
+        assert url.endswith("/?token=live-page-token")
         browser.get(url)
         wait_for("frames on the page", lambda: int(browser.find_element(By.ID, "frames").text) > 5)
         wait_for("the image", lambda: browser.execute_script(
