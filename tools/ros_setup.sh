@@ -43,7 +43,7 @@ stamp="$VENV/.installed"
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
     "$PY" -m venv --system-site-packages "$VENV"
     "$VENV/bin/python" -m pip install --quiet --upgrade "pip>=23" "setuptools>=77,<81" wheel
-    "$VENV/bin/python" -m pip install --quiet -e '.[pose,dev,bags]'
+    "$VENV/bin/python" -m pip install --quiet -e '.[pose,dev,bags,live]'
     touch "$stamp"
 fi
 # hri_msgs and withme_msgs as Python packages of the venv, for rostopic & co. (every time:
