@@ -23,3 +23,12 @@ def reference_run(demo: DemoFiles, tmp_path_factory: pytest.TempPathFactory) -> 
     subprocess.run(track_command(demo, out, "--phases", demo.phases, "--quiet"), check=True,
                    env=child_env(), timeout=600)
     return out
+
+
+@pytest.fixture(scope="session")
+def long_reference_run(demo: DemoFiles, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The same on the video played twice (32 s), no ``--serve``."""
+    out = tmp_path_factory.mktemp("long-reference") / "run"
+    subprocess.run(track_command(demo, out, "--phases", demo.phases, "--quiet",
+                                 video=demo.twice), check=True, env=child_env(), timeout=900)
+    return out

@@ -34,6 +34,7 @@ class DemoFiles:
     camera: Path
     webm: Path
     phases: Path
+    twice: Path  # the video played twice in a row (32 s), for runs that must last
     frames: int
     fps: float
 
@@ -53,10 +54,11 @@ def write_demo_files(folder: Path, fps: float = 10.0) -> DemoFiles:
     video = two_person_video(fps=fps)
     folder.mkdir(parents=True, exist_ok=True)
     images = [image for _, _, image in video.frames()]
-    writer = VideoWriter(folder / "two-person.mp4", fps)
-    for image in images:
-        writer.write(image)
-    writer.close()
+    for name, frames in (("two-person.mp4", images), ("two-person-twice.mp4", images * 2)):
+        writer = VideoWriter(folder / name, fps)
+        for image in frames:
+            writer.write(image)
+        writer.close()
     (folder / "scene.toml").write_text(video.scene_toml, encoding="utf-8")
     (folder / "config.toml").write_text(CONFIG_TOML, encoding="utf-8")
     from withme.io.phases import write_phases_csv
@@ -83,16 +85,18 @@ def write_demo_files(folder: Path, fps: float = 10.0) -> DemoFiles:
             out.mux(packet)
     return DemoFiles(folder / "two-person.mp4", folder / "scene.toml", folder / "config.toml",
                      folder / "camera.yaml", folder / "two-person.webm", folder / "phases.csv",
-                     video.n, fps)
+                     folder / "two-person-twice.mp4", video.n, fps)
 
 
 def withme_command(*args: str | Path) -> list[str]:
     return [sys.executable, "-m", "withme", *map(str, args)]
 
 
-def track_command(files: DemoFiles, out: Path, *extra: str | Path) -> list[str]:
-    """``withme track`` on the demo video with its scene, configuration and camera."""
-    return withme_command("track", files.video, "--scene", files.scene, "--config",
+def track_command(files: DemoFiles, out: Path, *extra: str | Path,
+                  video: Path | None = None) -> list[str]:
+    """``withme track`` on the demo video (or ``video``) with its scene, configuration and
+    camera."""
+    return withme_command("track", video or files.video, "--scene", files.scene, "--config",
                           files.config, "--camera-info", files.camera, "--out", out, *extra)
 
 
@@ -104,13 +108,15 @@ def child_env() -> dict[str, str]:
 
 
 def start_track(files: DemoFiles, out: Path, *extra: str | Path,
-                stderr_path: Path | None = None) -> tuple[subprocess.Popen[bytes], str]:
+                stderr_path: Path | None = None, video: Path | None = None
+                ) -> tuple[subprocess.Popen[bytes], str]:
     """``withme track`` on the demo video with ``--serve 127.0.0.1:0``; the process and the
     live view's address (read from its stderr)."""
     log = stderr_path or out.parent / f"{out.name}.stderr"
     handle = log.open("wb")
     proc = subprocess.Popen(
-        track_command(files, out, "--no-progress", "--serve", "127.0.0.1:0", *extra),
+        track_command(files, out, "--no-progress", "--serve", "127.0.0.1:0", *extra,
+                      video=video),
         stdout=subprocess.DEVNULL, stderr=handle, env=child_env())
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:

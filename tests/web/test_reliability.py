@@ -21,7 +21,8 @@ BAD_PATHS = ("/files/../focus.csv", "/files/%2e%2e/%2e%2e/etc/passwd", "/%2e%2e/
              "/static/..%2f..%2fsafety.py", "/files/%252e%252e/x", "/files/a\\b", "/nowhere",
              "/files/missing.csv", "/static/none.js", "/files//etc/passwd")
 FLOOD = 500
-PAGES = 100
+PAGES = 100  # in four threads of 25
+LOCK = threading.Lock()
 
 
 def _open(base: tuple[str, int], path: str) -> http.client.HTTPResponse:
@@ -30,11 +31,11 @@ def _open(base: tuple[str, int], path: str) -> http.client.HTTPResponse:
     return conn.getresponse()
 
 
-def hundred_pages(base: tuple[str, int], query: str, result: dict[str, Any]) -> None:
-    """Open the page, its first state event and its first image, close; a hundred times."""
+def pages(base: tuple[str, int], query: str, result: dict[str, Any], count: int) -> None:
+    """Open the page, its first state event and its first image, close; ``count`` times."""
     done = 0
     deadline = time.monotonic() + 60
-    for _ in range(PAGES):
+    for _ in range(count):
         if time.monotonic() > deadline:
             break
         page = _open(base, "/" + query)
@@ -46,7 +47,8 @@ def hundred_pages(base: tuple[str, int], query: str, result: dict[str, Any]) -> 
         assert image.status == 200 and image.readline().startswith(b"--withmeframe")
         image.close()
         done += 1
-    result["pages"] = done
+    with LOCK:
+        result["pages"] = result.get("pages", 0) + done
 
 
 def flood(base: tuple[str, int], query: str, result: dict[str, Any]) -> None:
@@ -65,12 +67,13 @@ def flood(base: tuple[str, int], query: str, result: dict[str, Any]) -> None:
     result["statuses"] = statuses
 
 
-def test_bad_visitors_change_nothing_in_the_logs(demo: DemoFiles, reference_run: Path,
+def test_bad_visitors_change_nothing_in_the_logs(demo: DemoFiles, long_reference_run: Path,
                                                  browser: Any, tmp_path: Path) -> None:  # noqa: F811
     from selenium.webdriver.common.by import By
 
     out = tmp_path / "run"
-    proc, url = start_track(demo, out, "--realtime", "--phases", demo.phases)
+    # the video twice (32 s at its own rate): the visitors come while the run goes
+    proc, url = start_track(demo, out, "--realtime", "--phases", demo.phases, video=demo.twice)
     parts = urlsplit(url)
     base = (parts.hostname or "127.0.0.1", int(parts.port or 80))
     assert base[0] == "127.0.0.1"
@@ -80,8 +83,10 @@ def test_bad_visitors_change_nothing_in_the_logs(demo: DemoFiles, reference_run:
     stuck.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
     stuck.sendall(f"GET /stream.mjpg{query} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
     result: dict[str, Any] = {}
-    workers = [threading.Thread(target=hundred_pages, args=(base, query, result)),
-               threading.Thread(target=flood, args=(base, query, result))]
+    workers = [threading.Thread(target=pages, args=(base, query, result, PAGES // 4))
+               for _ in range(4)]
+    workers.append(threading.Thread(target=flood, args=(base, query, result)))
+    assert proc.poll() is None
     try:
         for w in workers:
             w.start()
@@ -95,6 +100,7 @@ def test_bad_visitors_change_nothing_in_the_logs(demo: DemoFiles, reference_run:
         browser.get("about:blank")  # the page goes: its streams are cut
         for w in workers:
             w.join(timeout=90)
+        assert proc.poll() is None, "the run ended before the visitors were done"
         assert proc.wait(timeout=120) == 0
     finally:
         stuck.close()
@@ -104,7 +110,7 @@ def test_bad_visitors_change_nothing_in_the_logs(demo: DemoFiles, reference_run:
     assert result["statuses"] <= {400, 404} and result["statuses"], result
     for name in ("pose.csv", "focus.csv", "withmeness.csv", "phases.csv"):
         got = (out / name).read_text(encoding="utf-8").splitlines()
-        want = (reference_run / name).read_text(encoding="utf-8").splitlines()
+        want = (long_reference_run / name).read_text(encoding="utf-8").splitlines()
         assert len(got) == len(want), name
         assert got == want, name
-    assert sum(1 for _ in (out / "focus.csv").open()) == 1 + 2 * demo.frames  # every frame
+    assert sum(1 for _ in (out / "focus.csv").open()) >= 1 + 4 * demo.frames  # every frame

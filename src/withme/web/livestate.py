@@ -19,6 +19,7 @@ run, on the configuration's tick, fed the same focus and phases), and one sample
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 from collections import deque
@@ -56,8 +57,17 @@ def _num(value: float | None, digits: int = 4) -> float | None:
 _WORKER: dict[str, Any] = {}  # in the drawing process: the scene and the cone's aperture
 
 
+#: The drawing process's niceness increment: the run's own work comes first on a busy machine.
+DRAW_NICENESS = 10
+
+
 def _init_worker(scene: Scene, fov: float) -> None:
     _WORKER.update(scene=scene, fov=fov)
+    if hasattr(os, "nice"):
+        try:
+            os.nice(DRAW_NICENESS)
+        except OSError:
+            pass
 
 
 def draw_jpeg(image: Any, frame: TrackFrame, scene: Scene, fov: float) -> bytes | None:
