@@ -29,6 +29,20 @@ def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = Fal
                             help="phases CSV (start,end,phase, seconds)")
 
 
+def study_from_args(args: argparse.Namespace) -> tuple[Any, Any]:
+    """``(scene, configuration or None)`` of ``--scene`` and ``--preset`` / ``--config``."""
+    from withme.config import check_config
+    from withme.io.scenefile import load_scene
+
+    scene = load_scene(args.scene)
+    config = None
+    if args.preset is not None:
+        config = check_config(args.preset)
+    elif args.config is not None:
+        config = check_config(args.config)
+    return scene, config
+
+
 def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) -> None:
     """``--fov``, ``--points``, ``--occlusion``: the field of attention (see
     withme.attention). ``defaults=False`` leaves them None when not given (the ROS node
@@ -47,13 +61,14 @@ def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) 
 def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False) -> None:
     """``--attention`` and the parameters of the models (see withme.attentionmodels);
     ``eyes``: also ``--eyes`` (for commands that run the face mesh on images)."""
-    from withme.attentionmodels import ATTENTION_MODELS, DEFAULT_ATTENTION
-    from withme.focusprob import DEFAULT_DWELL
+    from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_DWELL
 
     parser.add_argument("--attention", choices=ATTENTION_MODELS, default=DEFAULT_ATTENTION,
                         help="attention model: 'paper' = the paper's cone exactly; 'eyehead' "
                         "= a cone about the gaze of an eye-head model; 'probabilistic' = "
-                        "probabilities per target over time (default %(default)s)")
+                        "probabilities per target over time; 'adaptive' = 'probabilistic' "
+                        "with each person's eye-head mapping learnt online from their own "
+                        "head poses (default %(default)s)")
     parser.add_argument("--tolerance", action="append", default=[], metavar="[NAME=]DEG",
                         help="eyehead/probabilistic: the angle by which the gaze may miss a "
                         "target (default: half the --fov); NAME=DEG for one target (by name "
@@ -68,7 +83,7 @@ def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False)
         parser.add_argument("--eyes", action="store_true",
                             help="eyehead/probabilistic: turn the gaze with the eyes where the "
                             "iris can be trusted (face mesh with iris points; method mesh; "
-                            "see README 'Eye gaze'; default: off, the head alone)")
+                            "see docs/attention.md, 'Eye gaze'; default: off, the head alone)")
 
 
 def attention_from_args(args: argparse.Namespace) -> Any:

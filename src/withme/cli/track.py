@@ -67,9 +67,9 @@ def add_parser(subparsers: Any) -> None:
     show.add_argument("--show", dest="show", action="store_true", default=None,
                       help="live window (default: for a camera, when a display exists)")
     show.add_argument("--no-show", dest="show", action="store_false", help="no live window")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    parser.add_argument("--quiet", action="store_true",
-                        help="no progress bar and no closing summary")
+    from withme.cli.common import add_progress_options
+
+    add_progress_options(parser, "no progress bar and no closing summary")
     from withme.cli.bagargs import add_bag_arguments
     from withme.cli.serveargs import add_serve_arguments
 
@@ -81,11 +81,12 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.attention import check_fov
     from withme.camera import read_camera_info
-    from withme.config import check_config
+    from withme.cli.attentionargs import attention_from_args, study_from_args
+    from withme.cli.common import progress_choice
     from withme.errors import WithmeError
-    from withme.io.scenefile import load_scene
     from withme.phasefeed import PhaseFeed
     from withme.pose import METHODS
+    from withme.tracker import run_tracker
 
     check_fov(args.fov)
     if args.max_people < 1:
@@ -94,12 +95,7 @@ def run(args: argparse.Namespace) -> int:
         raise WithmeError(
             f"Unknown head-pose method {args.method!r}; expected one of {', '.join(METHODS)}."
         )
-    scene = load_scene(args.scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
+    scene, config = study_from_args(args)
     camera = read_camera_info(args.camera_info) if args.camera_info else None
     phases: Any = None
     if args.phases == "-":
@@ -115,47 +111,47 @@ def run(args: argparse.Namespace) -> int:
     if args.serve is not None and phases is None:
         phases = PhaseFeed()  # the page's buttons feed it
     source, camera, sinks = bag_input(args, scene, config, camera)
+    from withme.scenecheck import SceneCheckSink
+
+    attention = attention_from_args(args)
+    checker = SceneCheckSink(scene, attention, camera, args.out)
+    sinks = [*sinks, checker]
     live = start_live_view(args, scene, config, phases if isinstance(phases, PhaseFeed) else None,
                            args.out, args.fov, None if args.phases is None else str(args.phases))
     is_camera = args.source.isdigit()
     show = is_camera if args.show is None else args.show
     try:
-        summary = _track(args, source, scene, config, phases, camera, show, sinks, live)
+        summary = run_tracker(
+            source,
+            scene,
+            config,
+            args.out,
+            phases=phases,
+            annotate=args.annotate,
+            json_lines=sys.stdout if args.json_lines else None,
+            fov=args.fov,
+            use_size=not args.points,
+            occlusion=args.occlusion,
+            attention=attention,
+            camera=camera,
+            method=args.method,
+            show=show,
+            progress=progress_choice(args),
+            fps=args.fps,
+            max_people=args.max_people,
+            realtime=args.realtime,
+            sinks=[*sinks, *([live] if live is not None else [])],
+        )
     finally:
         if live is not None and not live.ended:  # the run failed before its first frame
             live.close()
     if not args.quiet:
         print(format_summary(summary, args.out, args.annotate) + bag_summary(sinks),
               file=sys.stderr)
+    from withme.cli.scene import report_check
+
+    report_check(checker.check, args.quiet)
     return 0
-
-
-def _track(args: argparse.Namespace, source: Any, scene: Any, config: Any, phases: Any,
-           camera: Any, show: bool, sinks: list[Any], live: Any) -> Any:
-    from withme.cli.attentionargs import attention_from_args
-    from withme.tracker import run_tracker
-
-    return run_tracker(
-        source,
-        scene,
-        config,
-        args.out,
-        phases=phases,
-        annotate=args.annotate,
-        json_lines=sys.stdout if args.json_lines else None,
-        fov=args.fov,
-        use_size=not args.points,
-        occlusion=args.occlusion,
-        attention=attention_from_args(args),
-        camera=camera,
-        method=args.method,
-        show=show,
-        progress=not (args.no_progress or args.quiet),
-        fps=args.fps,
-        max_people=args.max_people,
-        realtime=args.realtime,
-        sinks=[*sinks, *([live] if live is not None else [])],
-    )
 
 
 def _stdin_open() -> bool:
