@@ -7,7 +7,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from livesession import DemoFiles, child_env, track_command, write_demo_files
+
+from web.livesession import DemoFiles, child_env, track_command, write_demo_files
 
 
 @pytest.fixture(scope="session")

@@ -11,9 +11,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from livesession import DemoFiles, start_track
-
 from browser import browser  # noqa: F401  (the fixture)
+from web.livesession import DemoFiles, start_track
 
 
 def wait_for(what: str, check: Callable[[], Any], timeout: float = 60.0) -> Any:

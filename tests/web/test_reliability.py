@@ -13,9 +13,8 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
-from livesession import DemoFiles, start_track
-
 from browser import browser  # noqa: F401  (the fixture)
+from web.livesession import DemoFiles, start_track
 
 BAD_PATHS = ("/files/../focus.csv", "/files/%2e%2e/%2e%2e/etc/passwd", "/%2e%2e/x",
              "/static/..%2f..%2fsafety.py", "/files/%252e%252e/x", "/files/a\\b", "/nowhere",

@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from livesession import DemoFiles, child_env, withme_command
 
 from browser import browser  # noqa: F401  (the fixture)
+from web.livesession import DemoFiles, child_env, withme_command
 
 #: The window where the coding says Child looks at the Facilitator, seconds.
 CHANGED = (3.0, 4.0)

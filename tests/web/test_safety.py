@@ -163,7 +163,7 @@ def test_no_buttons_when_the_phases_come_from_a_file(tmp_path: Path) -> None:
 def test_cli_refuses_a_token_without_serve_and_a_bad_address(tmp_path: Path) -> None:
     import subprocess
 
-    from livesession import child_env, withme_command
+    from web.livesession import child_env, withme_command
 
     page = str(tmp_path / "p.html")
     for extra, message in ((["--out", page, "--token", "abcdefgh1"], "--token needs --serve"),
