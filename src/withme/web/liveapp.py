@@ -1,18 +1,17 @@
 """The live page's routes, on a :class:`~withme.web.livestate.LiveView`.
 
-===================  ==========================================================================
-``GET /``            the page (``static/live.html``, its script and style inlined)
-``GET /state``       the run's state, JSON (:meth:`LiveView.state`)
-``GET /events``      server-sent events: the state after every change, at most
-                     :data:`EVENT_RATE` per second
-``GET /stream.mjpg`` the annotated image as MJPEG (``multipart/x-mixed-replace``): the latest
-                     frame whenever the page is ready for one; each part has the headers
-                     ``X-Frame-Index`` and ``X-Frame-Time`` (``time.time()`` it came)
-``GET /frame.jpg``   the latest annotated image
-``POST /phase``      ``{"phase": NAME}`` or ``{"phase": null}``: a phase change from the next
-                     frame on; 400 with ``{"error": reason}`` for an unknown phase
-``GET /files/NAME``  a file of the session folder (see :func:`~withme.web.safety.session_file`)
-===================  ==========================================================================
+* ``GET /``: the page (``static/live.html``, its script and style inlined);
+* ``GET /state``: the run's state, JSON (:meth:`LiveView.state`);
+* ``GET /events``: server-sent events, the state after every change, at most
+  :data:`EVENT_RATE` per second;
+* ``GET /stream.mjpg``: the annotated image as MJPEG (``multipart/x-mixed-replace``), the
+  latest frame whenever the page is ready for one; each part has the headers
+  ``X-Frame-Index`` and ``X-Frame-Time`` (``time.time()`` it came);
+* ``GET /frame.jpg``: the latest annotated image;
+* ``POST /phase``: ``{"phase": NAME}`` or ``{"phase": null}``, a phase change from the next
+  frame on; 400 with ``{"error": reason}`` for an unknown phase;
+* ``GET /files/NAME``: a file of the session folder (see
+  :func:`~withme.web.safety.session_file`).
 
 :func:`serve_live` starts it in the background and stops it when the run's last frame is in.
 """
