@@ -1,60 +1,67 @@
-"""Headless Chromium for the tests that look at what withme writes as a person's browser
-would (the annotated video in a ``<video>`` element, the report): the ``browser`` fixture.
+"""A real browser for the tests: Debian's headless Chromium driven by Selenium.
 
-Debian's ``chromium`` and ``chromium-driver`` (``apt-get install chromium chromium-driver``)
-driven by Selenium (the ``dev`` extra); a test using the fixture is skipped, with the
-reason, when either is absent. The browser runs headless, without a sandbox (CI runs as
-root), without the GPU, with a fresh profile and no network of its own (no QUIC, no
-background networking, no component updates, no sync). Use it in a test module with
-``from browser import browser  # noqa: F401``.
+``from browser import browser`` in a test module gives the fixture ``browser``: a
+``selenium.webdriver.Chrome`` on ``/usr/bin/chromium`` through ``/usr/bin/chromedriver``
+(``make browser`` installs both), with a fresh profile, no network of its own (no
+background networking, updates, sync or QUIC). It skips with the reason when Selenium,
+Chromium or chromedriver is missing. Nothing is downloaded at test time: Selenium's own
+driver manager is not used (the driver's path is given).
 """
 
 from __future__ import annotations
 
+import os
 import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-#: Where Debian puts the browser and its driver.
-CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
-DRIVER = ("chromedriver",)
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--autoplay-policy=no-user-gesture-required", "--window-size=1280,900")
+CHROMIUM_FLAGS = (
+    "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--disable-dev-shm-usage", "--window-size=1400,1000",
+    "--autoplay-policy=no-user-gesture-required",
+)
 
 
-def _which(names: tuple[str, ...]) -> str | None:
-    for name in names:
-        path = shutil.which(name) or (f"/usr/lib/chromium/{name}"
-                                      if Path(f"/usr/lib/chromium/{name}").exists() else None)
-        if path:
-            return path
-    return None
+def chromium_paths() -> tuple[str, str] | str:
+    """(chromium, chromedriver), or the reason they cannot be used."""
+    chromium = next((p for p in (shutil.which("chromium"), shutil.which("chromium-browser"))
+                     if p), None)
+    driver = shutil.which("chromedriver")
+    if chromium is None or driver is None:
+        return ("chromium or chromedriver is not installed (make browser installs Debian's "
+                "chromium and chromium-driver as root)")
+    return chromium, driver
+
+
+def launch(profile: Path) -> Any:
+    """A headless Chromium with a fresh profile in ``profile``; skips when it cannot run."""
+    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed "
+                                    "(the dev extra)")
+    paths = chromium_paths()
+    if isinstance(paths, str):
+        pytest.skip(paths)
+    chromium, driver = paths
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+
+    options = Options()
+    options.binary_location = chromium
+    for flag in (*CHROMIUM_FLAGS, f"--user-data-dir={profile}"):
+        options.add_argument(flag)
+    os.environ.setdefault("SE_AVOID_STATS", "true")
+    return webdriver.Chrome(service=Service(executable_path=driver), options=options)
 
 
 @pytest.fixture
-def browser() -> Iterator[Any]:
-    """A Selenium WebDriver of headless Chromium with a fresh profile; quit afterwards."""
-    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed "
-                                    "(the dev extra)")
-    binary, driver = _which(CHROMIUM), _which(DRIVER)
-    if binary is None or driver is None:
-        pytest.skip("chromium and chromium-driver are not installed (apt-get install "
-                    "chromium chromium-driver)")
-    from selenium.webdriver.chrome.service import Service
-
-    profile = tempfile.mkdtemp(prefix="withme-chromium-")
-    options = webdriver.ChromeOptions()
-    options.binary_location = binary
-    for flag in (*FLAGS, f"--user-data-dir={profile}"):
-        options.add_argument(flag)
-    drv = webdriver.Chrome(service=Service(executable_path=driver), options=options)
+def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    """A headless Chromium (Selenium ``WebDriver``), closed after the test."""
+    driver = launch(tmp_path_factory.mktemp("chromium-profile"))
+    driver.set_page_load_timeout(30)
     try:
-        yield drv
+        yield driver
     finally:
-        drv.quit()
-        shutil.rmtree(profile, ignore_errors=True)
+        driver.quit()

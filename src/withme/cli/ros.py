@@ -91,6 +91,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--anonymous", action="store_true",
                         help="a unique node name (NAME_<random>): several nodes side by side; "
                         "without it, the node refuses to start when its name is taken")
+    from withme.cli.serveargs import add_serve_arguments
+
+    add_serve_arguments(parser)  # the live view (command line only, not ROS parameters)
     parser.add_argument("remaps", nargs="*", metavar="NAME:=VALUE",
                         help="ROS remapping arguments (for rospy)")
     parser.set_defaults(run=run)
@@ -130,7 +133,8 @@ def run(args: argparse.Namespace) -> int:
     rospy.init_node(name, anonymous=bool(args.anonymous))
     rospy.core.add_preshutdown_hook(reasons.append)
     route_warnings_to_rospy()
-    node = build_node(settings_from(args, lambda n, d: rospy.get_param("~" + n, d)))
+    node = build_node(settings_from(args, lambda n, d: rospy.get_param("~" + n, d)),
+                      serve=args)
     try:
         rospy.spin()
     finally:
@@ -186,8 +190,10 @@ def check_name_free(name: str) -> None:
                       "--anonymous.")
 
 
-def build_node(settings: dict[str, Any]) -> Any:
-    """The node of ``settings`` (see :data:`DEFAULTS`), on the core of :func:`build_core`."""
+def build_node(settings: dict[str, Any], serve: argparse.Namespace | None = None) -> Any:
+    """The node of ``settings`` (see :data:`DEFAULTS`), on the core of :func:`build_core`.
+    ``serve``: the ``--serve`` options of the live view (fed the node's frames; its buttons
+    feed the core's phases, as the phase topic does)."""
     from withme.ros.node import WithmeNode
 
     s = settings
@@ -202,6 +208,11 @@ def build_node(settings: dict[str, Any]) -> Any:
 
         camera = read_camera_info(s["camera_info"]) if s["camera_info"] else None
         sinks.append(SceneCheckSink(core.scene, core.attention_settings, camera, s["out"]))
+    if serve is not None and getattr(serve, "serve", None) is not None:
+        from withme.cli.serveargs import start_live_view
+
+        sinks.append(start_live_view(serve, core.scene, core.config, core.phases, s["out"],
+                                     float(s["fov"])))
     described = {k: v for k, v in s.items() if k not in ("tf_targets",)}
     return WithmeNode(core, image_topic=s["image_topic"],
                       camera_info_topic=s["camera_info_topic"], phase_topic=s["phase_topic"],

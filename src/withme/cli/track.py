@@ -77,8 +77,10 @@ def add_parser(subparsers: Any) -> None:
 
     add_progress_options(parser, "no progress bar and no closing summary")
     from withme.cli.bagargs import add_bag_arguments
+    from withme.cli.serveargs import add_serve_arguments
 
     add_bag_arguments(parser)
+    add_serve_arguments(parser)
     parser.set_defaults(run=run)
 
 
@@ -121,37 +123,46 @@ def run(args: argparse.Namespace) -> int:
     elif args.phases is not None:
         phases = Path(args.phases)
     from withme.cli.bagargs import bag_input, bag_summary
+    from withme.cli.serveargs import start_live_view
 
+    if args.serve is not None and phases is None:
+        phases = PhaseFeed()  # the page's buttons feed it
     source, camera, sinks = bag_input(args, scene, config, camera)
     from withme.scenecheck import SceneCheckSink
 
     attention = attention_from_args(args)
     checker = SceneCheckSink(scene, attention, camera, args.out)
     sinks = [*sinks, checker]
+    live = start_live_view(args, scene, config, phases if isinstance(phases, PhaseFeed) else None,
+                           args.out, args.fov, None if args.phases is None else str(args.phases))
     is_camera = args.source.isdigit()
     show = is_camera if args.show is None else args.show
-    summary = run_tracker(
-        source,
-        scene,
-        config,
-        args.out,
-        phases=phases,
-        annotate=args.annotate,
-        overlay=args.overlay,
-        json_lines=sys.stdout if args.json_lines else None,
-        fov=args.fov,
-        use_size=not args.points,
-        occlusion=args.occlusion,
-        attention=attention,
-        camera=camera,
-        method=args.method,
-        show=show,
-        progress=progress_choice(args),
-        fps=args.fps,
-        max_people=args.max_people,
-        realtime=args.realtime,
-        sinks=sinks,
-    )
+    try:
+        summary = run_tracker(
+            source,
+            scene,
+            config,
+            args.out,
+            phases=phases,
+            annotate=args.annotate,
+            overlay=args.overlay,
+            json_lines=sys.stdout if args.json_lines else None,
+            fov=args.fov,
+            use_size=not args.points,
+            occlusion=args.occlusion,
+            attention=attention,
+            camera=camera,
+            method=args.method,
+            show=show,
+            progress=progress_choice(args),
+            fps=args.fps,
+            max_people=args.max_people,
+            realtime=args.realtime,
+            sinks=[*sinks, *([live] if live is not None else [])],
+        )
+    finally:
+        if live is not None and not live.ended:  # the run failed before its first frame
+            live.close()
     if not args.quiet:
         print(format_summary(summary, args.out, args.annotate) + bag_summary(sinks),
               file=sys.stderr)
