@@ -139,6 +139,13 @@ def attend(
     settings; ``None``: the default model, ``probabilistic``).
     """
     settings = with_scene_gaze(attention_settings(attention, fov, use_size, occlusion), scene)
+    if len(table):  # Unix-epoch times would make a grid of 10^10 ticks: refused first
+        from withme.io.files import check_grid
+
+        tick = (default_config(scene) if config is None else config).tick
+        last = float(np.nanmax(table.t))
+        if math.isfinite(last):
+            check_grid(math.floor(last / tick + 1e-6) + 1, tick, table.source)
     if settings.model != "paper":
         return _attend_models(table, scene, config, phases, settings, window, max_hold)
     config = default_config(scene) if config is None else config
@@ -400,9 +407,6 @@ def _with_unknown_rows_and_w(
     row_phase: list[str | None] = [None] * times.size
     if times.size:
         n_ticks = math.floor(times[-1] / dt + 1e-6) + 1
-        from withme.io.files import check_grid
-
-        check_grid(n_ticks, dt, table.source)  # Unix-epoch times: 10^10 ticks
         names = list(config.phases)
         for _, _, p in phases:
             if p not in names:

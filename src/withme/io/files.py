@@ -200,8 +200,8 @@ def refuse_overwriting_inputs(
     outputs: Iterable[tuple[str | Path | None, str]],
 ) -> None:
     """A WithmeError, before any work, when an output path is one of the ``inputs`` or lies
-    inside an input folder (``pose img.jpg --out img.jpg``, ``analyze S --out S``,
-    ``track v.mp4 --annotate v.mp4``, ``attend ... --phases S/phases.csv --out S``).
+    inside an input folder. Examples: ``pose img.jpg --out img.jpg``, ``analyze S --out
+    S``, ``track v.mp4 --annotate v.mp4``, ``attend ... --phases S/phases.csv --out S``.
 
     ``outputs`` are (path, what) pairs: every file and folder the command writes (``what``
     names it in the message). Paths are compared by identity (device and inode of the path,
