@@ -46,7 +46,7 @@ from withme.attentionmodels import (
     NO_TARGET,
     AttentionSettings,
     PersonAttention,
-    _radius,
+    bounding_radius,
     with_scene_gaze,
 )
 from withme.config import StudyConfig
@@ -518,7 +518,7 @@ def _attend_models(
     valid = np.ones((n, slots), dtype=bool)
     valid[:, m:] = present & (j[None, :] != k_in_frame[:, None])
     radii = np.empty(slots)
-    radii[:m] = [_radius(s) if settings.use_size else 0.0 for s in base.shapes]
+    radii[:m] = [bounding_radius(s) if settings.use_size else 0.0 for s in base.shapes]
     radii[m:] = HEAD_RADIUS if settings.use_size else 0.0
     scene_tol = [settings.tolerance_of(nm, lab)
                  for nm, lab in zip(base.names, base.labels, strict=True)]

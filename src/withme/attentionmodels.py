@@ -180,7 +180,9 @@ class FocusEstimate(NamedTuple):
     gaze: Gaze | None = None
 
 
-def _radius(shape: object) -> float:
+def bounding_radius(shape: object) -> float:
+    """The radius (m) of the sphere the gaze models use for a target: a sphere's own, a
+    box's half diagonal, 0 for a point (``None``)."""
     if isinstance(shape, Sphere):
         return float(shape.radius)
     if isinstance(shape, Box):
@@ -235,7 +237,7 @@ class PersonAttention:
             rows = [k for k in range(len(view.names)) if k != skip]
             names = tuple(view.names[k] for k in rows)
             labels = tuple(view.labels[k] for k in rows)
-            radii = np.array([_radius(view.shapes[k]) if self.settings.use_size else 0.0
+            radii = np.array([bounding_radius(view.shapes[k]) if self.settings.use_size else 0.0
                               for k in rows], dtype=np.float64)
             tol = np.array([self.settings.tolerance_of(n, lab)
                             for n, lab in zip(names, labels, strict=True)], dtype=np.float64)
@@ -371,7 +373,7 @@ class PersonAttention:
             return dict(zip(g.names, post.tolist(), strict=True))
         _, miss = angles_rad(gaze, raw, g.radii)
         k = int(np.argmin(miss))
-        gate = 2.0 * math.radians(float(g.tol[k]))
+        gate = self.settings.adapt.gate * math.radians(float(g.tol[k]))
         return {g.names[k]: 1.0} if float(miss[k]) < gate else {}
 
     def offset(self, name: str) -> tuple[float, float] | None:

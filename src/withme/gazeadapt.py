@@ -66,16 +66,22 @@ class AdaptSettings:
     """How a person's target offsets are learnt (see the module): ``prior_seconds`` (s,
     > 0), ``forget`` (s, > 0; ``math.inf`` keeps every sample) and ``assign``, which
     targets a sample teaches: ``"nearest"`` (the target nearest the gaze before any offset,
-    within twice its tolerance) or ``"posterior"`` (every target, by the filter's posterior:
-    EM proper)."""
+    when the gaze misses it by less than ``gate`` times its tolerance) or ``"posterior"``
+    (every target, by the filter's posterior: EM proper). The gate of 2 was kept after
+    1.5 and 1 did no better on generated people, also with looks at no target as close as
+    4 degrees to a target (``benchmarks/adaptive_choice.py``'s population, seeds 7000-7007)."""
 
     prior_seconds: float = DEFAULT_PRIOR_SECONDS
     forget: float = DEFAULT_FORGET
     assign: str = "nearest"
+    gate: float = 2.0
 
     def __post_init__(self) -> None:
         _finite_positive(self.prior_seconds, "prior_seconds")
         _finite_positive(self.forget, "forget", allow_inf=True)
+        if not (isinstance(self.gate, (int, float)) and 0 < self.gate < 10):
+            raise WithmeError(f"Expected 'gate' (tolerances) above 0 and below 10, but got "
+                              f"{self.gate!r}.")
         if self.assign not in ("posterior", "nearest"):
             raise WithmeError(f"Expected 'assign' to be 'nearest' or 'posterior', but got "
                               f"{self.assign!r}.")

@@ -53,7 +53,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attentionmodels import AttentionSettings, _radius
+from withme.attentionmodels import AttentionSettings, bounding_radius
 from withme.errors import WithmeError, WithmeWarning
 from withme.gazemodel import EyeHeadModel, gaze_rows, pan_tilt, person_frame
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS
@@ -447,7 +447,7 @@ def check_rows(
     labels = [f.target_label for f in frames]
     shapes = [f.shape for f in frames]
     k, n = len(names), len(rows)
-    radius = np.array([_radius(sh) if s.use_size else 0.0 for sh in shapes])
+    radius = np.array([bounding_radius(sh) if s.use_size else 0.0 for sh in shapes])
     tol = np.array([s.tolerance_of(nm, lab) for nm, lab in zip(names, labels, strict=True)])
     # -- the camera's view: in the image, hidden ---------------------------------------
     fpos, frot = rows.target_positions, rows.target_rotations

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attentionmodels import AttentionSettings, PersonAttention
+from withme.attentionmodels import AttentionSettings, PersonAttention, bounding_radius
 from withme.config import StudyConfig
 from withme.defaults import DEFAULT_MIN_FRAMES
 from withme.errors import WithmeError
@@ -46,7 +46,7 @@ from withme.gazemodel import EyeHeadModel, pan_tilt, person_frame, wrap
 from withme.geometry import Transform
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS, person_name, target_map
 from withme.posetable import PoseTable
-from withme.scene import Box, Scene, SceneView, Sphere
+from withme.scene import Scene, SceneView, Sphere
 from withme.timeline import OTHER, UNKNOWN
 
 FloatArray = NDArray[np.float64]
@@ -119,14 +119,6 @@ def seat_roles(table: PoseTable, scene: Scene) -> dict[int, str]:
     return roles
 
 
-def _radius(shape: object) -> float:
-    if isinstance(shape, Sphere):
-        return float(shape.radius)
-    if isinstance(shape, Box):
-        return float(np.linalg.norm(shape.half))
-    return 0.0
-
-
 def person_samples(table: PoseTable, scene: Scene, config: StudyConfig,
                    settings: AttentionSettings | None = None) -> dict[str, PersonSamples]:
     """Every person's samples (see :class:`PersonSamples`): the scene's targets and the
@@ -182,7 +174,7 @@ def person_samples(table: PoseTable, scene: Scene, config: StudyConfig,
             for k, nm in enumerate(view.names):
                 kk = k_of[nm]
                 row_t[kk] = (g_pan - wrap(g_pan - float(ang[k, 0])), ang[k, 1])
-                r = _radius(view.shapes[k]) if s.use_size else 0.0
+                r = bounding_radius(view.shapes[k]) if s.use_size else 0.0
                 row_r[kk] = math.degrees(math.asin(min(1.0, r / max(float(dist[k]), 1e-9))))
             rows.append(i)
             ts.append(float(t[i]))

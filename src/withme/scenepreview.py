@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attentionmodels import AttentionSettings, _radius
+from withme.attentionmodels import AttentionSettings, bounding_radius
 from withme.errors import WithmeError
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS
 from withme.scene import Box, Scene, Sphere
@@ -378,7 +378,7 @@ def _draw_view(ax: Axes, view: str, scene: Scene, t: float, people: list[_Person
             fr = scene.frames[name]
             d = centre - head
             dist = float(np.linalg.norm(d))
-            r = _radius(fr.shape) if settings.use_size else 0.0
+            r = bounding_radius(fr.shape) if settings.use_size else 0.0
             tol = settings.tolerance_of(name, fr.target_label) + (
                 math.degrees(math.asin(min(1.0, r / dist))) if dist > 0 else 90.0)
             d2 = _plane(centre[None], view)[0] - h2
