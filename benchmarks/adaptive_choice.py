@@ -42,6 +42,9 @@ def settings_grid() -> list[tuple[str, AttentionSettings]]:
     for prior, forget in ((2.0, 120.0), (8.0, 120.0), (32.0, 120.0), (8.0, math.inf)):
         grid.append((f"adaptive, nearest, prior {prior:g} s, forget {forget:g} s",
                      AttentionSettings("adaptive", adapt=AdaptSettings(prior, forget))))
+    for gate in (1.5, 1.0):
+        grid.append((f"adaptive, nearest, gate {gate:g} tolerances",
+                     AttentionSettings("adaptive", adapt=AdaptSettings(gate=gate))))
     return grid
 
 
@@ -51,10 +54,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--first-seed", type=int, default=3000)
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--fit-only", action="store_true", help="only the scene-fit protocol")
+    ap.add_argument("--unfocused-clearance", type=float, default=None, metavar="DEG",
+                    help="looks at no target at least this far off every target (default: "
+                    "the population's 12 degrees)")
     ap.add_argument("--no-fit", action="store_true", help="only the models, not the fit")
     args = ap.parse_args(argv)
+    from withme.synthetic_gaze import PopulationRanges
+
+    ranges = (PopulationRanges() if args.unfocused_clearance is None
+              else PopulationRanges(unfocused_clearance=args.unfocused_clearance))
     recordings = [generate_recording(args.first_seed + i, duration=args.duration,
-                                     n_people=2 + (i % 3 == 2))
+                                     n_people=2 + (i % 3 == 2), ranges=ranges)
                   for i in range(args.recordings)]
     shares = [p.share[0] for rec in recordings for p in rec.people]
     low = np.array(shares) < 0.6

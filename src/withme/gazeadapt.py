@@ -69,7 +69,8 @@ class AdaptSettings:
     when the gaze misses it by less than ``gate`` times its tolerance) or ``"posterior"``
     (every target, by the filter's posterior: EM proper). The gate of 2 was kept after
     1.5 and 1 did no better on generated people, also with looks at no target as close as
-    4 degrees to a target (``benchmarks/adaptive_choice.py``'s population, seeds 7000-7007)."""
+    4 degrees to a target (``python benchmarks/adaptive_choice.py --no-fit --first-seed
+    7000 --recordings 8 [--unfocused-clearance 4]``)."""
 
     prior_seconds: float = DEFAULT_PRIOR_SECONDS
     forget: float = DEFAULT_FORGET
