@@ -277,12 +277,11 @@ def test_analyze_reads_the_focus_log_with_probabilities(tmp_path: Path, capsys) 
     config = tmp_path / "c.toml"
     config.write_text('name = "c"\n[targets]\nRobot = []\n[phases]\ntalk = ["Robot"]\n',
                       encoding="utf-8")
-    (tmp_path / "run").mkdir()
-    (tmp_path / "run" / "phases.csv").write_text("start,end,phase\n0,6,talk\n",
-                                                 encoding="utf-8")
+    phases = tmp_path / "phases.csv"  # attend copies it into the folder (never over itself)
+    phases.write_text("start,end,phase\n0,6,talk\n", encoding="utf-8")
     out = tmp_path / "run"
     assert main(["attend", str(poses), "--scene", str(scene_file(tmp_path)), "--config",
-                 str(config), "--phases", str(out / "phases.csv"), "--out", str(out)]) == 0
+                 str(config), "--phases", str(phases), "--out", str(out)]) == 0
     from withme.config import read_config
 
     people = read_person_focus(out / "focus.csv", read_config(config))

@@ -100,9 +100,12 @@ def test_the_unsupervised_fit_finds_the_offsets_a_coding_gives() -> None:
 
 
 def test_a_fit_on_the_first_third_lifts_the_other_two_thirds() -> None:
+    """On generated people of the whole population (the benchmark's), fit on the first
+    third with the generated focus as the coding: the rest agrees better on average (single
+    people may lose a little, as the coded person of vfoa_idiap does)."""
     gains = []
-    for seed in (41, 42, 43):
-        rec = generate_recording(seed, duration=60.0, ranges=LOW_SHARE)
+    for seed in (41, 42, 43, 44):
+        rec = generate_recording(seed, duration=60.0)
         samples = samples_of(rec)
         for person in rec.people:
             s = samples[person.name]

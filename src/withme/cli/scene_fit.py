@@ -96,8 +96,8 @@ def run(args: argparse.Namespace) -> int:
         coding = read_coding(args.coding, args.tier, args.person, config.focus_tier)
         codes = coded_codes(samples, coding, config, fit_until=args.fit_until)
         for name, (train, rest) in codes.items():
-            fits[name] = fit_supervised(samples[name], train, None, where, args.min_frames,
-                                        config.targets)
+            fits[name] = fit_supervised(samples[name], train, None, f"{args.coding}: ",
+                                        args.min_frames, config.targets)
             scored[name] = (train, rest)
     else:
         for name, s in samples.items():
