@@ -23,7 +23,7 @@ def test_attend_with_unix_epoch_times_is_refused_before_allocating(
     assert main(["attend", str(poses), "--scene", "hri2016", "--preset", "hri2016", "--out",
                  str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "epoch.csv" in err and "17,000,000,002 ticks" in err
+    assert "epoch.csv:2: time 1.7e+09 s is more than 604800 s (a week) from 0" in err
 
 
 def test_a_tolerance_for_no_target_warns(tmp_path: Path,

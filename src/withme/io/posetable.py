@@ -250,11 +250,19 @@ MAX_DISTANCE = 1000.0
 
 
 def value_problems(table: PoseTable) -> list[str]:
-    """Head positions beyond :data:`MAX_DISTANCE` of the camera: every one, with its line."""
+    """Head positions beyond :data:`MAX_DISTANCE` of the camera, and times beyond
+    :data:`~withme.timeline.MAX_SESSION` seconds either side of zero (a session is not
+    longer than a week; -1e308 would overflow every tick grid): every one, with its line."""
+    from withme.timeline import MAX_SESSION
+
     far = np.flatnonzero(np.any(np.abs(table.translation) > MAX_DISTANCE, axis=1))
-    return [f"{table.source}:{table.lines[i]}: head position "
-            f"({', '.join(f'{v:.6g}' for v in table.translation[i])}) m is beyond "
-            f"{MAX_DISTANCE:g} m of the camera" for i in far[:50]]
+    out = [f"{table.source}:{table.lines[i]}: head position "
+           f"({', '.join(f'{v:.6g}' for v in table.translation[i])}) m is beyond "
+           f"{MAX_DISTANCE:g} m of the camera" for i in far[:50]]
+    late = np.flatnonzero(np.abs(table.t) > MAX_SESSION)
+    out += [f"{table.source}:{table.lines[i]}: time {table.t[i]:.6g} s is more than "
+            f"{MAX_SESSION:g} s (a week) from 0" for i in late[:50]]
+    return out
 
 
 def order_problems(table: PoseTable) -> list[str]:
