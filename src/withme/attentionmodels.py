@@ -21,9 +21,9 @@ order; :func:`make_attention` builds it from :class:`AttentionSettings`):
     ``dwell`` seconds). The focus is the most probable state.
 ``adaptive`` (the default)
     ``probabilistic``, with each target's direction as each person's gaze shows it (an
-    offset per person and target) learnt online from their own head poses by
-    expectation-maximisation over the filter's states (:mod:`withme.gazeadapt`); with no
-    data yet it is ``probabilistic`` exactly.
+    offset per person and target) learnt online from their own head poses, each sample
+    teaching the target nearest its gaze (:mod:`withme.gazeadapt`); with no data yet it is
+    ``probabilistic`` exactly.
 
 Eyes (``eyes=True``, ``--eyes``; ``eyehead`` and ``probabilistic``): where the face mesh
 gives iris points and they can be trusted, the gaze is blended toward the eyes' own

@@ -12,19 +12,24 @@ So each person has, per target, an **offset** (pan and tilt, degrees, in the per
 of :mod:`withme.gazemodel`): the angle by which their estimated gaze misses that target
 when they look at it. A target is then where the person's gaze goes when they look at it,
 its direction plus the offset: "the target's direction as this person's head shows it".
-The offsets are learnt online by expectation-maximisation over the attention model's own
-states, as the adaptive VFOA models adapt the head-pose mean of each target by MAP (Ba &
-Odobez 2009, IEEE TSMC-B 39(1), "Recognizing visual focus of attention from head pose in
-natural meetings"; Gauvain & Lee 1994 for MAP adaptation):
+The offsets are learnt online, as the adaptive VFOA models adapt the head-pose mean of
+each target by MAP (Ba & Odobez 2009, IEEE TSMC-B 39(1), "Recognizing visual focus of
+attention from head pose in natural meetings"; Gauvain & Lee 1994 for MAP adaptation):
 
-* **E step**: the filter's posterior ``w_k`` that the person looks at target ``k`` (the
-  states of :mod:`withme.focusprob`; *no target* takes its share away);
-* **M step**: the offset of ``k`` is the weighted mean of the gaze's miss vectors on the
-  target (gaze minus target direction, pan and tilt), each sample weighted by ``w_k`` and
-  by its duration (seconds, so the frame rate does not matter; at most
+* **which target a sample teaches** (``assign``): by default the target nearest the gaze
+  before any offset, when the gaze misses it by less than ``gate`` tolerances (weight 1);
+  with ``assign="posterior"``, every target by the filter's posterior ``w_k`` (the states
+  of :mod:`withme.focusprob`: expectation-maximisation proper, where a target can take
+  over another's looks: a person who looks down at the robot teaches the tablet);
+* **the offset** of ``k`` is the weighted mean of the gaze's miss vectors on the target
+  (gaze minus target direction, pan and tilt), each sample weighted by its teaching weight
+  and by its duration (seconds, so the frame rate does not matter; at most
   :data:`MAX_SAMPLE_WEIGHT`), with exponential forgetting (time constant ``forget`` s) and
   a prior: ``prior_seconds`` of pseudo-observations at no offset. With no data the adapted
   model is the fixed one exactly.
+
+How the defaults were chosen (on generated people only): ``docs/attention.md`` and
+``benchmarks/adaptive_choice.py``.
 
 An offset is kept within :data:`MAX_OFFSET` degrees. Targets are known by name: a moving
 target keeps its offset, a person who leaves the view keeps theirs. Fitted offsets
