@@ -154,18 +154,7 @@ def attend(
     n = len(table)
     t = np.round(table.t, 4)
     rot, pos = table.rotation, table.translation
-    # -- roles from seats (sticky, first come first served, in time order) -----------------
-    roles: dict[int, str] = {}
-    if scene.seats and n:
-        held: set[str] = set()
-        for i in range(n):
-            pid = int(table.person[i])
-            if pid in roles:
-                continue
-            role = scene.seat_at(pos[i], float(t[i]))
-            if role is not None and role not in held:
-                roles[pid] = role
-                held.add(role)
+    roles = seat_roles(table, scene)
     names_of = {int(p): person_name(int(p), roles.get(int(p))) for p in np.unique(table.person)}
     # -- the scene's targets ------------------------------------------------------------
     static = not scene._moving and not scene._pushed
@@ -231,6 +220,25 @@ def attend(
                          row_name, person_names)
     return _with_unknown_rows_and_w(table, t, row_targets, names_of, config, phases, window,
                                     max_hold)
+
+
+def seat_roles(table: PoseTable, scene: Scene) -> dict[int, str]:
+    """Person id -> the role of the seat their head is first seen in (sticky, first come
+    first served, in time order), as the online core assigns them."""
+    roles: dict[int, str] = {}
+    if not scene.seats:
+        return roles
+    held: set[str] = set()
+    t = np.round(table.t, 4)
+    for i in range(len(table)):
+        pid = int(table.person[i])
+        if pid in roles:
+            continue
+        role = scene.seat_at(table.translation[i], float(t[i]))
+        if role is not None and role not in held:
+            roles[pid] = role
+            held.add(role)
+    return roles
 
 
 def _cells(

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from withme.attend import seat_roles
 from withme.attentionmodels import AttentionSettings, PersonAttention, bounding_radius
 from withme.config import StudyConfig
 from withme.defaults import DEFAULT_MIN_FRAMES
@@ -98,25 +99,6 @@ class PersonFit:
     offset_sd: Mapping[str, tuple[float, float]]
     frames: Mapping[str, float]
     iterations: int
-
-
-def seat_roles(table: PoseTable, scene: Scene) -> dict[int, str]:
-    """Person id -> the role of the seat their head is first seen in (sticky, first come
-    first served, in time order), as the online core assigns them."""
-    roles: dict[int, str] = {}
-    if not scene.seats:
-        return roles
-    held: set[str] = set()
-    t = np.round(table.t, 4)
-    for i in range(len(table)):
-        pid = int(table.person[i])
-        if pid in roles:
-            continue
-        role = scene.seat_at(table.translation[i], float(t[i]))
-        if role is not None and role not in held:
-            roles[pid] = role
-            held.add(role)
-    return roles
 
 
 def person_samples(table: PoseTable, scene: Scene, config: StudyConfig,
