@@ -10,9 +10,11 @@ from typing import Any
 from withme.defaults import DEFAULT_FOV
 
 
-def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = False) -> None:
-    """``--scene`` (required), ``--preset`` or ``--config``, ``--phases`` (a path; with
-    ``live_phases`` also ``-``, phase changes on stdin, as ``withme track`` takes)."""
+def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = False,
+                        phases: bool = True) -> None:
+    """``--scene`` (required), ``--preset`` or ``--config``, and with ``phases``
+    ``--phases`` (a path; with ``live_phases`` also ``-``, phase changes on stdin, as
+    ``withme track`` takes)."""
     from pathlib import Path
 
     parser.add_argument("--scene", required=True, metavar="FILE|NAME",
@@ -20,6 +22,8 @@ def add_study_arguments(parser: argparse.ArgumentParser, live_phases: bool = Fal
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--preset", metavar="NAME", help="built-in study configuration")
     group.add_argument("--config", type=Path, metavar="FILE", help="study configuration TOML")
+    if not phases:
+        return
     if live_phases:
         parser.add_argument("--phases", metavar="FILE|-",
                             help="phases CSV (start,end,phase, seconds), or - for live changes "

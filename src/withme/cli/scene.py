@@ -38,13 +38,13 @@ DIR/scene_check_<person>.png (DIR: --out, default the session folder or the pose
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
-    from withme.cli.attentionargs import add_attention_arguments, add_field_arguments
+    from withme.cli.attentionargs import (
+        add_attention_arguments,
+        add_field_arguments,
+        add_study_arguments,
+    )
 
-    parser.add_argument("--scene", required=True, metavar="FILE|NAME",
-                        help="scene TOML file or built-in scene name (hri2016)")
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--preset", metavar="NAME", help="built-in study configuration")
-    group.add_argument("--config", type=Path, metavar="FILE", help="study configuration TOML")
+    add_study_arguments(parser, phases=False)
     parser.add_argument("--camera-info", type=Path, metavar="FILE",
                         help="OpenCV calibration or ROS camera_info YAML (default: 60-degree "
                         "horizontal field of view)")

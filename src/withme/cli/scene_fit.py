@@ -32,12 +32,10 @@ def add_parser(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "fit", help="fit each person's gaze to a pose table (and a coding): a fitted scene",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from withme.cli.attentionargs import add_study_arguments
+
     p.add_argument("poses", type=Path, metavar="POSES.csv", help="withme's pose table")
-    p.add_argument("--scene", required=True, metavar="FILE|NAME",
-                   help="scene TOML file or built-in scene name")
-    group = p.add_mutually_exclusive_group()
-    group.add_argument("--preset", metavar="NAME", help="built-in study configuration")
-    group.add_argument("--config", type=Path, metavar="FILE", help="study configuration TOML")
+    add_study_arguments(p, phases=False)
     p.add_argument("--coding", type=Path, metavar="CODING",
                    help="manual coding: .eaf, BORIS export, frame,t,person,vfoa or "
                         "t,person,targets (default: an unsupervised fit)")
@@ -58,12 +56,11 @@ def run(args: argparse.Namespace) -> int:
     import shlex
 
     from withme import __version__
-    from withme.config import check_config
+    from withme.cli.attentionargs import study_from_args
     from withme.errors import WithmeError
     from withme.io.files import refuse_overwriting_inputs
     from withme.io.fittedscene import file_record, fitted_text, scene_text, write_fitted_scene
     from withme.io.posetable import read_pose_table
-    from withme.io.scenefile import load_scene
     from withme.online import default_config
     from withme.scenefit import coded_codes, fit_supervised, fit_unsupervised, person_samples
 
@@ -79,10 +76,9 @@ def run(args: argparse.Namespace) -> int:
     if args.fit_until is not None and not (math.isfinite(args.fit_until) and
                                            args.fit_until > 0):
         raise WithmeError(f"Expected --fit-until in seconds above 0, but got {args.fit_until}.")
-    scene = load_scene(args.scene)
+    scene, config = study_from_args(args)
+    config = config or default_config(scene)
     text, scene_file = scene_text(args.scene)
-    config = (check_config(args.preset) if args.preset else
-              check_config(args.config) if args.config else default_config(scene))
     table = read_pose_table(args.poses)
     if not len(table):
         raise WithmeError(f"{args.poses}: the pose table has no rows.")
