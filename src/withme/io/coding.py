@@ -45,13 +45,6 @@ class Coding:
         return sum(map(len, self.frames.values())) + sum(map(len, self.intervals.values()))
 
 
-def _first_line(path: Path) -> str:
-    from withme.io.files import read_text
-
-    text = read_text(path, "Coding")
-    return text.lstrip("\ufeff").split("\n", 1)[0]
-
-
 def read_coding(path: str | Path, tier: str | None = None, person: str | None = None,
                 default_tier: str | None = None) -> Coding:
     """The coding in ``path`` (see the module); an ELAN tier belongs to ``person``."""
@@ -71,7 +64,9 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
         items = read_elan(p, [name])[name]
         return Coding(str(p), "elan", intervals={person: [
             (a, b, lab, f"{p}@{a:.3f}s") for a, b, lab in items]})
-    head = [c.strip() for c in _first_line(p).replace("\t", ",").split(",")]
+    text = read_text(p, "Coding").lstrip("\ufeff")  # read once, to tell the kinds apart
+    first = text.split("\n", 1)[0]
+    head = [c.strip() for c in first.replace("\t", ",").split(",")]
     if head[:4] == ["frame", "t", "person", "vfoa"]:
         from withme.io.focustable import read_frame_coding
 
@@ -89,7 +84,8 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
             label = "|".join(r.targets)  # "" = no target (an empty cell)
             frames.setdefault(r.person, []).append((r.t, label, f"{p}:{r.line}"))
         return Coding(str(p), "focus", frames=frames)
-    rows = parse_csv(read_text(p, "Coding"), p, "\t" if p.suffix.lower() == ".tsv" else ",")
+    delimiter = "\t" if p.suffix.lower() == ".tsv" or "\t" in first else ","  # as read_boris
+    rows = parse_csv("\n".join(text.splitlines()[:50]), p, delimiter)
     if any({"Time", "Subject", "Behavior"} <= {c.strip() for c in r} for r in rows[:50]):
         from withme.io.boris import read_boris
 
