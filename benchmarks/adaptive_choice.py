@@ -48,6 +48,11 @@ def settings_grid() -> list[tuple[str, AttentionSettings]]:
     return grid
 
 
+def _mean(values: np.ndarray) -> str:
+    """The mean to three places, or ``-`` for no value (no person with a low share)."""
+    return f"{values.mean():.3f}" if values.size else "-"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--recordings", type=int, default=16)
@@ -77,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             scores = np.array([a for rec in recordings
                                for a in agreement(rec, run_attention(rec, settings)).values()])
             print(f"{label:<50} {scores.mean():>6.3f} {np.percentile(scores, 10):>6.3f} "
-                  f"{scores[low].mean():>9.3f}", flush=True)
+                  f"{_mean(scores[low]):>9}", flush=True)
     if not args.no_fit:
         fit_protocol(recordings, low)
     return 0
@@ -89,12 +94,11 @@ def fit_protocol(recordings: list, low: np.ndarray) -> None:  # type: ignore[typ
     and the unsupervised fit on the whole recording, scored on the same two thirds."""
     from withme.scenefit import fit_supervised, fit_unsupervised, focus_codes, person_samples
     from withme.synthetic_gaze import (
+        coded_first_third,
         recording_config,
         recording_scene,
         recording_table,
-        truth_codes,
     )
-    from withme.timeline import UNKNOWN
 
     default = AttentionSettings()
     rows: dict[str, list[float]] = {"default (adaptive), no fit": [],
@@ -105,10 +109,7 @@ def fit_protocol(recordings: list, low: np.ndarray) -> None:  # type: ignore[typ
         samples = person_samples(recording_table(rec), recording_scene(rec), config)
         for person in rec.people:
             s = samples[person.name]
-            truth = truth_codes(rec, person).astype(np.float64)
-            third = len(truth) // 3
-            train = truth.copy()
-            train[third:] = UNKNOWN
+            truth, train, third = coded_first_third(rec, person)
             rest = slice(third, None)
             fits = {"default (adaptive), no fit": None}
             try:
@@ -126,7 +127,7 @@ def fit_protocol(recordings: list, low: np.ndarray) -> None:  # type: ignore[typ
     for label, values in rows.items():
         v = np.array(values)
         print(f"{label:<50} {v.mean():>6.3f} {np.percentile(v, 10):>6.3f} "
-              f"{v[low].mean():>9.3f}", flush=True)
+              f"{_mean(v[low]):>9}", flush=True)
 
 
 if __name__ == "__main__":

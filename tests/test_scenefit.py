@@ -26,13 +26,13 @@ from withme.scenefit import (
 from withme.synthetic_gaze import (
     GeneratedRecording,
     PopulationRanges,
+    coded_first_third,
     generate_recording,
     recording_config,
     recording_scene,
     recording_table,
     truth_codes,
 )
-from withme.timeline import UNKNOWN
 
 LOW_SHARE = PopulationRanges(share_pan=(0.35, 0.5), unfocused=0.15, with_object=0.0)
 
@@ -109,10 +109,7 @@ def test_a_fit_on_the_first_third_lifts_the_other_two_thirds() -> None:
         samples = samples_of(rec)
         for person in rec.people:
             s = samples[person.name]
-            truth = truth_codes(rec, person).astype(np.float64)
-            third = len(truth) // 3
-            train = truth.copy()
-            train[third:] = UNKNOWN
+            truth, train, third = coded_first_third(rec, person)
             fit = fit_supervised(s, train, None, "", min_frames=1)
             before = focus_codes(s, None, AttentionSettings())
             after = focus_codes(s, fit.gaze, AttentionSettings())

@@ -285,3 +285,17 @@ def truth_codes(recording: GeneratedRecording, person: GeneratedPerson) -> NDArr
             cache[f] = code_of(config, [] if f is None else [f])
         out[i] = cache[f]
     return out
+
+
+def coded_first_third(recording: GeneratedRecording, person: GeneratedPerson
+                      ) -> tuple[FloatArray, FloatArray, int]:
+    """``withme scene fit --fit-until`` on a generated person: the generated focus codes
+    (:func:`truth_codes`, as floats), the same with every frame from the first third on
+    ``UNKNOWN`` (the coding to fit), and the first frame held out."""
+    from withme.timeline import UNKNOWN
+
+    truth = truth_codes(recording, person).astype(np.float64)
+    cut = len(truth) // 3
+    coded = truth.copy()
+    coded[cut:] = UNKNOWN
+    return truth, coded, cut
