@@ -157,7 +157,7 @@ def attend(
     roles = seat_roles(table, scene)
     names_of = {int(p): person_name(int(p), roles.get(int(p))) for p in np.unique(table.person)}
     # -- the scene's targets ------------------------------------------------------------
-    static = not scene._moving and not scene._pushed
+    static = scene.is_static
     view = scene.view(None if static else float(t[0]) if n else None)
     m = len(view)
     # hits as flat arrays: row, angle (degrees), tie order, name code (k < m: scene target k;
