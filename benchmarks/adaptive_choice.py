@@ -12,7 +12,7 @@ prints, per setting, the mean agreement with the generated focus over every pers
 10th percentile, and the mean over the people whose pan share is below 0.6 (the people the
 fixed model does worst on); then the ``withme scene fit`` protocol (fit on the first third
 with the generated focus as the coding, score the rest). No coded recording is read: the
-defaults of :mod:`withme.gazeadapt` were read off this table (seeds 3000-3015) and checked
+defaults of :mod:`withme.attention.adaptive` were read off this table (seeds 3000-3015) and checked
 on seeds 4000-4015 (``--first-seed 4000``).
 """
 
@@ -24,8 +24,8 @@ import sys
 
 import numpy as np
 
-from withme.attentionmodels import AttentionSettings
-from withme.gazeadapt import AdaptSettings
+from withme.attention.adaptive import AdaptSettings
+from withme.attention.models import AttentionSettings
 from withme.synthetic_gaze import agreement, generate_recording, run_attention
 
 

@@ -3,7 +3,7 @@
 Usage: python benchmarks/attention_speed.py
 
 Generates 1000 frames of 4 heads turning smoothly among 10 sphere targets and runs every
-model of :mod:`withme.attentionmodels` on them (one model object per person, as the online
+model of :mod:`withme.attention.models` on them (one model object per person, as the online
 core does). Prints the time per frame of each and what each adds to the paper's cone,
 measured in the same run: the CPU time of this process (``time.process_time``, so that other
 processes on a shared machine do not count), the best of 7 runs, the models' runs
@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from withme.attentionmodels import AttentionSettings, PersonAttention
+from withme.attention.models import AttentionSettings, PersonAttention
 from withme.geometry import Transform
 from withme.scene import SceneView, Sphere
 

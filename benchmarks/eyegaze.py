@@ -4,8 +4,8 @@
 
 1. Cost, on scikit-image's astronaut photograph (one face, 512x512), in the same run: the
    mesh backend without and with the iris network (``iris=True``: two 64x64 crops per
-   face), and the eye model alone (:class:`withme.eyegaze.EyeGazeModel` and the fusion in
-   :class:`withme.attentionmodels.PersonAttention`) against the attention model without eyes.
+   face), and the eye model alone (:class:`withme.attention.eyes.EyeGazeModel` and the fusion in
+   :class:`withme.attention.models.PersonAttention`) against the attention model without eyes.
 2. Check (when ``../shared/data/videos`` is there): on chosen frames of the Pexels clip of
    a woman (``pyfeat_WolfgangLanger_Pexels.mp4``) and of the frontal
    ``pyfeat_single_face.mp4``, each frame estimated as a still: the head's pan, the
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from withme.attentionmodels import AttentionSettings, PersonAttention
+from withme.attention.models import AttentionSettings, PersonAttention
 from withme.pose import create_estimator
 from withme.scene import SceneView, Sphere
 

@@ -3,7 +3,7 @@
 Usage: python benchmarks/focus_models.py [VFOA_DIR] [--halves]
 (default: ../shared/data/vfoa_idiap)
 
-Runs each attention model of :mod:`withme.attentionmodels` over the recording's head poses
+Runs each attention model of :mod:`withme.attention.models` over the recording's head poses
 (the robot a sphere of 0.12 m at the camera, each other person's head a sphere of 0.10 m
 at their sellion, as in the recording's README), writes each focus table
 (``t,person,targets,probabilities``) to a temporary folder, and evaluates it with
@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from withme.attentionmodels import AttentionSettings, PersonAttention
+from withme.attention.models import AttentionSettings, PersonAttention
+from withme.attention.probabilistic import forward_backward
 from withme.cli.evaluate_focus import evaluate
 from withme.config import read_config
-from withme.focusprob import forward_backward
 from withme.geometry import Transform, rotation_from_aflw_angles
 from withme.io.focustable import format_probabilities
 from withme.scene import SceneView, Sphere
@@ -93,8 +93,8 @@ def focus_table(poses: dict[int, tuple[float, dict[int, Transform]]],
 
 def _smoothed(rows, poses, p, settings):  # type: ignore[no-untyped-def]
     """Recompute the likelihoods the filter saw and smooth them (the targets are fixed)."""
-    from withme.focusprob import likelihoods
-    from withme.gazemodel import EyeHeadModel, target_angles
+    from withme.attention.eyehead import EyeHeadModel, target_angles
+    from withme.attention.probabilistic import likelihoods
 
     eyes = EyeHeadModel(settings.head_share, settings.reference_window, settings.up)
     times, lik, names_seen = [], [], None

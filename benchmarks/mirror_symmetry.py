@@ -19,7 +19,7 @@ of:
   (pixels; the mesh is symmetric as a set, so its centroid mirrors), and the same in
   percent of the face box width;
 * ``iris x``: the same for the two iris centres (pixels);
-* ``eye yaw``: ``e + e'`` (degrees, :func:`withme.eyegaze.eye_in_head` with each eye's view
+* ``eye yaw``: ``e + e'`` (degrees, :func:`withme.attention.eyes.eye_in_head` with each eye's view
   angles and the eyelid contour), on the pairs where both have eye weight > 0.
 
 A second table (``mesh``) gives the same mirror sum for the box centres of the two face
@@ -107,7 +107,7 @@ def centre(box: tuple[float, float, float, float]) -> tuple[float, float]:
 def eye_yaw(pose: Any) -> float | None:
     """The eye-in-head yaw (degrees) of a pose with iris points, None when its eyes have
     no weight."""
-    from withme.eyegaze import eye_in_head, eye_view_angles
+    from withme.attention.eyes import eye_in_head, eye_view_angles
 
     if pose.iris is None or pose.mesh is None:
         return None

@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from conftest import shared_path
 from withme.attend import attend
-from withme.attentionmodels import AttentionSettings
+from withme.attention.models import AttentionSettings
 from withme.cli import main
 from withme.config import StudyConfig
 from withme.errors import WithmeError
@@ -221,7 +221,7 @@ def test_attend_gives_the_focus_of_track(tmp_path: Path) -> None:
 
 def test_vectorised_pieces_equal_the_scalar_ones() -> None:
     """The numpy box test of attend = the online core's, and the angle conversions."""
-    from withme.attention import AttentionField
+    from withme.attention.cone import AttentionField
     from withme.geometry import rotation_from_aflw_angles
     from withme.io.posetable import euler_xyz, rotation_from_angles
 

@@ -11,9 +11,9 @@ import pkgutil
 from typing import Any
 
 import withme
-from withme.attention import DEFAULT_FOV
+from withme.attention.cone import DEFAULT_FOV
+from withme.attention.probabilistic import DEFAULT_DWELL
 from withme.config import StudyConfig
-from withme.focusprob import DEFAULT_DWELL
 from withme.persons import DEFAULT_MAX_PEOPLE
 from withme.pose.base import DEFAULT_MAX_FACES
 from withme.timeline import DEFAULT_TICK, GAZE_SHIFT_THRESHOLD, MAX_HOLD

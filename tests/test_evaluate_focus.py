@@ -152,7 +152,7 @@ def _vfoa_focus_table(data: Path, model: str, out: Path) -> Path:
     person 2's head a 0.10 m sphere at the sellion, as in the recording's README)."""
     import csv
 
-    from withme.attentionmodels import AttentionSettings, PersonAttention
+    from withme.attention.models import AttentionSettings, PersonAttention
     from withme.geometry import Transform, rotation_from_aflw_angles
     from withme.io.focustable import format_probabilities
     from withme.scene import SceneView, Sphere

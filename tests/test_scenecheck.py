@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from withme.attentionmodels import AttentionSettings
+from withme.attention.models import AttentionSettings
 from withme.camera import CameraIntrinsics
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.scenefile import scene_from_toml

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from withme.attentionmodels import AttentionSettings
+from withme.attention.models import AttentionSettings
 from withme.cli import main
 from withme.errors import WithmeError
 from withme.geometry import R_OPTICAL_FROM_BODY

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from withme import _moved
 from withme.errors import WithmeError, WithmeWarning
+
+_moved.install()  # the import paths of withme 0.1 keep working (withme._moved)
 
 if TYPE_CHECKING:
     from withme.sessiontables import SessionTables

@@ -18,7 +18,7 @@ focus holds for up to :data:`~withme.timeline.MAX_HOLD` s, where ``withme track`
 log unknown (the focus of every row is the same; W can differ there).
 
 ``occlusion=True`` uses the online core's per-row test (slower). The ``eyehead`` and
-``probabilistic`` models (:mod:`withme.attentionmodels`: a state per person, the gaze
+``probabilistic`` models (:mod:`withme.attention.models`: a state per person, the gaze
 reference and the focus filter) are computed per person over time: the gaze and the angles
 of every row to every target as arrays, the running reference, the forward filter and the
 expected W as short plain-float loops with the online core's arithmetic, so that the
@@ -40,8 +40,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attention import AttentionField
-from withme.attentionmodels import (
+from withme.attention.cone import AttentionField
+from withme.attention.eyehead import gaze_rows
+from withme.attention.models import (
     FILTERED_MODELS,
     NO_TARGET,
     AttentionSettings,
@@ -49,11 +50,10 @@ from withme.attentionmodels import (
     bounding_radius,
     with_scene_gaze,
 )
+from withme.attention.probabilistic import float_sum
 from withme.config import StudyConfig
 from withme.defaults import DEFAULT_FOV, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning
-from withme.focusprob import float_sum
-from withme.gazemodel import gaze_rows
 from withme.online import (
     HEAD_CENTRE_BEHIND,
     HEAD_RADIUS,
@@ -677,10 +677,11 @@ def _filter_rows(
     frame_t: list[float],
 ) -> tuple[list[tuple[str, ...]], list[Mapping[str, float] | None], list[_Vector | None]]:
     """The probabilistic model's forward filter per person over its frames: the numbers of
-    :class:`~withme.focusprob.FocusFilter` inside
-    :meth:`~withme.attentionmodels.PersonAttention.update` (reindexed when the targets
+    :class:`~withme.attention.probabilistic.FocusFilter` inside
+    :meth:`~withme.attention.models.PersonAttention.update` (reindexed when the targets
     change), in plain floats with numpy's order of summation
-    (:func:`~withme.focusprob.float_sum`). ``lik`` (n, slots): the likelihood of every row's
+    (:func:`~withme.attention.probabilistic.float_sum`). ``lik`` (n, slots): the likelihood of
+    every row's
     targets (the scene's, then the frame's heads in frame order; ``valid`` marks the row's
     own). Per row: the logged targets, the probabilities, and the expected-W vector over the
     study targets and *no target* (as ``OnlineCore._expected_w``), as its values and the

@@ -4,7 +4,7 @@ This module imports nothing: the command-line parsers and the batch's worker pro
 read it before numpy is loaded (a worker limits numpy's BLAS to one thread before its first
 import of numpy; importing numpy earlier would start one BLAS thread per core in every
 worker). The modules that use a default also export it under the same name
-(``withme.timeline.MAX_HOLD``, ``withme.attention.DEFAULT_FOV``, ...).
+(``withme.timeline.MAX_HOLD``, ``withme.attention.cone.DEFAULT_FOV``, ...).
 """
 
 from __future__ import annotations
@@ -43,12 +43,12 @@ DEFAULT_MAX_PEOPLE: int = 4
 DEFAULT_TIME_TOLERANCE: float = 0.0005
 
 #: The attention models, by name (``--attention``), and the one used unless one is asked
-#: for (:mod:`withme.attentionmodels`).
+#: for (:mod:`withme.attention.models`).
 ATTENTION_MODELS: tuple[str, ...] = ("paper", "eyehead", "probabilistic", "adaptive")
 DEFAULT_ATTENTION: str = "adaptive"
 
 #: Mean duration of a focus episode in the probabilistic model's transitions, seconds
-#: (:mod:`withme.focusprob`; the gaze-shift threshold: a shorter episode is a glance).
+#: (:mod:`withme.attention.probabilistic`; the gaze-shift threshold: a shorter episode is a glance).
 DEFAULT_DWELL: float = GAZE_SHIFT_THRESHOLD
 
 #: The fewest coded frames a coded target needs in ``withme scene fit --coding``

@@ -38,8 +38,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attention import AttentionField, Focus
-from withme.attentionmodels import (
+from withme.attention.cone import AttentionField, Focus
+from withme.attention.eyehead import Gaze
+from withme.attention.models import (
     FILTERED_MODELS,
     AttentionSettings,
     PersonAttention,
@@ -49,7 +50,6 @@ from withme.attentionmodels import (
 from withme.config import StudyConfig
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning, collect
-from withme.gazemodel import Gaze
 from withme.io.cells import PERSON_PREFIX  # name prefix of a person without a role
 from withme.persons import Appearance, PersonTracker
 from withme.phasefeed import PhaseFeed
@@ -125,14 +125,14 @@ class PersonFrame:
 
     ``person`` is the id (an int, never reused in a session), ``name`` the role or
     ``person_<id>``. ``pose`` is the ``HeadPose`` (``None``: a known person out of view);
-    ``focus`` the scene targets and people in the cone (:class:`~withme.attention.Focus`,
+    ``focus`` the scene targets and people in the cone (:class:`~withme.attention.cone.Focus`,
     ``None`` = unknown), ``targets`` what the logs say (see the module docstring),
     ``update`` the person's online W after this frame; ``probabilities`` the probabilistic
     attention model's, per target name and ``"none"`` (``None`` for the other models and
     out of view); ``expected`` the person's expected W after this frame, from the
     probabilities (:class:`~withme.softwithmeness.OnlineExpectedWithmeness`; ``None`` for
     the other models); ``gaze`` the attention model's estimated gaze
-    (:class:`~withme.gazemodel.Gaze`, with the eyes' estimate when they are used; ``None``
+    (:class:`~withme.attention.eyehead.Gaze`, with the eyes' estimate when they are used; ``None``
     for the paper's model and out of view).
     """
 
@@ -250,8 +250,8 @@ class OnlineCore:
     ``appearance`` for re-identification); ``cuts``: an object with ``is_cut(image) ->
     bool`` (shot cuts, see :mod:`withme.appearance`), or ``None``. ``fov`` (degrees),
     ``use_size`` and ``occlusion`` are the options of
-    :class:`~withme.attention.AttentionField`; ``attention``: the attention model
-    (:mod:`withme.attentionmodels`: a name or :class:`AttentionSettings`; default
+    :class:`~withme.attention.cone.AttentionField`; ``attention``: the attention model
+    (:mod:`withme.attention.models`: a name or :class:`AttentionSettings`; default
     ``probabilistic``; ``"paper"`` is the cone alone); W is over ``window`` seconds (default: the
     configuration's), on the configuration's tick, holding samples ``max_hold`` s.
     """

@@ -239,7 +239,7 @@ class Scene:
         #: The line of each frame in its scene file, when read from one (for messages).
         self.lines: dict[str, int] = {}
         #: Fitted gaze by person name (``[attention.people]`` of a scene file written by
-        #: ``withme scene fit``): :class:`withme.gazeadapt.PersonGaze`.
+        #: ``withme scene fit``): :class:`withme.attention.adaptive.PersonGaze`.
         self.fitted_gaze: dict[str, object] = {}
         #: What a fitted scene was fitted on (its ``[fit]`` table), else empty.
         self.fit_record: dict[str, object] = {}

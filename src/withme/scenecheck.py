@@ -18,7 +18,7 @@ radius (degrees; ``asin(r / d)``, ``r`` the sphere's radius or the box's half di
 from each person, medians over their rows.
 
 Per person (:class:`PersonCheck`): the head's (and gaze's) pan and tilt (degrees) in the
-person frame of :mod:`withme.gazemodel` (x from the head horizontally toward the camera,
+person frame of :mod:`withme.attention.eyehead` (x from the head horizontally toward the camera,
 z up), each target's direction and tolerance (the model's tolerance plus the angular
 radius) in the same frame, and the share of rows whose gaze (the head's axis for the
 paper's model) misses every target by more than its tolerance (the other people of the
@@ -53,9 +53,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attentionmodels import AttentionSettings, bounding_radius
+from withme.attention.eyehead import EyeHeadModel, gaze_rows, pan_tilt, person_frame
+from withme.attention.models import AttentionSettings, bounding_radius
 from withme.errors import WithmeError, WithmeWarning
-from withme.gazemodel import EyeHeadModel, gaze_rows, pan_tilt, person_frame
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS
 from withme.scene import Box, Scene, SceneView, Sphere
 
@@ -355,8 +355,8 @@ def _hidden_by_sphere(targets: FloatArray, centres: FloatArray, radius: float) -
 def _hidden_by_targets(positions: FloatArray, rotations: FloatArray,
                        shapes: Sequence[object]) -> FloatArray:
     """(k,) whether each target's origin is hidden from the camera by another sized
-    target (the test of :mod:`withme.attention`'s occlusion, seen from the camera)."""
-    from withme.attention import _ray_hits
+    target (the test of :mod:`withme.attention.cone`'s occlusion, seen from the camera)."""
+    from withme.attention.cone import _ray_hits
 
     k = len(shapes)
     out = np.zeros(k, dtype=bool)

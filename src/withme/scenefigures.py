@@ -6,7 +6,7 @@ placed. Each drawn label is kept in a :class:`LabelLayer` (the panel's box and t
 placements), so that a test can check that they stay inside the panel and apart.
 
 :func:`angular_map`: one person's head (and gaze) directions as a density on pan and tilt
-(degrees, the person frame of :mod:`withme.gazemodel`: 0 = horizontally toward the
+(degrees, the person frame of :mod:`withme.attention.eyehead`: 0 = horizontally toward the
 camera, pan + toward the person's left, tilt + up), each target's direction (a cross) and
 the edge of its tolerance (the model's tolerance plus its angular radius: the directions a
 gaze may take to count as on it).
@@ -134,7 +134,7 @@ def cone_edge(centre: FloatArray, radius_deg: float, frame: FloatArray,
               n: int = 90) -> FloatArray:
     """Pan and tilt (n, 2; degrees, pan unwrapped around the centre's) of the directions
     ``radius_deg`` away from the unit optical direction ``centre``, in person ``frame``."""
-    from withme.gazemodel import pan_tilt
+    from withme.attention.eyehead import pan_tilt
 
     c = np.asarray(centre, dtype=np.float64) / np.linalg.norm(centre)
     a = np.cross(c, [0.0, 0.0, 1.0] if abs(c[2]) < 0.9 else [1.0, 0.0, 0.0])
@@ -153,7 +153,7 @@ def cone_edge(centre: FloatArray, radius_deg: float, frame: FloatArray,
 def angular_map(check: SceneCheck, person: PersonCheck,
                 size: tuple[int, int] = (1000, 700)) -> tuple[Figure, list[LabelLayer]]:
     """One person's angular map (see the module docstring) and its label layer."""
-    from withme.gazemodel import direction
+    from withme.attention.eyehead import direction
 
     fig = new_figure(*size)
     ax = fig.add_axes((0.08, 0.1, 0.6, 0.78))

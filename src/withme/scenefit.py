@@ -1,8 +1,8 @@
 """Fitting a scene's attention to data: where each person's gaze goes for each target.
 
-Each person's estimated gaze (the eye-head model of :mod:`withme.gazemodel`) misses a target
+Each person's estimated gaze (the eye-head model of :mod:`withme.attention.eyehead`) misses a target
 they look at by an angle that stays much the same look after look: their own way of turning
-the head, a posture, the tracker's bias. :mod:`withme.gazeadapt` calls it the target's
+the head, a posture, the tracker's bias. :mod:`withme.attention.adaptive` calls it the target's
 **offset** for that person (pan and tilt, degrees). :func:`fit_unsupervised` and
 :func:`fit_supervised` fit every person's offsets to a pose table, the targets being the
 scene's and the other people's heads, as the online core sees them:
@@ -15,9 +15,11 @@ scene's and the other people's heads, as the online core sees them:
   no target (else the model's tolerance stays: without such frames the coding says nothing
   of where a look at a target ends);
 * **without a coding**: expectation-maximisation over the model's states (the targets and
-  *no target*), the E step the forward-backward posteriors of :mod:`withme.focusprob` with
+  *no target*), the E step the forward-backward posteriors of :mod:`withme.attention.probabilistic`
+  with
   the current offsets, the M step the posterior-weighted mean miss vectors with the
-  ``adaptive`` model's prior (:data:`withme.gazeadapt.DEFAULT_PRIOR_SECONDS`), iterated until
+  ``adaptive`` model's prior (:data:`withme.attention.adaptive.DEFAULT_PRIOR_SECONDS`), iterated
+  until
   no offset moves more than :data:`CONVERGED` degrees (at most :data:`MAX_ITERATIONS`
   times): the batch form of the ``adaptive`` model, the MAP adaptation of the head-pose
   means of Ba & Odobez (2009, IEEE TSMC-B 39(1)).
@@ -36,14 +38,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.attend import seat_roles
-from withme.attentionmodels import AttentionSettings, PersonAttention, bounding_radius
+from withme.attention.adaptive import (
+    DEFAULT_PRIOR_SECONDS,
+    MAX_OFFSET,
+    MAX_SAMPLE_WEIGHT,
+    PersonGaze,
+)
+from withme.attention.eyehead import EyeHeadModel, pan_tilt, person_frame, wrap
+from withme.attention.models import AttentionSettings, PersonAttention, bounding_radius
+from withme.attention.probabilistic import forward, forward_backward
 from withme.config import StudyConfig
 from withme.defaults import DEFAULT_MIN_FRAMES
 from withme.errors import WithmeError
 from withme.focuseval import code_of, resolve
-from withme.focusprob import forward, forward_backward
-from withme.gazeadapt import DEFAULT_PRIOR_SECONDS, MAX_OFFSET, MAX_SAMPLE_WEIGHT, PersonGaze
-from withme.gazemodel import EyeHeadModel, pan_tilt, person_frame, wrap
 from withme.geometry import Transform
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS, person_name, target_map
 from withme.posetable import PoseTable
@@ -91,7 +98,7 @@ class PersonSamples:
 
 @dataclass(frozen=True)
 class PersonFit:
-    """One person's fitted gaze (:class:`~withme.gazeadapt.PersonGaze`), per target the
+    """One person's fitted gaze (:class:`~withme.attention.adaptive.PersonGaze`), per target the
     offset's standard errors (pan, tilt; degrees) and the frames it used (coded frames with
     a coding, else the posterior-weighted count), and the EM iterations (0 with a coding)."""
 
@@ -182,7 +189,7 @@ def _unit(pan_tilt_deg: FloatArray) -> FloatArray:
 def _likelihoods(s: PersonSamples, offsets: FloatArray, tolerance: float,
                  unfocused_at: float) -> FloatArray:
     """Per sample, the likelihood of each target (turned by its offset; absent: 0) and of
-    *no target*, as :class:`~withme.attentionmodels.PersonAttention` computes them."""
+    *no target*, as :class:`~withme.attention.models.PersonAttention` computes them."""
     where = s.target + offsets[None, :, :]
     where[..., 1] = np.clip(where[..., 1], -89.0, 89.0)
     cos = np.einsum("nkj,nj->nk", _unit(where), _unit(s.gaze))
@@ -325,7 +332,7 @@ def fit_supervised(s: PersonSamples, coded: FloatArray, settings: AttentionSetti
 def focus_codes(s: PersonSamples, gaze: PersonGaze | None,
                 settings: AttentionSettings) -> IntArray:
     """The focus code of every sample under the model of ``settings`` (through
-    :class:`~withme.attentionmodels.PersonAttention`, as the online core runs it), with
+    :class:`~withme.attention.models.PersonAttention`, as the online core runs it), with
     ``gaze`` as the person's fitted gaze (``None``: none)."""
     st = settings if gaze is None else replace(settings, people={s.name: gaze})
     model = PersonAttention(st, s.name)

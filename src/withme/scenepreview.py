@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attentionmodels import AttentionSettings, bounding_radius
+from withme.attention.models import AttentionSettings, bounding_radius
 from withme.errors import WithmeError
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS
 from withme.scene import Box, Scene, Sphere
@@ -139,7 +139,7 @@ def _gaze(table: PoseTable | None, settings: AttentionSettings) -> FloatArray | 
     """The gaze of every row from the eye-head model (``None`` for the paper's model)."""
     if table is None or settings.model == "paper":
         return None
-    from withme.gazemodel import EyeHeadModel, gaze_rows
+    from withme.attention.eyehead import EyeHeadModel, gaze_rows
 
     model = EyeHeadModel(settings.head_share, settings.reference_window, settings.up)
     out = np.full((len(table), 3), np.nan)
@@ -181,7 +181,7 @@ def _hidden(points: FloatArray, occluders: list[tuple[object, FloatArray, FloatA
             ) -> NDArray[np.bool_]:
     """Whether each point (n, 3; optical) is hidden from the camera by an occluder
     ``(shape, rotation, centre)``."""
-    from withme.attention import _ray_hits
+    from withme.attention.cone import _ray_hits
 
     out = np.zeros(len(points), dtype=bool)
     for i, p in enumerate(points):

@@ -3,7 +3,7 @@
 An extension of the paper's Algorithm 1 (see :mod:`withme.withmeness`). Per tick ``i``:
 
 * ``p_i``: the probabilities of the states, the ``n`` targets then *no target* (a row of
-  NaN: unknown, no estimate), e.g. from :mod:`withme.focusprob`;
+  NaN: unknown, no estimate), e.g. from :mod:`withme.attention.probabilistic`;
 * ``q_i``: the expectation, a non-negative weight per target: a binary mask (the paper's set
   of expected targets) or a distribution (the paper's proposal of expectations as
   distributions). Only its shape matters: it is read relative to its largest weight,

@@ -12,7 +12,7 @@ behaviour drawn from the ranges the literature reports, then plays a focus proce
   the gaze rests on a direction between and around the targets, at least
   ``unfocused_clearance`` degrees off every target's sphere.
 * **Eye-head coordination** (pan and tilt apart, degrees in the person frame of
-  :mod:`withme.gazemodel`): ``head = reference + share * (gaze - reference) + bias``, the
+  :mod:`withme.attention.eyehead`): ``head = reference + share * (gaze - reference) + bias``, the
   share drawn in ``share_pan`` / ``share_tilt`` (Freedman & Sparks 1997: the head's share
   of a shift grows from near 0 to near 1 with its amplitude; Stiefelhagen & Zhu 2002: 0.69
   on average in meetings), the reference near the middle of the targets, a tilt ``bias``
@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.gazemodel import OPTICAL_UP, direction, pan_tilt, person_frame
+from withme.attention.eyehead import OPTICAL_UP, direction, pan_tilt, person_frame
 from withme.online import HEAD_RADIUS
 
 if TYPE_CHECKING:
@@ -215,7 +215,7 @@ def _free_direction(rng: np.random.Generator, k: int, own: FloatArray, choices: 
 
 def run_attention(recording: GeneratedRecording, settings: object) -> dict[str, NDArray[np.int64]]:
     """Each person's focus code per frame (of :func:`recording_config`) under an attention
-    model (:class:`withme.attentionmodels.AttentionSettings`), through the same samples as
+    model (:class:`withme.attention.models.AttentionSettings`), through the same samples as
     ``withme scene fit`` (:func:`withme.scenefit.person_samples`: the other people are
     targets, as in the online core)."""
     from withme.scenefit import focus_codes, person_samples

@@ -398,7 +398,7 @@ print(sorted({p["num_threads"] for p in threadpool_info() if p["user_api"] == "b
 def test_a_worker_runs_numpy_on_one_blas_thread() -> None:
     """A worker process imports the session module (to unpickle its task), then calls
     ``limit_threads`` before numpy's first import: numpy's OpenBLAS then starts one thread.
-    Importing numpy with the module (as ``from withme.attention import DEFAULT_FOV`` did
+    Importing numpy with the module (as ``from withme.attention.cone import DEFAULT_FOV`` did
     for one commit) started one BLAS thread per core in every worker: the descriptors'
     matrix products then competed with the other worker, and a two-worker batch took
     about 20 % more CPU."""

@@ -36,7 +36,7 @@ class BatchSettings:
 
     ``rate``: frames per second processed (None = every frame); ``method``: head-pose method
     (None = the default); ``fov`` in degrees; ``use_size``/``occlusion`` as in
-    :class:`~withme.attention.AttentionField`; ``strict``: unknown labels are errors in the
+    :class:`~withme.attention.cone.AttentionField`; ``strict``: unknown labels are errors in the
     analysis.
     """
 

@@ -45,7 +45,7 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.attention import check_fov
+    from withme.attention.cone import check_fov
     from withme.cli.attentionargs import attention_from_args, study_from_args
     from withme.io.files import refuse_overwriting_inputs
 

@@ -53,7 +53,7 @@ def study_from_args(args: argparse.Namespace) -> tuple[Any, Any]:
 
 def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) -> None:
     """``--fov``, ``--points``, ``--occlusion``: the field of attention (see
-    withme.attention). ``defaults=False`` leaves them None when not given (the ROS node
+    withme.attention.cone). ``defaults=False`` leaves them None when not given (the ROS node
     then reads its parameters)."""
     parser.add_argument("--fov", type=float, default=DEFAULT_FOV if defaults else None,
                         metavar="DEG", help="aperture of the field of attention "
@@ -67,7 +67,7 @@ def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) 
 
 
 def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False) -> None:
-    """``--attention`` and the parameters of the models (see withme.attentionmodels);
+    """``--attention`` and the parameters of the models (see withme.attention.models);
     ``eyes``: also ``--eyes`` (for commands that run the face mesh on images)."""
     from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_DWELL
 
@@ -114,8 +114,8 @@ def check_tolerance_names(args: argparse.Namespace, scene: Any) -> None:
 
 
 def attention_from_args(args: argparse.Namespace) -> Any:
-    """The :class:`~withme.attentionmodels.AttentionSettings` of the options."""
-    from withme.attentionmodels import AttentionSettings
+    """The :class:`~withme.attention.models.AttentionSettings` of the options."""
+    from withme.attention.models import AttentionSettings
     from withme.errors import WithmeError
 
     default: float | None = None

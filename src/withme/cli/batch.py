@@ -57,7 +57,7 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.attention import check_fov
+    from withme.attention.cone import check_fov
     from withme.batch import BatchSettings, run_batch
     from withme.cli.common import progress_choice
     from withme.errors import WithmeError

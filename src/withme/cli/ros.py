@@ -37,7 +37,7 @@ DEFAULTS: dict[str, Any] = {
     "scene": None,
     "preset": None,
     "config": None,
-    "attention": None,  # withme.attentionmodels.DEFAULT_ATTENTION, as withme track
+    "attention": None,  # withme.attention.models.DEFAULT_ATTENTION, as withme track
     "fov": DEFAULT_FOV,
     "points": False,
     "occlusion": False,
@@ -225,7 +225,7 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     the one ``withme track`` builds: the same estimator, person tracker, shot cuts and
     attention options; and the TF frame of each scene target that follows one."""
     from withme.appearance import ShotCutDetector, default_appearance
-    from withme.attention import check_fov
+    from withme.attention.cone import check_fov
     from withme.camera import read_camera_info
     from withme.config import check_config
     from withme.errors import WithmeError
@@ -256,7 +256,7 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     camera = read_camera_info(s["camera_info"]) if s["camera_info"] else None
     max_people = int(s["max_people"])
     estimator = make_estimator(s["method"], camera, max_people)
-    from withme.attentionmodels import ATTENTION_MODELS, DEFAULT_ATTENTION
+    from withme.attention.models import ATTENTION_MODELS, DEFAULT_ATTENTION
 
     attention = s["attention"] or DEFAULT_ATTENTION
     if attention not in ATTENTION_MODELS:

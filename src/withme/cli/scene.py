@@ -117,7 +117,7 @@ def _no_subcommand(parser: argparse.ArgumentParser) -> int:
 
 def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
     """(scene, config, attention settings, camera) of the options."""
-    from withme.attention import check_fov
+    from withme.attention.cone import check_fov
     from withme.camera import read_camera_info
     from withme.cli.attentionargs import attention_from_args, study_from_args
 

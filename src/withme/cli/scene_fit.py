@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
 def _report(samples: Any, fits: Any, scored: Any, scene: Any, config: Any) -> None:
     """Per person: the line, and with a coding the agreement before and after (fitted
     part, held-out part, per coded target)."""
-    from withme.attentionmodels import AttentionSettings
+    from withme.attention.models import AttentionSettings
     from withme.focuseval import category_name
     from withme.scenefit import focus_codes
     from withme.timeline import UNKNOWN

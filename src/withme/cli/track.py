@@ -85,7 +85,7 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.attention import check_fov
+    from withme.attention.cone import check_fov
     from withme.camera import read_camera_info
     from withme.cli.attentionargs import attention_from_args, study_from_args
     from withme.cli.common import progress_choice

@@ -361,8 +361,8 @@ def scene_from_dict(
 
 def _fitted_gaze(section: Any, problems: list[str]) -> dict[str, object]:
     """The ``[attention.people.NAME]`` tables (``withme scene fit``): per person a
-    tolerance and, per target, an offset: :class:`withme.gazeadapt.PersonGaze`."""
-    from withme.gazeadapt import PersonGaze
+    tolerance and, per target, an offset: :class:`withme.attention.adaptive.PersonGaze`."""
+    from withme.attention.adaptive import PersonGaze
 
     if not isinstance(section, Mapping):
         problems.append(f"[attention]: expected a table, but got {type(section).__name__}")

@@ -1,4 +1,4 @@
-"""The adaptive attention model: target offsets learnt online (withme.gazeadapt)."""
+"""The adaptive attention model: target offsets learnt online (withme.attention.adaptive)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from withme.attentionmodels import AttentionSettings, PersonAttention
+from withme.attention.adaptive import MAX_OFFSET, AdaptSettings, PersonGaze, TargetOffsets
+from withme.attention.models import AttentionSettings, PersonAttention
 from withme.errors import WithmeError
-from withme.gazeadapt import MAX_OFFSET, AdaptSettings, PersonGaze, TargetOffsets
 from withme.geometry import Transform
 from withme.synthetic_gaze import (
     PopulationRanges,

@@ -159,7 +159,7 @@ def test_vfoa_idiap_person_1_through_withme_attend(tmp_path: Path, capsys) -> No
     from conftest import shared_path
 
     data = shared_path("vfoa_idiap")
-    config = Path(__file__).resolve().parents[1] / "examples" / "vfoa_idiap.toml"
+    config = Path(__file__).resolve().parents[2] / "examples" / "vfoa_idiap.toml"
     agreement = {}
     for model in ("paper", "probabilistic"):
         out = tmp_path / model
@@ -177,7 +177,7 @@ def test_vfoa_idiap_person_1_through_withme_attend(tmp_path: Path, capsys) -> No
 def test_the_phase_prior_tips_a_frame_toward_the_expected_target(tmp_path: Path) -> None:
     from scipy.spatial.transform import Rotation
 
-    from withme.attentionmodels import AttentionSettings
+    from withme.attention.models import AttentionSettings
 
     head = np.array([-0.3, 0.0, 1.2])
     to_robot = np.array([0.4, 0.0, 0.2]) - head

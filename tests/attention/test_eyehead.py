@@ -7,9 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from withme.attentionmodels import NO_TARGET, AttentionSettings, PersonAttention
-from withme.errors import WithmeError
-from withme.gazemodel import (
+from withme.attention.eyehead import (
     EyeHeadModel,
     HeadReference,
     check_tolerance,
@@ -19,6 +17,8 @@ from withme.gazemodel import (
     person_frame,
     target_angles,
 )
+from withme.attention.models import NO_TARGET, AttentionSettings, PersonAttention
+from withme.errors import WithmeError
 from withme.geometry import Transform
 from withme.scene import SceneView, Sphere
 
@@ -170,7 +170,7 @@ def test_other_bad_settings_are_collected() -> None:
 def test_gaze_rows_equal_the_model_fed_one_by_one(share) -> None:
     from scipy.spatial.transform import Rotation
 
-    from withme.gazemodel import gaze_rows, reference_rows
+    from withme.attention.eyehead import gaze_rows, reference_rows
 
     rng = np.random.default_rng(11)
     n = 400

@@ -147,7 +147,7 @@ class Gaze(NamedTuple):
     """One estimated gaze: origin (the sellion) and unit direction in the optical frame,
     with the head's and the reference's pan and tilt (degrees) in the person frame;
     ``eyes``: the iris-based eye estimate blended in (a
-    :class:`withme.eyegaze.EyeEstimate`), ``None`` when the eyes are not used; ``up``: the
+    :class:`withme.attention.eyes.EyeEstimate`), ``None`` when the eyes are not used; ``up``: the
     scene's up of the person frame, in the optical frame."""
 
     origin: FloatArray

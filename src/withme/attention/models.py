@@ -4,17 +4,17 @@ Three models, one interface (:class:`PersonAttention`, one object per person, fe
 order; :func:`make_attention` builds it from :class:`AttentionSettings`):
 
 ``paper``
-    The paper's rule exactly: :class:`~withme.attention.AttentionField` (a cone of ``fov``
+    The paper's rule exactly: :class:`~withme.attention.cone.AttentionField` (a cone of ``fov``
     degrees along the head's x axis, exact boxes, optional occlusion). No probabilities.
 ``eyehead``
-    The gaze of :class:`~withme.gazemodel.EyeHeadModel` (the head's deviation from a moving
+    The gaze of :class:`~withme.attention.eyehead.EyeHeadModel` (the head's deviation from a moving
     reference, divided by the head's share of gaze shifts), and a cone about it with a
     tolerance per target: a target is in focus when the gaze misses its sphere (a box: its
     bounding sphere) by less than the target's ``tolerance`` degrees. With ``head_share = 1``
     and every tolerance ``fov / 2`` this is the paper's cone on spheres.
 ``probabilistic``
     The same gaze; a probability per target and for *no target* from the likelihoods of
-    :mod:`withme.focusprob` (a target's Gaussian tolerance is ``tolerance /
+    :mod:`withme.attention.probabilistic` (a target's Gaussian tolerance is ``tolerance /
     unfocused_at``, so that, one frame alone and with flat priors, a single target wins
     over *no target* exactly inside the cone), an optional prior for the phase's expected
     targets, and the forward filter of the documented transition model (mean episode
@@ -22,16 +22,17 @@ order; :func:`make_attention` builds it from :class:`AttentionSettings`):
 ``adaptive`` (the default)
     ``probabilistic``, with each target's direction as each person's gaze shows it (an
     offset per person and target) learnt online from their own head poses, each sample
-    teaching the target nearest its gaze (:mod:`withme.gazeadapt`); with no data yet it is
+    teaching the target nearest its gaze (:mod:`withme.attention.adaptive`); with no data yet it is
     ``probabilistic`` exactly.
 
 Eyes (``eyes=True``, ``--eyes``; ``eyehead`` and ``probabilistic``): where the face mesh
 gives iris points and they can be trusted, the gaze is blended toward the eyes' own
-direction (:mod:`withme.eyegaze`: eye-in-head angles from the iris, weighted by the eye's
+direction (:mod:`withme.attention.eyes`: eye-in-head angles from the iris, weighted by the eye's
 size, openness and visibility); with the eyes off it is the model's gaze unchanged.
 
 Defaults and their sources: see the documentation's page "Attention models"
-(docs/attention.md) and the modules :mod:`withme.gazemodel` and :mod:`withme.focusprob`.
+(docs/attention.md) and the modules :mod:`withme.attention.eyehead` and
+:mod:`withme.attention.probabilistic`.
 Only numpy: no file library.
 """
 
@@ -45,18 +46,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.attention import AttentionField, Focus, check_fov
-from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_FOV
-from withme.errors import WithmeError, collect
-from withme.eyegaze import EyeGazeModel, EyeSettings, eye_direction, fuse
-from withme.focusprob import (
-    DEFAULT_DWELL,
-    DEFAULT_UNFOCUSED_AT,
-    FocusFilter,
-    check_positive,
-)
-from withme.gazeadapt import AdaptSettings, PersonGaze, TargetOffsets
-from withme.gazemodel import (
+from withme.attention.adaptive import AdaptSettings, PersonGaze, TargetOffsets
+from withme.attention.cone import AttentionField, Focus, check_fov
+from withme.attention.eyehead import (
     DEFAULT_REFERENCE_WINDOW,
     OPTICAL_UP,
     EyeHeadModel,
@@ -69,11 +61,21 @@ from withme.gazemodel import (
     person_frame,
     wrap,
 )
+from withme.attention.eyes import EyeGazeModel, EyeSettings, eye_direction, fuse
+from withme.attention.probabilistic import (
+    DEFAULT_DWELL,
+    DEFAULT_UNFOCUSED_AT,
+    FocusFilter,
+    check_positive,
+)
+from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_FOV
+from withme.errors import WithmeError, collect
 from withme.scene import Box, SceneView, Sphere
 
 FloatArray = NDArray[np.float64]
 
-#: The models with a probability per state (the forward filter of :mod:`withme.focusprob`).
+#: The models with a probability per state (the forward filter of
+#: :mod:`withme.attention.probabilistic`).
 FILTERED_MODELS: frozenset[str] = frozenset({"probabilistic", "adaptive"})
 #: Key of the *no target* probability in :attr:`FocusEstimate.probabilities`.
 NO_TARGET: str = "none"
@@ -92,11 +94,11 @@ class AttentionSettings:
     likely a priori the phase's expected targets are (1 = no prior). ``use_size=False``
     makes every target a point; ``occlusion`` is used by the ``paper`` model only;
     ``eyes``: blend the gaze toward the iris-based eye direction where it can be trusted
-    (``eye_settings``: :class:`~withme.eyegaze.EyeSettings`; needs poses with ``mesh`` and
+    (``eye_settings``: :class:`~withme.attention.eyes.EyeSettings`; needs poses with ``mesh`` and
     ``iris``, the ``mesh`` method with ``iris=True``); ``adapt``: how the ``adaptive``
-    model learns each person's target offsets (:class:`~withme.gazeadapt.AdaptSettings`);
+    model learns each person's target offsets (:class:`~withme.attention.adaptive.AdaptSettings`);
     ``people``: fitted target offsets and tolerances by person name (``withme scene
-    fit``, :class:`~withme.gazeadapt.PersonGaze`), used by every model but ``paper``: the
+    fit``, :class:`~withme.attention.adaptive.PersonGaze`), used by every model but ``paper``: the
     ``adaptive`` model starts from them, the others keep them.
     """
 
@@ -384,7 +386,8 @@ class PersonAttention:
 
 def gaze_json(gaze: Gaze | None) -> dict[str, object] | None:
     """A gaze for the JSON logs: ``pan``, ``tilt`` (degrees, the person frame of
-    :mod:`withme.gazemodel`: pan + toward the person's left, tilt + up), ``head``: the head's
+    :mod:`withme.attention.eyehead`: pan + toward the person's left, tilt + up), ``head``: the
+    head's
     pan and tilt, ``eyes``: the eye-in-head ``yaw``, ``pitch`` (degrees, the head frame) and
     ``weight`` in [0, 1], or ``None`` when the eyes are not used."""
     if gaze is None:

@@ -1,6 +1,6 @@
 """Where each person looks when they look at a target, learnt from their own head poses.
 
-The eye-head model of :mod:`withme.gazemodel` maps a head pose to a gaze with the
+The eye-head model of :mod:`withme.attention.eyehead` maps a head pose to a gaze with the
 literature's share of head turning (0.69 in pan) and a reference, the mean head direction.
 That holds for an average person. It does not hold for a person who turns the head less
 (Freedman & Sparks 1997 measured the head's share of a gaze shift growing from near 0 to
@@ -9,7 +9,7 @@ robot, or whose head pose the tracker reads with a bias: their estimated gaze mi
 target they look at by the same angle, look after look.
 
 So each person has, per target, an **offset** (pan and tilt, degrees, in the person frame
-of :mod:`withme.gazemodel`): the angle by which their estimated gaze misses that target
+of :mod:`withme.attention.eyehead`): the angle by which their estimated gaze misses that target
 when they look at it. A target is then where the person's gaze goes when they look at it,
 its direction plus the offset: "the target's direction as this person's head shows it".
 The offsets are learnt online, as the adaptive VFOA models adapt the head-pose mean of
@@ -19,7 +19,7 @@ attention from head pose in natural meetings"; Gauvain & Lee 1994 for MAP adapta
 * **which target a sample teaches** (``assign``): by default the target nearest the gaze
   before any offset, when the gaze misses it by less than ``gate`` tolerances (weight 1);
   with ``assign="posterior"``, every target by the filter's posterior ``w_k`` (the states
-  of :mod:`withme.focusprob`: expectation-maximisation proper, where a target can take
+  of :mod:`withme.attention.probabilistic`: expectation-maximisation proper, where a target can take
   over another's looks: a person who looks down at the robot teaches the tablet);
 * **the offset** of ``k`` is the weighted mean of the gaze's miss vectors on the target
   (gaze minus target direction, pan and tilt), each sample weighted by its teaching weight

@@ -10,9 +10,7 @@ from typing import NamedTuple
 import numpy as np
 import pytest
 
-from withme.attentionmodels import AttentionSettings, PersonAttention, gaze_json
-from withme.errors import WithmeError
-from withme.eyegaze import (
+from withme.attention.eyes import (
     EAR_POINTS,
     EYE_CORNERS,
     EYE_WIDTH_MM,
@@ -26,6 +24,8 @@ from withme.eyegaze import (
     fuse,
     view_yaw_pitch,
 )
+from withme.attention.models import AttentionSettings, PersonAttention, gaze_json
+from withme.errors import WithmeError
 from withme.scene import SceneView, Sphere
 
 FOCAL = 800.0  # pixels

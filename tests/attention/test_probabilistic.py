@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from withme.errors import WithmeError
-from withme.focusprob import (
+from withme.attention.probabilistic import (
     FocusFilter,
     decide,
     forward,
@@ -16,6 +15,7 @@ from withme.focusprob import (
     likelihoods,
     phase_prior,
 )
+from withme.errors import WithmeError
 
 TARGETS = np.array([-30.0, 0.0, 30.0])  # pan of three targets, degrees
 NONE = 3  # the state index of "no target"
@@ -114,7 +114,7 @@ def test_bad_inputs() -> None:
 
 
 def test_float_sum_adds_in_numpy_order() -> None:
-    from withme.focusprob import float_sum
+    from withme.attention.probabilistic import float_sum
 
     rng = np.random.default_rng(7)
     differs = 0

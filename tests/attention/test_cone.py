@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from withme.attention import (
+from withme.attention.cone import (
     AttentionField,
     Focus,
     angles_to_axis,

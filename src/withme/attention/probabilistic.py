@@ -73,8 +73,8 @@ def likelihoods(
     """Per state (the targets, then *no target*): the likelihood of one observation.
 
     ``miss``: per target, the angle (degrees) by which the gaze misses it (see
-    :func:`withme.gazemodel.target_angles`); ``tolerance``: per target, degrees (> 0,
-    checked by :func:`withme.gazemodel.check_tolerance`).
+    :func:`withme.attention.eyehead.target_angles`); ``tolerance``: per target, degrees (> 0,
+    checked by :func:`withme.attention.eyehead.check_tolerance`).
     """
     e = np.asarray(miss, dtype=np.float64)
     s = np.asarray(tolerance, dtype=np.float64)

@@ -17,8 +17,8 @@ from withme.pose import unavailable_reason  # noqa: E402
 if unavailable_reason("mesh"):
     pytest.skip(f"mesh: {unavailable_reason('mesh')}", allow_module_level=True)
 
-from withme.attentionmodels import AttentionSettings, PersonAttention  # noqa: E402
-from withme.eyegaze import EyeEstimate, EyeGazeModel  # noqa: E402
+from withme.attention.eyes import EyeEstimate, EyeGazeModel  # noqa: E402
+from withme.attention.models import AttentionSettings, PersonAttention  # noqa: E402
 from withme.pose import create_estimator  # noqa: E402
 from withme.scene import SceneView, Sphere  # noqa: E402
 

@@ -1,0 +1,111 @@
+"""The import paths of withme 0.1, kept working after the modules moved (withme 0.2).
+
+withme 0.2 groups its modules into one package per pipeline stage (``withme.attention``,
+``withme.geometry``, ...; see the architecture page of the documentation). Code written for
+0.1 imports the old paths, such as ``from withme.gazemodel import EyeHeadModel``: an import
+finder, installed by ``import withme``, answers each old path of :data:`MOVED` with the
+module at its new path (the same module object, so that a monkeypatch on either name is seen
+by both) and a :class:`DeprecationWarning` that names the new path.
+
+An old module whose name a package now bears (``withme.attention``, ``withme.withmeness``,
+``withme.evaluation``, ``withme.report``, ``withme.synthetic``) is that package: its old names
+are handed on by the package's ``__getattr__`` (:func:`forward`), with the same warning.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.abc
+import importlib.machinery
+import sys
+import warnings
+from collections.abc import Callable, Sequence
+from types import ModuleType
+from typing import Any
+
+#: old module path -> new module path
+MOVED: dict[str, str] = {
+    "withme.attentionmodels": "withme.attention.models",
+    "withme.eyegaze": "withme.attention.eyes",
+    "withme.focusprob": "withme.attention.probabilistic",
+    "withme.gazeadapt": "withme.attention.adaptive",
+    "withme.gazemodel": "withme.attention.eyehead",
+}
+
+
+class _Alias(importlib.abc.Loader):
+    """Loads an old path as the module at its new path."""
+
+    def __init__(self, new: str) -> None:
+        self.new = new
+        self._real_spec: importlib.machinery.ModuleSpec | None = None
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        warnings.warn(
+            f"{spec.name} moved to {self.new} in withme 0.2; import it from there",
+            DeprecationWarning,
+            stacklevel=_caller_level(),
+        )
+        module = importlib.import_module(self.new)
+        self._real_spec = module.__spec__
+        return module
+
+    def exec_module(self, module: ModuleType) -> None:
+        # the import system has set the module's __spec__ to the alias's: give it back its own
+        if self._real_spec is not None:
+            module.__spec__ = self._real_spec
+
+
+class _Finder(importlib.abc.MetaPathFinder):
+    def find_spec(
+        self, fullname: str, path: Sequence[str] | None = None, target: ModuleType | None = None
+    ) -> importlib.machinery.ModuleSpec | None:
+        new = MOVED.get(fullname)
+        if new is None:
+            return None
+        return importlib.machinery.ModuleSpec(fullname, _Alias(new))
+
+
+def _caller_level() -> int:
+    """The stack level of the first frame outside importlib and this module."""
+    frame = sys._getframe(1)
+    level = 1
+    while frame is not None and (
+        frame.f_code.co_filename.startswith("<frozen importlib")
+        or frame.f_code.co_filename == __file__
+    ):
+        frame = frame.f_back  # type: ignore[assignment]
+        level += 1
+    return level
+
+
+def install() -> None:
+    """Put the finder of old paths on :data:`sys.meta_path` (once)."""
+    if not any(isinstance(f, _Finder) for f in sys.meta_path):
+        sys.meta_path.append(_Finder())
+
+
+def forward(package: str, old: str, new: str) -> Callable[[str], Any]:
+    """A package's ``__getattr__`` handing on the names of the old module ``old`` from ``new``.
+
+    ``withme.attention`` was the cone's module in 0.1; in 0.2 it is the package of every
+    attention model, and ``withme.attention.FieldOfAttention`` is found in
+    ``withme.attention.cone``, with a :class:`DeprecationWarning`.
+    """
+
+    def __getattr__(name: str) -> Any:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        module = importlib.import_module(new)
+        try:
+            value = getattr(module, name)
+        except AttributeError:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
+        warnings.warn(
+            f"{old}.{name} moved to {new}.{name} in withme 0.2; import it from there",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return value
+
+    return __getattr__
