@@ -38,10 +38,10 @@ import numpy as np
 
 T_IMPORT = time.process_time()
 from withme.analysis import SessionData, analyze_session  # noqa: E402
-from withme.config import load_preset  # noqa: E402
+from withme.data.config import load_preset  # noqa: E402
+from withme.data.timeline import UNKNOWN, FocusTimeline, filter_gaze_shifts  # noqa: E402
 from withme.io.session import load_session  # noqa: E402
-from withme.timeline import UNKNOWN, FocusTimeline, filter_gaze_shifts  # noqa: E402
-from withme.withmeness import sliding_withmeness  # noqa: E402
+from withme.withmeness.hard import sliding_withmeness  # noqa: E402
 
 T_IMPORT = time.process_time() - T_IMPORT
 
@@ -95,7 +95,7 @@ def loop_session(data: SessionData, expected: list[int]) -> tuple[float, ...]:
 def loop_bootstrap(data: SessionData, expected: np.ndarray, block: int, resamples: int) -> float:
     """The same circular block bootstrap, one resample at a time (the loop baseline):
     resample the ticks' indices block by block, then W robot, W coding and agreement."""
-    from withme.withmeness import tick_indicators
+    from withme.withmeness.hard import tick_indicators
 
     assert data.coding is not None
     rng = np.random.default_rng(0)

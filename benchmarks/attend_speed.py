@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     from scipy.spatial.transform import Rotation
 
     from withme.cli.attend import attend_file
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
     from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE, aflw_angles_from_rotation
     from withme.io.posetable import read_pose_table
     from withme.io.scenefile import scene_from_dict
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
                           (0, 0, 1, 1), np.zeros((68, 2)), 1.0) for k in range(n)]
 
         def run_core() -> float:
-            from withme.phasefeed import PhaseFeed
+            from withme.data.phases import PhaseFeed
 
             core = OnlineCore(scene, config,
                               phases=PhaseFeed.from_intervals([(0, 100, "p"), (100, 1000, "q")]))

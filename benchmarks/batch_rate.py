@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from withme.batch.session import BatchSettings, estimator_for_rate, limit_threads, track
-    from withme.config import load_preset
+    from withme.data.config import load_preset
     from withme.io.scenefile import load_scene
     from withme.io.video import VIDEO_SUFFIXES, open_source
     from withme.pose import DEFAULT_METHOD, create_estimator

@@ -26,7 +26,7 @@ import numpy as np
 from withme.attention.models import AttentionSettings, PersonAttention
 from withme.attention.probabilistic import forward_backward
 from withme.cli.evaluate_focus import evaluate
-from withme.config import read_config
+from withme.data.config import read_config
 from withme.geometry import Transform, rotation_from_aflw_angles
 from withme.io.focustable import format_probabilities
 from withme.scene import SceneView, Sphere

@@ -67,8 +67,8 @@ def main() -> None:
     args = parser.parse_args()
     w, h = (int(v) for v in args.size.split("x"))
 
-    from withme.config import load_preset
-    from withme.phasefeed import PhaseFeed
+    from withme.data.config import load_preset
+    from withme.data.phases import PhaseFeed
     from withme.tracker import run_tracker
 
     phases = list(load_preset("hri2016").phases)

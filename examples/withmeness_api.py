@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from withme.analysis import analyze_session
-from withme.config import load_preset
+from withme.data.config import load_preset
 from withme.io.session import load_session
 from withme.synthetic import make_session
-from withme.withmeness import (
+from withme.withmeness.hard import (
     OnlineWithmeness,
     compute_withmeness,
     sliding_withmeness,

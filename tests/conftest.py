@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
 
 # No per-example deadline: a loaded machine (CI shares its 2 cores) must not turn a slow
 # example into a failure. In CI (CI=true) the examples are derandomized, so that a run is

@@ -13,7 +13,7 @@ import pytest
 from conftest import shared_path
 from withme.analysis import SUMMARY_COLUMNS, analyze_session, summarize
 from withme.cli import main
-from withme.config import load_preset
+from withme.data.config import load_preset
 from withme.errors import WithmeWarning
 from withme.io.session import load_session
 from withme.synthetic import KnownAnswer, make_session

@@ -14,14 +14,14 @@ from conftest import shared_path
 from withme.attend import attend
 from withme.attention.models import AttentionSettings
 from withme.cli import main
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.poses import PoseTable
 from withme.errors import WithmeError
 from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.posetable import read_pose_table
 from withme.io.scenefile import scene_from_dict
 from withme.online import OnlineCore
 from withme.pose.types import HeadPose
-from withme.posetable import PoseTable
 
 #: Five targets: a sphere at the camera, two boxes (one turned), a point, a big sphere.
 SCENE = {
@@ -63,7 +63,7 @@ def random_table(n_frames: int, seed: int = 1) -> PoseTable:
 
 def core_rows(table: PoseTable, scene, config, phases, **options):
     """The online core on the same poses, frame by frame: ``(t, name) -> (targets, w)``."""
-    from withme.phasefeed import PhaseFeed
+    from withme.data.phases import PhaseFeed
 
     core = OnlineCore(scene, config, phases=PhaseFeed.from_intervals(phases), **options)
     out = {}
@@ -280,7 +280,7 @@ def test_attend_with_a_late_phase_gives_a_folder_that_analyze_accepts(tmp_path: 
 def core_table(table: PoseTable, scene, config, phases, attention) -> list[tuple]:
     """Every row of the online core on the same poses (frame by frame, the table's ids):
     ``(t, person, name, targets, phase, w, probabilities, expected w)``."""
-    from withme.phasefeed import PhaseFeed
+    from withme.data.phases import PhaseFeed
 
     core = OnlineCore(scene, config, phases=PhaseFeed.from_intervals(phases),
                       attention=attention)

@@ -11,7 +11,7 @@ import pytest
 
 from withme.analysis import analyze_session
 from withme.cli import main
-from withme.config import load_preset
+from withme.data.config import load_preset
 from withme.errors import WithmeError
 from withme.io.elan import write_elan
 from withme.io.session import load_people, load_session
@@ -123,6 +123,6 @@ def test_several_persons_give_one_row_and_one_section_each(tmp_path: Path) -> No
 
 
 def _config(path: Path):  # type: ignore[no-untyped-def]
-    from withme.config import read_config
+    from withme.data.config import read_config
 
     return read_config(path)

@@ -13,11 +13,11 @@ from typing import Any
 import withme
 from withme.attention.cone import DEFAULT_FOV
 from withme.attention.probabilistic import DEFAULT_DWELL
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.timeline import DEFAULT_TICK, GAZE_SHIFT_THRESHOLD, MAX_HOLD
 from withme.persons import DEFAULT_MAX_PEOPLE
 from withme.pose.base import DEFAULT_MAX_FACES
-from withme.timeline import DEFAULT_TICK, GAZE_SHIFT_THRESHOLD, MAX_HOLD
-from withme.withmeness import DEFAULT_STEP, DEFAULT_WINDOW
+from withme.withmeness.hard import DEFAULT_STEP, DEFAULT_WINDOW
 
 #: parameter name -> its one default
 SHARED = {

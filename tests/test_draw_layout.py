@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
 from withme.draw import annotate_frame
 from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.scenefile import read_scene

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from withme.cli import main
-from withme.config import read_config
+from withme.data.config import read_config
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.boris import read_boris
 from withme.io.elan import write_elan
@@ -41,7 +41,7 @@ def test_new_configuration_keys_are_checked(tmp_path: Path, text: str, message: 
 
 
 def test_session_errors_of_the_person_axis(tmp_path: Path) -> None:
-    from withme.config import load_preset
+    from withme.data.config import load_preset
 
     cfg = load_preset("hri2016")
     folder, _ = make_session(tmp_path)

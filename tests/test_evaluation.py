@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline
 from withme.errors import WithmeError
 from withme.evaluation import agreement, cohen_kappa, mean_sd, pearson, tracking_rate
-from withme.timeline import OTHER, UNKNOWN, FocusTimeline
 
 TARGETS = ("A", "B", "C")
 A, B, C = 1, 2, 4

@@ -175,7 +175,7 @@ def test_every_table_of_every_command_reads_with_pandas_and_polars(tmp_path: Pat
     assert ((sums - 1).abs() < 2e-3).all()
     # the Python API gives the tables the folder holds: read_session, attend(...).tables()
     from withme.attend import attend as attend_poses
-    from withme.config import load_preset
+    from withme.data.config import load_preset
     from withme.io.posetable import read_pose_table
     from withme.io.scenefile import builtin_scene
 

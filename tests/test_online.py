@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from conftest import shared_path
-from withme.config import load_preset
+from withme.data.config import load_preset
+from withme.data.timeline import UNKNOWN, FocusTimeline, PhaseTimeline
 from withme.io.elan import read_elan
 from withme.io.robotlog import read_robot_log
-from withme.timeline import UNKNOWN, FocusTimeline, PhaseTimeline
-from withme.withmeness import OnlineWithmeness, trailing_withmeness
+from withme.withmeness.hard import OnlineWithmeness, trailing_withmeness
 
 SUBJECTS = ("subject_1", "subject_2", "subject_3", "subject_4")
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from withme.cli import main
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
 from withme.errors import WithmeError
 from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.scenefile import read_scene, scene_from_dict, scene_from_toml

@@ -12,7 +12,8 @@ from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
 from withme.analysis import SessionData, SessionResult, analyze_session
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.evaluation import tick_agreement
 from withme.plots import (
     AGREE_COLOR,
@@ -24,7 +25,6 @@ from withme.plots import (
     spans,
     time_step,
 )
-from withme.timeline import FocusTimeline, PhaseTimeline
 
 N = 100  # 10 s of 0.1 s ticks
 CONFIG = StudyConfig(name="t", targets=("A", "B"), phases={"p": ("A",), "q": ("B",)},

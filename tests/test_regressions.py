@@ -20,7 +20,7 @@ import hardening as h
 from conftest import shared_path
 from withme.camera import read_camera_info
 from withme.cli import main
-from withme.config import read_config
+from withme.data.config import read_config
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.elan import read_elan
 from withme.io.focuslog import read_focus_log
@@ -454,7 +454,7 @@ def test_numpy_warnings_do_not_leak(tmp_path: Path, study: Path) -> None:
 
 
 def test_grid_memory_is_bounded_before_allocation(tmp_path: Path) -> None:
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
 
     fine = StudyConfig(name="fine", targets=("A",), tick=0.001)
     path = h.write(tmp_path / "log.csv", "0:A\n600000000:A\n")  # 6.9 days of 1 ms ticks

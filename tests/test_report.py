@@ -142,7 +142,7 @@ def test_format_value() -> None:
 def test_report_on_the_shared_hri2016_session(tmp_path: Path) -> None:
     folder = shared_path("hri2016", "subject_2")
     from withme.analysis import analyze_session
-    from withme.config import load_preset
+    from withme.data.config import load_preset
     from withme.io.session import load_session
 
     cfg = load_preset("hri2016")

@@ -26,7 +26,7 @@ def test_contents_link_to_every_section_and_sessions_are_folded(tmp_path: Path) 
     assert re.search(r'<details class="session" id="session-s2">\s*<summary>s2</summary>', html)
     # the time share per target: one row per session, the shares of the robot's focus
     from withme.analysis import analyze_session
-    from withme.config import load_preset
+    from withme.data.config import load_preset
     from withme.io.session import load_session
     from withme.report import time_shares
 

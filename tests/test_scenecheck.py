@@ -10,10 +10,10 @@ import pytest
 
 from withme.attention.models import AttentionSettings
 from withme.camera import CameraIntrinsics
+from withme.data.poses import PoseTable
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.scenefile import scene_from_toml
 from withme.labels import box_inside, boxes_intersect
-from withme.posetable import PoseTable
 from withme.scenecheck import MIN_ROWS_TO_WARN, check_pose_table
 from withme.scenefigures import write_check_figures
 

@@ -13,6 +13,7 @@ import pytest
 
 from test_plots import CONFIG, make_result
 from withme.analysis import SessionData, analyze_session
+from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.sessionfigure import (
     AGREE_COLOR,
     CODING_COLOR,
@@ -27,7 +28,6 @@ from withme.sessionfigure import (
     session_canvas,
     write_session_figure,
 )
-from withme.timeline import FocusTimeline, PhaseTimeline
 
 SVG = "{http://www.w3.org/2000/svg}"
 X0, X1 = LEFT * WIDTH, RIGHT * WIDTH

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from withme.analysis import SessionData, analyze_session
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.statistics import (
     block_bootstrap_sums,
     cohen_kappa_labels,
@@ -19,7 +20,6 @@ from withme.statistics import (
     politis_white_block,
     t_sf2,
 )
-from withme.timeline import FocusTimeline, PhaseTimeline
 
 CFG = StudyConfig(name="g", targets=("Robot", "Tablet"), phases={"task": ("Robot",)})
 MEAN_IN, MEAN_OUT = 30, 15  # mean run lengths (ticks) on / off the expected target

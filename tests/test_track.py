@@ -23,18 +23,18 @@ from scipy.spatial.transform import Rotation
 
 from conftest import shared_path
 from withme.cli import main
-from withme.config import StudyConfig, load_preset
+from withme.data.config import StudyConfig, load_preset
+from withme.data.phases import PhaseFeed
+from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError, WithmeWarning
 from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.phases import read_phase_rows, read_phases_csv
 from withme.io.phasestream import parse_phase_line
 from withme.io.scenefile import scene_from_dict
 from withme.online import OnlineCore, default_config, target_map
-from withme.phasefeed import PhaseFeed
 from withme.pose.types import HeadPose
-from withme.timeline import FocusTimeline, PhaseTimeline
 from withme.tracker import run_tracker
-from withme.withmeness import trailing_withmeness
+from withme.withmeness.hard import trailing_withmeness
 
 #: A at the camera, B 0.5 m to the camera's left (image left), C 0.5 m to its right.
 SCENE = {

@@ -7,7 +7,7 @@ finder, installed by ``import withme``, answers each old path of :data:`MOVED` w
 module at its new path (the same module object, so that a monkeypatch on either name is seen
 by both) and a :class:`DeprecationWarning` that names the new path.
 
-An old module whose name a package now bears (``withme.attention``, ``withme.withmeness``,
+An old module whose name a package now bears (``withme.attention``, ``withme.withmeness.hard``,
 ``withme.evaluation``, ``withme.report``, ``withme.synthetic``) is that package: its old names
 are handed on by the package's ``__getattr__`` (:func:`forward`), with the same warning.
 """
@@ -26,10 +26,16 @@ from typing import Any
 #: old module path -> new module path
 MOVED: dict[str, str] = {
     "withme.attentionmodels": "withme.attention.models",
+    "withme.config": "withme.data.config",
     "withme.eyegaze": "withme.attention.eyes",
     "withme.focusprob": "withme.attention.probabilistic",
     "withme.gazeadapt": "withme.attention.adaptive",
     "withme.gazemodel": "withme.attention.eyehead",
+    "withme.io.cells": "withme.data.cells",
+    "withme.phasefeed": "withme.data.phases",
+    "withme.posetable": "withme.data.poses",
+    "withme.softwithmeness": "withme.withmeness.expected",
+    "withme.timeline": "withme.data.timeline",
 }
 
 

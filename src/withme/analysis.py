@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.timeline import FocusTimeline, IntArray, PhaseTimeline, filter_gaze_shifts
 from withme.evaluation import (
     Correlation,
     agreement,
@@ -25,8 +26,7 @@ from withme.evaluation import (
     tick_agreement,
     tracking_rate,
 )
-from withme.timeline import FocusTimeline, IntArray, PhaseTimeline, filter_gaze_shifts
-from withme.withmeness import (
+from withme.withmeness.hard import (
     SlidingWithmeness,
     compute_withmeness,
     sliding_withmeness,
@@ -289,7 +289,7 @@ def analyze_session(
     """All measures of one session (one person), following the paper's conventions.
 
     1. the robot's estimate goes through the gaze-shift filter
-       (:func:`~withme.timeline.filter_gaze_shifts`, ``config.gaze_shift_*``);
+       (:func:`~withme.data.timeline.filter_gaze_shifts`, ``config.gaze_shift_*``);
     2. with-me-ness (Algorithm 1) from the robot, from the coding, and from the robot
        ignoring ticks measured as *other*; the expected targets never include the person
        themselves;
@@ -369,8 +369,8 @@ def analyze_session(
 
 
 #: The text of *other* and *unknown* in withme's tables (an explicit value, not an empty
-#: cell that CSV readers such as pandas would take for a missing value): withme.io.cells.
-from withme.io.cells import NO_PHASE_TEXT, OTHER_TEXT, UNKNOWN_TEXT  # noqa: E402
+#: cell that CSV readers such as pandas would take for a missing value): withme.data.cells.
+from withme.data.cells import NO_PHASE_TEXT, OTHER_TEXT, UNKNOWN_TEXT  # noqa: E402
 
 
 def label_of(focus: FocusTimeline, code: int) -> str:

@@ -8,13 +8,13 @@ in the seat, in time order), one W per person. The persons are the table's own i
 computed for all rows at once with numpy (the cone test of every row and target as arrays;
 the exact box test only for rows whose cone meets a box's bounding sphere but not its
 centre), and W from the offline series that the online W equals tick for tick
-(:func:`~withme.withmeness.trailing_withmeness` over
-:meth:`~withme.timeline.FocusTimeline.from_samples`).
+(:func:`~withme.withmeness.hard.trailing_withmeness` over
+:meth:`~withme.data.timeline.FocusTimeline.from_samples`).
 
 Rows: one per pose row (per frame and person), plus, as in ``withme track``, an unknown
 row for each person already seen who has no row in a frame of the table. A frame without
 any face has no row in a pose table, so it cannot be told from no frame: there the last
-focus holds for up to :data:`~withme.timeline.MAX_HOLD` s, where ``withme track`` would
+focus holds for up to :data:`~withme.data.timeline.MAX_HOLD` s, where ``withme track`` would
 log unknown (the focus of every row is the same; W can differ there).
 
 ``occlusion=True`` uses the online core's per-row test (slower). The ``eyehead`` and
@@ -51,7 +51,8 @@ from withme.attention.models import (
     with_scene_gaze,
 )
 from withme.attention.probabilistic import float_sum
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.poses import PoseTable
 from withme.defaults import DEFAULT_FOV, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning
 from withme.online import (
@@ -63,14 +64,13 @@ from withme.online import (
     person_name,
     target_map,
 )
-from withme.posetable import PoseTable
 from withme.scene import Box, Scene, SceneView, Sphere
-from withme.softwithmeness import OnlineExpectedWithmeness
+from withme.withmeness.expected import OnlineExpectedWithmeness
 
 if TYPE_CHECKING:
     from withme.sessiontables import SessionTables
-from withme.timeline import FocusTimeline, PhaseTimeline, tick_of
-from withme.withmeness import TrailingSums, tick_indicators
+from withme.data.timeline import FocusTimeline, PhaseTimeline, tick_of
+from withme.withmeness.hard import TrailingSums, tick_indicators
 
 FloatArray = NDArray[np.float64]
 
@@ -294,7 +294,7 @@ def _attend_online(
     max_hold: float,
 ) -> AttendResult:
     """The rows through :class:`~withme.online.OnlineCore`, frame by frame (the table's ids)."""
-    from withme.phasefeed import PhaseFeed
+    from withme.data.phases import PhaseFeed
 
     core = OnlineCore(scene, config, appearance=None, window=window, max_hold=max_hold,
                       phases=PhaseFeed.from_intervals(list(phases)), attention=settings)
@@ -592,8 +592,8 @@ def _trailing_w(
     codes: NDArray[np.int64], expected: NDArray[np.int64], window_ticks: int, dt: float
 ) -> FloatArray:
     """W at every tick over the trailing window, as
-    :func:`~withme.withmeness.trailing_withmeness` (the same tick counts) but divided as
-    :meth:`~withme.withmeness.OnlineWithmeness.current` divides them, ``(d_w dt) / (d_e dt)``,
+    :func:`~withme.withmeness.hard.trailing_withmeness` (the same tick counts) but divided as
+    :meth:`~withme.withmeness.hard.OnlineWithmeness.current` divides them, ``(d_w dt) / (d_e dt)``,
     so that it equals the online W to the last bit."""
     counted, with_me = tick_indicators(codes, expected)
     c_e = np.concatenate(([0], np.cumsum(counted, dtype=np.int64)))
@@ -632,7 +632,7 @@ def _phase_changes(
 ) -> tuple[list[list[tuple[float, str | None]]], list[tuple[str | None, float]]]:
     """Per frame, the phase changes the online core applies before it (``(asked, phase)``,
     as ``OnlineCore._apply_phases``), and the phase and its start after them."""
-    from withme.phasefeed import PhaseFeed
+    from withme.data.phases import PhaseFeed
 
     feed = PhaseFeed.from_intervals(list(phases))
     last_t = -math.inf
@@ -800,7 +800,7 @@ _Vector = tuple[list[float], tuple[int, ...]]
 
 
 class _ExpectedW:
-    """:class:`~withme.softwithmeness.OnlineExpectedWithmeness` of one person in plain
+    """:class:`~withme.withmeness.expected.OnlineExpectedWithmeness` of one person in plain
     floats (the same ticks, holds, phases and running sums; probabilities as lists), for
     :func:`_expected_w`. ``template``: an accumulator with the settings to copy."""
 
@@ -872,7 +872,7 @@ def _expected_w(
     max_hold: float,
 ) -> FloatArray:
     """The expected W of every output row: per person, the online accumulator
-    (:class:`~withme.softwithmeness.OnlineExpectedWithmeness`, in plain floats) fed and told
+    (:class:`~withme.withmeness.expected.OnlineExpectedWithmeness`, in plain floats) fed and told
     the phases exactly as the online core does."""
     out = [math.nan] * rows.size
     template = OnlineExpectedWithmeness(

@@ -4,7 +4,7 @@ This module imports nothing: the command-line parsers and the batch's worker pro
 read it before numpy is loaded (a worker limits numpy's BLAS to one thread before its first
 import of numpy; importing numpy earlier would start one BLAS thread per core in every
 worker). The modules that use a default also export it under the same name
-(``withme.timeline.MAX_HOLD``, ``withme.attention.cone.DEFAULT_FOV``, ...).
+(``withme.data.timeline.MAX_HOLD``, ``withme.attention.cone.DEFAULT_FOV``, ...).
 """
 
 from __future__ import annotations
@@ -14,12 +14,12 @@ from __future__ import annotations
 DEFAULT_TICK: float = 0.1
 
 #: Runs of focus shorter than this, seconds, between two targets are gaze shifts
-#: (:func:`withme.timeline.filter_gaze_shifts`; the HRI 2016 analysis's 0.5 s).
+#: (:func:`withme.data.timeline.filter_gaze_shifts`; the HRI 2016 analysis's 0.5 s).
 GAZE_SHIFT_THRESHOLD: float = 0.5
 
 #: How long a focus sample holds when samples are put on the tick grid, seconds: a tick
 #: whose latest sample is older than this is *unknown*. One value everywhere (the online
-#: W, the focus-log reader, :meth:`~withme.timeline.FocusTimeline.from_samples`), so that
+#: W, the focus-log reader, :meth:`~withme.data.timeline.FocusTimeline.from_samples`), so that
 #: the online and the offline W agree. 0.5 s is the paper's gaze-shift threshold: a gap in
 #: the samples shorter than a gaze shift keeps the last focus, a longer one is no estimate.
 MAX_HOLD: float = GAZE_SHIFT_THRESHOLD

@@ -1,6 +1,6 @@
 """Comparing an estimate of the focus with a reference (e.g. a manual video coding).
 
-All measures work per tick on two :class:`~withme.timeline.FocusTimeline` of one grid, over
+All measures work per tick on two :class:`~withme.data.timeline.FocusTimeline` of one grid, over
 the ticks where both are known. Two ticks agree when they hold exactly the same set of
 targets (*other* = the empty set). Statistics in NumPy (:mod:`withme.statistics`), checked
 against scikit-learn and SciPy in the tests.
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from withme.data.timeline import FocusTimeline
 from withme.errors import WithmeError
-from withme.timeline import FocusTimeline
 
 
 def _check_same_grid(a: FocusTimeline, b: FocusTimeline) -> None:

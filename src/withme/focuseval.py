@@ -1,7 +1,7 @@
 """Comparing a focus table with a per-frame manual coding: agreement, kappa, confusion.
 
 Both sides are focus codes over the targets of a study configuration (see
-:mod:`withme.timeline`: ``-1`` unknown, ``0`` other, else a bitmask of targets). A frame is
+:mod:`withme.data.timeline`: ``-1`` unknown, ``0`` other, else a bitmask of targets). A frame is
 compared when both are known; two frames agree when they hold the same set of targets.
 Cohen's kappa is computed from the confusion matrix, ``(p_o - p_e) / (1 - p_e)`` (1 when
 only one category occurs and always agrees). Names resolve through the configuration's
@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.timeline import OTHER, UNKNOWN, mask_from_names
 from withme.errors import WithmeError
-from withme.timeline import OTHER, UNKNOWN, mask_from_names
 
 IntArray = NDArray[np.int64]
 

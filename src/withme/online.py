@@ -1,7 +1,7 @@
 """The online core: the head poses of one frame -> persons -> focus -> with-me-ness.
 
 :class:`OnlineCore` takes a :class:`~withme.scene.Scene` and a
-:class:`~withme.config.StudyConfig` (objects, no paths) and, frame by frame
+:class:`~withme.data.config.StudyConfig` (objects, no paths) and, frame by frame
 (:meth:`OnlineCore.step` on poses, :meth:`OnlineCore.process` on an image), returns a
 :class:`TrackFrame` with one :class:`PersonFrame` per person: the persons in view and, as
 *unknown*, the known persons out of view. Outputs (:mod:`withme.outputs`) consume frames;
@@ -20,7 +20,7 @@ The person model:
   configuration's labels, and people whose role the configuration knows) plus the names of
   other people the configuration does not know (``person_<id>``), ranked by the angle to
   the cone's axis, without repeats; ``None`` = unknown (out of view), ``()`` = other;
-* each person has their own :class:`~withme.withmeness.OnlineWithmeness` (over the study
+* each person has their own :class:`~withme.withmeness.hard.OnlineWithmeness` (over the study
   targets only: a person the configuration does not know counts as *other*); the phase is
   the task's, common to all.
 
@@ -47,15 +47,15 @@ from withme.attention.models import (
     gaze_json,
     with_scene_gaze,
 )
-from withme.config import StudyConfig
+from withme.data.cells import PERSON_PREFIX  # name prefix of a person without a role
+from withme.data.config import StudyConfig
+from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning, collect
-from withme.io.cells import PERSON_PREFIX  # name prefix of a person without a role
 from withme.persons import Appearance, PersonTracker
-from withme.phasefeed import PhaseFeed
 from withme.scene import Scene, SceneView, Sphere
-from withme.softwithmeness import OnlineExpectedWithmeness
-from withme.withmeness import OnlineUpdate, OnlineWithmeness
+from withme.withmeness.expected import OnlineExpectedWithmeness
+from withme.withmeness.hard import OnlineUpdate, OnlineWithmeness
 
 Image = NDArray[np.uint8]
 
@@ -75,7 +75,7 @@ def person_name(person: int, role: str | None = None) -> str:
 def default_config(scene: Scene) -> StudyConfig:
     """The preset named like the scene if there is one, else the scene's labels and seat
     roles as targets (without phases: W stays undefined)."""
-    from withme.config import PRESETS, load_preset
+    from withme.data.config import PRESETS, load_preset
 
     if scene.name in PRESETS:
         return load_preset(scene.name)
@@ -130,7 +130,7 @@ class PersonFrame:
     ``update`` the person's online W after this frame; ``probabilities`` the probabilistic
     attention model's, per target name and ``"none"`` (``None`` for the other models and
     out of view); ``expected`` the person's expected W after this frame, from the
-    probabilities (:class:`~withme.softwithmeness.OnlineExpectedWithmeness`; ``None`` for
+    probabilities (:class:`~withme.withmeness.expected.OnlineExpectedWithmeness`; ``None`` for
     the other models); ``gaze`` the attention model's estimated gaze
     (:class:`~withme.attention.eyehead.Gaze`, with the eyes' estimate when they are used; ``None``
     for the paper's model and out of view).

@@ -8,7 +8,7 @@ display are needed. Every function returns ``(fig, axes)`` (a list of Axes) and 
 ``axes=`` to draw into existing Axes instead. Time is in seconds in the data (the x values
 of every artist); the tick labels show ``min:s``.
 
-Bars are drawn from run-length encodings (:func:`withme.timeline.runs`) with
+Bars are drawn from run-length encodings (:func:`withme.data.timeline.runs`) with
 ``broken_barh``: one collection per row, not one patch per tick.
 
 Rows of the focus panel, top to bottom: one per target, then *Other* (an estimate with no
@@ -32,6 +32,7 @@ from matplotlib.ticker import FuncFormatter, MultipleLocator
 from numpy.typing import ArrayLike
 
 from withme.analysis import SessionResult
+from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline, runs
 from withme.evaluation import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
 from withme.sessionfigure import (
     AGREE_COLOR,
@@ -44,7 +45,6 @@ from withme.sessionfigure import (
     time_step,
 )
 from withme.sessionfigure import format_time as _format_time
-from withme.timeline import OTHER, UNKNOWN, FocusTimeline, runs
 
 #: Agreement strip states, per tick.
 _STRIP_COLORS = {AGREE: AGREE_COLOR, DISAGREE: DISAGREE_COLOR, NOT_COMPARED: NOT_COMPARED_COLOR}

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from withme import __version__
 from withme.analysis import SUMMARY_COLUMNS, SessionResult, StudySummary, summary_row
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
 from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW
 from withme.evaluation import Correlation
 
@@ -144,7 +144,7 @@ def time_shares(r: SessionResult) -> dict[str, float]:
     """The share (%) of a session's ticks with each target in the robot's focus (filtered),
     then *other* and *unknown*: the targets' shares add up to more than the focus's when
     several targets are in focus at once."""
-    from withme.timeline import OTHER, UNKNOWN
+    from withme.data.timeline import OTHER, UNKNOWN
 
     codes = r.robot.codes
     n = max(1, len(codes))

@@ -62,9 +62,9 @@ from withme.scene import Box, Scene, SceneView, Sphere
 if TYPE_CHECKING:
     from withme.attend import AttendResult
     from withme.camera import CameraIntrinsics
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
+    from withme.data.poses import PoseTable
     from withme.online import TrackFrame
-    from withme.posetable import PoseTable
 
 FloatArray = NDArray[np.float64]
 

@@ -47,15 +47,15 @@ from withme.attention.adaptive import (
 from withme.attention.eyehead import EyeHeadModel, pan_tilt, person_frame, wrap
 from withme.attention.models import AttentionSettings, PersonAttention, bounding_radius
 from withme.attention.probabilistic import forward, forward_backward
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.poses import PoseTable
+from withme.data.timeline import OTHER, UNKNOWN
 from withme.defaults import DEFAULT_MIN_FRAMES
 from withme.errors import WithmeError
 from withme.focuseval import code_of, resolve
 from withme.geometry import Transform
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS, person_name, target_map
-from withme.posetable import PoseTable
 from withme.scene import Scene, SceneView, Sphere
-from withme.timeline import OTHER, UNKNOWN
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

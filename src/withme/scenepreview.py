@@ -43,7 +43,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
     from withme.camera import CameraIntrinsics
-    from withme.posetable import PoseTable
+    from withme.data.poses import PoseTable
 
 FloatArray = NDArray[np.float64]
 #: Frames drawn from a video or a session.

@@ -86,7 +86,7 @@ def read_session(folder: str | Path) -> SessionTables:
     """The tables of a session folder of ``withme track`` or ``withme attend``."""
     import pandas as pd
 
-    from withme.io.cells import NO_PHASE_TEXT, OTHER_TEXT, person_id, person_key
+    from withme.data.cells import NO_PHASE_TEXT, OTHER_TEXT, person_id, person_key
     from withme.io.focustable import parse_probabilities
 
     root = Path(folder)
@@ -151,7 +151,7 @@ def tables_of_attend(result: Any) -> SessionTables:
     would write them; no poses, phases or record)."""
     import pandas as pd
 
-    from withme.io.cells import phase_cell
+    from withme.data.cells import phase_cell
     from withme.io.tracklogs import format_targets
 
     t = result.t.tolist()

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.camera import CameraIntrinsics
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
 from withme.io.elan import write_elan
 from withme.io.files import make_folder
 
@@ -421,9 +421,9 @@ def truth_focus(
     """What each person attends to on their true head poses: ``(t, name) -> (targets
     cell as in focus.csv, W)`` (``?`` while out of view), from the online core of this
     package (persons by role; ``config``: default the scene's)."""
+    from withme.data.phases import PhaseFeed
     from withme.io.tracklogs import format_targets
     from withme.online import OnlineCore
-    from withme.phasefeed import PhaseFeed
     from withme.pose.types import HeadPose
     from withme.scene import Scene
 

@@ -37,8 +37,8 @@ from withme.attention.eyehead import OPTICAL_UP, direction, pan_tilt, person_fra
 from withme.online import HEAD_RADIUS
 
 if TYPE_CHECKING:
-    from withme.config import StudyConfig
-    from withme.posetable import PoseTable
+    from withme.data.config import StudyConfig
+    from withme.data.poses import PoseTable
     from withme.scene import Scene
 
 FloatArray = NDArray[np.float64]
@@ -248,9 +248,9 @@ def recording_scene(recording: GeneratedRecording) -> Scene:
 
 
 def recording_table(recording: GeneratedRecording) -> PoseTable:
-    """The people's head poses as a :class:`withme.posetable.PoseTable` (person ids 1, 2,
+    """The people's head poses as a :class:`withme.data.poses.PoseTable` (person ids 1, 2,
     ... in the order of ``recording.people``, named ``person_<id>`` as the core names them)."""
-    from withme.posetable import PoseTable
+    from withme.data.poses import PoseTable
 
     n, m = recording.times.size, len(recording.people)
     frame = np.repeat(np.arange(n), m)
@@ -265,7 +265,7 @@ def recording_table(recording: GeneratedRecording) -> PoseTable:
 def recording_config() -> StudyConfig:
     """The study configuration of generated recordings: the fixed targets by name, and the
     other people as one target, ``Other person`` (``person_*``)."""
-    from withme.config import config_from_dict
+    from withme.data.config import config_from_dict
 
     return config_from_dict({"name": "generated", "targets": {
         ROBOT: [ROBOT], OBJECT: [OBJECT], "Other person": ["person_*"]}},
@@ -292,7 +292,7 @@ def coded_first_third(recording: GeneratedRecording, person: GeneratedPerson
     """``withme scene fit --fit-until`` on a generated person: the generated focus codes
     (:func:`truth_codes`, as floats), the same with every frame from the first third on
     ``UNKNOWN`` (the coding to fit), and the first frame held out."""
-    from withme.timeline import UNKNOWN
+    from withme.data.timeline import UNKNOWN
 
     truth = truth_codes(recording, person).astype(np.float64)
     cut = len(truth) // 3

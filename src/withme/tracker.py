@@ -24,12 +24,12 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.config import StudyConfig, check_config
+from withme.data.config import StudyConfig, check_config
+from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
 from withme.errors import WithmeError, WithmeWarning
 from withme.online import OnlineCore, TrackFrame
 from withme.outputs import FrameSink
-from withme.phasefeed import PhaseFeed
 from withme.scene import Scene
 
 if TYPE_CHECKING:
@@ -260,7 +260,7 @@ def run_tracker(
     folder ``out_dir`` (``None``: no folder, only the other sinks).
 
     ``phases``: a ``start,end,phase`` CSV path or intervals (copied to ``phases.csv``), or a
-    :class:`~withme.phasefeed.PhaseFeed` (e.g. ``PhaseFeed.from_stream(sys.stdin)``).
+    :class:`~withme.data.phases.PhaseFeed` (e.g. ``PhaseFeed.from_stream(sys.stdin)``).
     ``annotate``: an MP4 of the annotated frames (H.264, the source's audio copied;
     ``overlay``: ``minimal`` or ``full``, see :class:`~withme.outputs.video.AnnotatedVideo`);
     ``json_lines``: a text stream that gets

@@ -10,10 +10,10 @@ import pytest
 
 from withme.attend import attend
 from withme.cli import main
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.poses import PoseTable
 from withme.geometry import Transform
 from withme.online import OnlineCore
-from withme.posetable import PoseTable
 from withme.scene import Scene
 
 CONFIG = StudyConfig(name="two", targets=("Robot",), phases={"talk": ("Robot",)})
@@ -227,7 +227,7 @@ def test_per_target_tolerance_from_the_command_line(tmp_path: Path, capsys) -> N
 
 
 def test_expected_w_in_the_core_equals_the_offline_series(tmp_path: Path) -> None:
-    from withme.softwithmeness import hold_samples, soft_indicators
+    from withme.withmeness.expected import hold_samples, soft_indicators
 
     t = table()
     result = attend(t, scene(tmp_path), CONFIG, [(0.0, 4.0, "talk")])  # the default model
@@ -282,7 +282,7 @@ def test_analyze_reads_the_focus_log_with_probabilities(tmp_path: Path, capsys) 
     out = tmp_path / "run"
     assert main(["attend", str(poses), "--scene", str(scene_file(tmp_path)), "--config",
                  str(config), "--phases", str(phases), "--out", str(out)]) == 0
-    from withme.config import read_config
+    from withme.data.config import read_config
 
     people = read_person_focus(out / "focus.csv", read_config(config))
     assert set(people) == {"person_1", "person_2"}

@@ -86,7 +86,7 @@ def _analyze_error(folder: Path) -> str | None:
     import tempfile
 
     from withme.cli.analyze import analyze_folders
-    from withme.config import load_preset
+    from withme.data.config import load_preset
 
     with tempfile.TemporaryDirectory() as scratch:
         try:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from withme.cli import main
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
 from withme.errors import WithmeError
 from withme.io.boris import read_boris
 from withme.io.elan import write_elan

@@ -12,7 +12,7 @@ import pytest
 from conftest import ROOT
 from withme.analysis import analyze_session
 from withme.cli import main
-from withme.config import load_preset
+from withme.data.config import load_preset
 from withme.io.session import load_session
 from withme.synthetic import make_session
 
@@ -180,7 +180,7 @@ def test_export_writes_one_focus_tier_per_person(tmp_path: Path) -> None:
         "Tablet"]
     # the child's tier reads back as the child's coding (the role's tier)
     shutil.copy(out, folder / "coding.eaf")
-    from withme.config import read_config
+    from withme.data.config import read_config
     from withme.io.session import load_people
 
     session = load_people(folder, read_config(toml))

@@ -11,7 +11,7 @@ import pytest
 import hardening as h
 from conftest import SHARED_DATA
 from fuzz.engine import assert_no_findings, count, fuzz_target
-from withme.config import StudyConfig, load_preset
+from withme.data.config import StudyConfig, load_preset
 
 #: The package's own files (presets, scenes) serve as seeds too.
 SRC = Path(__file__).resolve().parents[2] / "src" / "withme"
@@ -60,7 +60,7 @@ def _read_elan(path: Path) -> object:
 
 
 def _read_config(path: Path) -> object:
-    from withme.config import read_config
+    from withme.data.config import read_config
 
     return read_config(path)
 

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
 from fuzz.engine import SEED, TALLY, TIME_LIMIT, Tally, count, time_bound
-from withme.config import StudyConfig, config_from_dict
+from withme.data.config import StudyConfig, config_from_dict
 from withme.errors import WithmeError
 
 CONFIG = StudyConfig(name="fuzz", targets=("Robot", "Tablet"),
@@ -200,7 +200,7 @@ def test_configurations(edits: list[tuple[tuple[str, ...], Any]]) -> None:
     generated values (plausible ones more often than not): a configuration within its
     ranges, or a WithmeError."""
     import hardening as h
-    from withme.config import tomllib  # tomli on Python 3.10
+    from withme.data.config import tomllib  # tomli on Python 3.10
 
     data = edited(tomllib.loads(h.CONFIG), edits)
     cfg = outcome("hypothesis config", lambda: config_from_dict(data, "gen.toml"))
@@ -246,7 +246,7 @@ def test_scenes(edits: list[tuple[tuple[str, ...], Any]]) -> None:
     """The test scene (without its trajectory file) with up to three keys set to generated
     values: a scene whose every target has a pose, or a WithmeError."""
     import hardening as h
-    from withme.config import tomllib  # tomli on Python 3.10
+    from withme.data.config import tomllib  # tomli on Python 3.10
     from withme.io.scenefile import scene_from_dict
 
     text = h.SCENE.replace('trajectory = "tablet.csv"\n', "position = [0.2, 0.3, 0]\n")

@@ -32,7 +32,7 @@ import pytest
 
 from fuzz.engine import TALLY, Tally, assert_no_findings, count, rng_for, run_one
 from withme.analysis import analyze_session
-from withme.config import StudyConfig, load_preset
+from withme.data.config import StudyConfig, load_preset
 from withme.errors import WithmeError
 from withme.io.elan import write_elan
 from withme.io.phases import write_phases_csv

@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.elan import read_elan, write_elan
 from withme.io.focuslog import FocusLogWriter, read_focus_log, write_focus_log
 from withme.io.phases import read_phase_rows, read_phases_csv, write_phases_csv
 from withme.io.robotlog import read_robot_log, write_robot_log
-from withme.timeline import OTHER, UNKNOWN, FocusTimeline
 
 A, B, C = 1, 2, 4
 
@@ -68,7 +68,7 @@ def test_the_time_before_the_first_line_follows_the_rule(
 
 
 def test_an_unknown_before_first_line_rule_is_refused(tmp_path: Path) -> None:
-    from withme.config import read_config
+    from withme.data.config import read_config
 
     p = put(tmp_path, "c.toml", '[targets]\nA = []\n[files]\nbefore_first_line = "zero"\n')
     with pytest.raises(WithmeError, match=r"'files\.before_first_line' must be one of"):
@@ -313,15 +313,15 @@ def test_a_focus_log_holds_each_sample_for_the_one_hold_time(
     tmp_path: Path, abc_config: StudyConfig
 ) -> None:
     """A at 0 s, B at 2 s: A holds for MAX_HOLD (0.5 s: ticks 0.0-0.5), then unknown until
-    B; both readers' default is the one constant withme.timeline.MAX_HOLD."""
-    import withme.timeline
+    B; both readers' default is the one constant withme.data.timeline.MAX_HOLD."""
+    import withme.data.timeline
     from withme.io import focuslog
 
     log = put(tmp_path, "f.csv", "t,targets\n0.0,A\n2.0,B\n")
     codes = read_focus_log(log, abc_config).codes.tolist()
     assert codes == [A] * 6 + [UNKNOWN] * 14 + [B]
-    assert focuslog.read_focus_log.__defaults__ == (withme.timeline.MAX_HOLD, False)
-    assert focuslog.read_person_focus.__defaults__[0] is withme.timeline.MAX_HOLD  # type: ignore[index]
+    assert focuslog.read_focus_log.__defaults__ == (withme.data.timeline.MAX_HOLD, False)
+    assert focuslog.read_person_focus.__defaults__[0] is withme.data.timeline.MAX_HOLD  # type: ignore[index]
     assert read_focus_log(log, abc_config, max_hold=1.0).codes.tolist() == [A] * 11 + [
         UNKNOWN] * 9 + [B]
 

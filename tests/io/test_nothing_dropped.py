@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from withme.analysis import analyze_session
-from withme.config import StudyConfig, load_preset
+from withme.data.config import StudyConfig, load_preset
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.boris import read_boris
 from withme.io.elan import read_elan

@@ -95,7 +95,7 @@ def test_bag_gives_the_focus_of_the_video_and_bag_out_round_trips(
         got: dict[str, list[tuple[int, object]]] = {}
         for conn, ts, raw in reader.messages():
             got.setdefault(conn.topic, []).append((ts, reader.deserialize(raw, conn.msgtype)))
-    from withme.io.cells import read_phase_cell
+    from withme.data.cells import read_phase_cell
 
     stamps = [stamp_ns(i) for i in range(72)]
     for topic in ("/tf", "/humans/faces/tracked", "/humans/faces/1/roi", "/withme/focus",

@@ -10,8 +10,8 @@ import pytest
 
 from test_plots import make_result
 from withme.analysis import MEASURE_COLUMNS, label_of, summarize
+from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline
 from withme.io.tables import write_confusion, write_phases_table, write_summary, write_ticks
-from withme.timeline import OTHER, UNKNOWN, FocusTimeline
 
 
 def test_focus_cells_are_canonical_and_other_is_explicit() -> None:

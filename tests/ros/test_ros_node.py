@@ -27,7 +27,7 @@ from rosbus import HERE, PHASES, Ros, by, drive, fixtures, start_node
 
 from rosfixtures import OPTICAL, frame_time, stamp_ns, write_study
 from withme.cli import main
-from withme.io.cells import OTHER_TEXT, read_phase_cell
+from withme.data.cells import OTHER_TEXT, read_phase_cell
 
 pytestmark = pytest.mark.ros
 

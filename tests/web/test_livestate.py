@@ -38,7 +38,7 @@ def frames_on_true_poses(phases: Any, image: bool = False) -> Any:
 
 
 def test_session_w_is_the_cores_while_the_window_holds_the_session() -> None:
-    from withme.phasefeed import PhaseFeed
+    from withme.data.phases import PhaseFeed
     from withme.synthetic import TWO_PERSON_PHASES
     from withme.web.livestate import LiveView
 
@@ -66,7 +66,7 @@ def test_session_w_is_the_cores_while_the_window_holds_the_session() -> None:
 
 
 def test_a_phase_from_the_page_reaches_the_next_frame() -> None:
-    from withme.phasefeed import PhaseFeed
+    from withme.data.phases import PhaseFeed
     from withme.web.livestate import LiveView
 
     feed = PhaseFeed()
@@ -90,8 +90,8 @@ def test_a_phase_from_the_page_reaches_the_next_frame() -> None:
 
 def test_the_image_is_the_annotated_frame() -> None:
     cv2 = pytest.importorskip("cv2")
+    from withme.data.phases import PhaseFeed
     from withme.draw import draw_track_frame
-    from withme.phasefeed import PhaseFeed
     from withme.web.livestate import LiveView
 
     core, scene, frames = frames_on_true_poses(PhaseFeed(), image=True)

@@ -65,9 +65,9 @@ def test_session_file_stays_in_the_folder(tmp_path: Path) -> None:
 @pytest.fixture
 def live(tmp_path: Path) -> Iterator[tuple[Any, Any]]:
     """A live view (no frames yet) served on 127.0.0.1 with a token: (view, server)."""
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
+    from withme.data.phases import PhaseFeed
     from withme.io.scenefile import load_scene
-    from withme.phasefeed import PhaseFeed
     from withme.web.liveapp import serve_live
     from withme.web.livestate import LiveView
 
@@ -149,7 +149,7 @@ def test_phases_from_the_page(live: tuple[Any, Any]) -> None:
 
 
 def test_no_buttons_when_the_phases_come_from_a_file(tmp_path: Path) -> None:
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
     from withme.io.scenefile import load_scene
     from withme.web.livestate import LiveView
 

@@ -76,7 +76,7 @@ def add_free_columns(path: Path, free: Sequence[str],
 
 
 def _config_of(spec: SessionSpec) -> Any:
-    from withme.config import check_config, load_preset
+    from withme.data.config import check_config, load_preset
     from withme.io.scenefile import load_scene
     from withme.online import default_config
 

@@ -23,9 +23,9 @@ from withme.errors import WithmeError, require_module
 if TYPE_CHECKING:
     import numpy as np
 
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
+    from withme.data.timeline import FocusTimeline, PhaseTimeline
     from withme.io.elan import Annotation
-    from withme.timeline import FocusTimeline, PhaseTimeline
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -195,7 +195,7 @@ def _figure(a: FocusTimeline, b: FocusTimeline, overall: AgreementRow, base: Pat
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.config import check_config
+    from withme.data.config import check_config
     from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)

@@ -11,7 +11,7 @@ from withme.errors import WithmeError
 
 if TYPE_CHECKING:
     from withme.analysis import StudySummary
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -39,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.cli.common import progress_choice
-    from withme.config import check_config
+    from withme.data.config import check_config
     from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)

@@ -90,7 +90,7 @@ def attend_file(
     configuration as given, a path or a built-in name, for the record); with ``check`` also
     the scene check (:mod:`withme.scenecheck`; returned last, else ``None``)."""
     from withme.attend import attend
-    from withme.io.cells import phase_cell
+    from withme.data.cells import phase_cell
     from withme.io.files import atomic_path, make_folder
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table

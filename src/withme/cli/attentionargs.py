@@ -37,7 +37,7 @@ def study_from_args(args: argparse.Namespace) -> tuple[Any, Any]:
     """``(scene, configuration or None)`` of ``--scene`` and ``--preset`` / ``--config``;
     the ``--tolerance`` names, where the command has them, checked against the scene (see
     :func:`check_tolerance_names`)."""
-    from withme.config import check_config
+    from withme.data.config import check_config
     from withme.io.scenefile import load_scene
 
     scene = load_scene(args.scene)

@@ -39,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.cli.analyze import analyze_folders, format_table
-    from withme.config import load_preset
+    from withme.data.config import load_preset
     from withme.synthetic import make_session
 
     out: Path = args.out

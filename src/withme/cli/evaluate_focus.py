@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from withme.errors import WithmeError, collect
 
 if TYPE_CHECKING:
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
     from withme.focuseval import FocusComparison
     from withme.io.focustable import FocusRow
 
@@ -44,7 +44,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.config import check_config
+    from withme.data.config import check_config
     from withme.focuseval import format_comparison
 
     config = check_config(args.preset if args.preset else args.config)

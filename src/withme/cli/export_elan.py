@@ -19,7 +19,7 @@ from withme.errors import WithmeError
 
 if TYPE_CHECKING:
     from withme.analysis import SessionResult
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
     from withme.io.elan import Annotation
 
 #: Name of the with-me-ness tier (followed by the person when there are several).
@@ -43,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.config import check_config
+    from withme.data.config import check_config
     from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)

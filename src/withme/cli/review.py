@@ -41,7 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.cli.serveargs import serve_settings_of
-    from withme.config import check_config
+    from withme.data.config import check_config
     from withme.errors import WithmeError
     from withme.web.review import find_video, review_data, write_review_page
 

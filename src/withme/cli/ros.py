@@ -227,11 +227,11 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     from withme.appearance import ShotCutDetector, default_appearance
     from withme.attention.cone import check_fov
     from withme.camera import read_camera_info
-    from withme.config import check_config
+    from withme.data.config import check_config
+    from withme.data.phases import PhaseFeed
     from withme.errors import WithmeError
     from withme.io.scenefile import load_scene
     from withme.online import OnlineCore
-    from withme.phasefeed import PhaseFeed
     from withme.tracker import make_estimator
 
     s = settings

@@ -47,11 +47,11 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.camera import read_camera_info
+    from withme.data.phases import PhaseFeed
     from withme.errors import WithmeError
     from withme.io.phases import read_phases_csv
     from withme.io.rosimage import ENCODINGS
     from withme.io.rosmsg import phase_text
-    from withme.phasefeed import PhaseFeed
     from withme.ros import require_rospy
 
     if args.video is not None and ":=" in args.video:  # a remapping (roslaunch's __name:=)

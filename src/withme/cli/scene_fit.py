@@ -128,9 +128,9 @@ def _report(samples: Any, fits: Any, scored: Any, scene: Any, config: Any) -> No
     """Per person: the line, and with a coding the agreement before and after (fitted
     part, held-out part, per coded target)."""
     from withme.attention.models import AttentionSettings
+    from withme.data.timeline import UNKNOWN
     from withme.focuseval import category_name
     from withme.scenefit import focus_codes
-    from withme.timeline import UNKNOWN
 
     default = AttentionSettings()
     for name, fit in fits.items():

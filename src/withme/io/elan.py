@@ -11,8 +11,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from withme.data.timeline import MAX_SESSION
 from withme.errors import WithmeError, require_module
-from withme.timeline import MAX_SESSION
 
 #: One annotation: ``(start_s, end_s, value)``, half-open ``[start, end)``.
 Annotation = tuple[float, float, str]

@@ -21,14 +21,14 @@ from typing import IO
 import numpy as np
 
 from withme.analysis import ONE_PERSON
-from withme.config import StudyConfig
+from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT
+from withme.data.config import StudyConfig
+from withme.data.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 from withme.defaults import MAX_HOLD
 from withme.errors import WithmeError, collect
-from withme.io.cells import OTHER_TEXT, UNKNOWN_TEXT
 from withme.io.files import ClosingWriter, check_grid, parse_seconds, read_csv, shorten
 from withme.io.robotlog import report_unknown_labels
 from withme.io.tracklogs import format_targets
-from withme.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 
 HEADER = ("t", "targets")
 SEPARATOR = "|"
@@ -90,7 +90,7 @@ def read_person_focus_span(
     while a known person is out of view) and the one-person ``t,targets`` (read as the one
     person ``one_person``). Per person, samples are held (see
     :meth:`FocusTimeline.from_samples`) for at most ``max_hold`` seconds (by default
-    :data:`withme.timeline.MAX_HOLD`, the tracker's and the online W's hold). Names are target
+    :data:`withme.data.timeline.MAX_HOLD`, the tracker's and the online W's hold). Names are target
     names or labels of the configuration; another person the configuration does not name
     as a target (a person of the file, or ``person_<id>``) is *other* for the analysis (an
     estimate, no study target). A malformed row, a non-finite ``t``, or a person's time

@@ -25,10 +25,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT
+from withme.data.timeline import MAX_SESSION
 from withme.errors import WithmeError, collect
-from withme.io.cells import OTHER_TEXT, UNKNOWN_TEXT
 from withme.io.files import parse_csv, read_text
-from withme.timeline import MAX_SESSION
 
 #: The key of the *no target* probability in the ``probabilities`` column.
 NO_TARGET_KEY = "none"

@@ -84,7 +84,7 @@ def _rows_csv(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
 
 
 def _rows_toml(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], list[str]]:
-    from withme.config import tomllib
+    from withme.data.config import tomllib
 
     try:
         data = tomllib.loads(read_text(path, "Manifest"))
@@ -118,7 +118,7 @@ def _exists(path: Path) -> bool:
 
 def read_manifest(path: str | Path) -> Manifest:
     """Read and check a manifest (``.csv``, or ``.toml``); every problem in one WithmeError."""
-    from withme.config import PRESETS
+    from withme.data.config import PRESETS
     from withme.io.scenefile import BUILTIN_SCENES as SCENES
 
     p = Path(path)

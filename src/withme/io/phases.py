@@ -15,10 +15,10 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
+from withme.data.cells import phase_cell, read_phase_cell
+from withme.data.timeline import MAX_SESSION
 from withme.errors import WithmeError, collect
-from withme.io.cells import phase_cell, read_phase_cell
 from withme.io.files import parse_seconds, read_csv, shorten
-from withme.timeline import MAX_SESSION
 
 HEADER = ("start", "end", "phase")
 

@@ -13,9 +13,9 @@ import math
 import threading
 from typing import IO
 
+from withme.data.phases import PhaseEvent, PhaseFeed
 from withme.errors import WithmeError
 from withme.io.files import shorten, shorten_repr
-from withme.phasefeed import PhaseEvent, PhaseFeed
 
 
 def parse_phase_line(line: str) -> PhaseEvent | None:

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from withme.data.poses import PoseTable
 from withme.errors import WithmeError, collect
 from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.files import parse_csv, read_text
-from withme.posetable import PoseTable
 
 WITHME_REQUIRED = ("frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z")
 
@@ -125,7 +125,7 @@ def _fast_table(text: str, source: str) -> PoseTable | None:
 
 def _person_number(cell: str) -> float:
     """The id of a ``person`` cell (``person_<id>`` or a bare id) as a float, NaN if none."""
-    from withme.io.cells import person_id
+    from withme.data.cells import person_id
 
     try:
         return float(person_id(cell))
@@ -135,7 +135,7 @@ def _person_number(cell: str) -> float:
 
 def _person_ids(rows: list[list[str]], k: int) -> None:
     """Replace the ``person_<id>`` cells of column ``k`` by their bare ids, in place."""
-    from withme.io.cells import PERSON_PREFIX
+    from withme.data.cells import PERSON_PREFIX
 
     for r in rows[1:]:
         if len(r) > k and r[k].strip().startswith(PERSON_PREFIX):
@@ -251,9 +251,9 @@ MAX_DISTANCE = 1000.0
 
 def value_problems(table: PoseTable) -> list[str]:
     """Head positions beyond :data:`MAX_DISTANCE` of the camera, and times beyond
-    :data:`~withme.timeline.MAX_SESSION` seconds either side of zero (a session is not
+    :data:`~withme.data.timeline.MAX_SESSION` seconds either side of zero (a session is not
     longer than a week; -1e308 would overflow every tick grid): every one, with its line."""
-    from withme.timeline import MAX_SESSION
+    from withme.data.timeline import MAX_SESSION
 
     far = np.flatnonzero(np.any(np.abs(table.translation) > MAX_DISTANCE, axis=1))
     out = [f"{table.source}:{table.lines[i]}: head position "

@@ -31,10 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.timeline import MAX_SESSION, OTHER, UNKNOWN, FocusTimeline
 from withme.errors import WithmeError, WithmeWarning, collect
 from withme.io.files import check_grid, read_text, shorten
-from withme.timeline import MAX_SESSION, OTHER, UNKNOWN, FocusTimeline
 
 
 def _read_lines(path: Path) -> list[str]:

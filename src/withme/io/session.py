@@ -24,13 +24,13 @@ import warnings
 from pathlib import Path
 
 from withme.analysis import ONE_PERSON, Session, SessionData
-from withme.config import StudyConfig
+from withme.data.config import StudyConfig
+from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.elan import Annotation, read_elan
 from withme.io.focuslog import read_person_focus_span
 from withme.io.phases import read_phase_rows
 from withme.io.robotlog import read_robot_log, report_unknown_labels
-from withme.timeline import FocusTimeline, PhaseTimeline
 
 FOCUS_LOG = "focus.csv"
 PHASES_CSV = "phases.csv"

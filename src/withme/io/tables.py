@@ -1,7 +1,7 @@
 """CSV tables written by ``withme analyze``: the study summary, per-session ticks, per-phase
 measures and the robot-vs-coding confusion of focus labels.
 
-Every cell has a value that CSV readers take as written (:mod:`withme.io.cells`): *other*
+Every cell has a value that CSV readers take as written (:mod:`withme.data.cells`): *other*
 is ``other``, unknown focus ``?``, no expected target ``-``, no phase ``-``; undefined
 numbers are empty (NaN). Focus cells list their targets in the configuration's order,
 joined by ``|``.

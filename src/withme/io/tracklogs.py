@@ -1,7 +1,7 @@
 """The per-person logs of ``withme track`` and ``withme attend``, written row by row.
 
 Every row is flushed to the OS as it is written, so that a killed process loses nothing it
-had written. The cells follow :mod:`withme.io.cells` (docs/formats-tables.md); rows come in
+had written. The cells follow :mod:`withme.data.cells` (docs/formats-tables.md); rows come in
 time order, one frame after the other.
 
 * ``focus.csv``: ``t,person,targets``, one row per frame per person in view, plus a ``?``
@@ -19,7 +19,7 @@ time order, one frame after the other.
 * ``withmeness.csv``: ``t,person,phase,w,w_expected``, one row per frame per person as in
   ``focus.csv``; ``phase`` ``-`` for no phase; ``w`` the person's W over the trailing window,
   empty when undefined; ``w_expected`` the expected W from the probabilistic model's
-  probabilities (:mod:`withme.softwithmeness`), empty when undefined or for the other models.
+  probabilities (:mod:`withme.withmeness.expected`), empty when undefined or for the other models.
 * ``pose.csv``: the columns of ``withme pose`` (:data:`withme.io.posecsv.POSE_COLUMNS`)
   plus ``person``, the person's key ``person_<id>`` (0.1 wrote the bare id).
 """
@@ -32,8 +32,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
 
+from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT, person_key, phase_cell
 from withme.errors import WithmeError
-from withme.io.cells import OTHER_TEXT, UNKNOWN_TEXT, person_key, phase_cell
 from withme.io.files import ClosingWriter
 
 FOCUS_HEADER = ("t", "person", "targets")

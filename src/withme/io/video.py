@@ -12,7 +12,7 @@ truncated file raises a :class:`~withme.errors.WithmeError` naming it.
 ``source.at_rate(hz)`` gives the same source decimated to at most ``hz`` frames per second,
 each with its own index and time: for a file or folder, the frame at or just before each time
 ``k / hz`` (the sample that a grid of ``1/hz`` s ticks takes at tick ``k`` by sample-and-hold,
-as :meth:`~withme.timeline.FocusTimeline.from_samples` does); for a camera, the first frame
+as :meth:`~withme.data.timeline.FocusTimeline.from_samples` does); for a camera, the first frame
 after each such time. A skipped video frame is only grabbed (demuxed and decoded, not
 converted to BGR: about 25 % less decoding time than reading every frame, measured on the
 shared clips; seeking instead was 10-15 times slower for H.264), a skipped image is not read.
@@ -32,8 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from withme.data.timeline import MAX_SESSION
 from withme.errors import WithmeError, WithmeWarning, last_line, require_module
-from withme.timeline import MAX_SESSION
 
 IMAGE_SUFFIXES = frozenset({".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".ppm"})
 VIDEO_SUFFIXES = frozenset({".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"})
@@ -244,7 +244,7 @@ class _FrameClock:
     frame rate: the timestamps differ from it only by float rounding). A frame without a
     timestamp, or whose timestamp does not come after the previous frame's, gets
     ``index / fps`` if that comes after the previous time, else the previous time + 1 / fps
-    (one warning per video); a time beyond :data:`~withme.timeline.MAX_SESSION` is an
+    (one warning per video); a time beyond :data:`~withme.data.timeline.MAX_SESSION` is an
     error (a corrupt container), not a plausible number."""
 
     def __init__(self, name: str, fps: float) -> None:

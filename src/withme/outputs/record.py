@@ -66,7 +66,7 @@ def builtin_entry(kind: str, name: str) -> dict[str, Any]:
 def inputs_of(**named: Any) -> dict[str, dict[str, Any]]:
     """The ``inputs`` of a record: each named input that is a path to an existing file or
     folder (hashed), or the name of a built-in scene or preset; others are left out."""
-    from withme.config import PRESETS
+    from withme.data.config import PRESETS
     from withme.io.scenefile import BUILTIN_SCENES
 
     out: dict[str, dict[str, Any]] = {}
@@ -92,7 +92,7 @@ def persons_in_view(t: Any, person: Any, name: Any, in_view: Any) -> dict[str, d
     table may leave out frames without a face), the last frame's for that period."""
     import numpy as np
 
-    from withme.io.cells import person_key
+    from withme.data.cells import person_key
 
     t = np.asarray(t, dtype=np.float64)
     frames, index = np.unique(t, return_inverse=True)

@@ -24,8 +24,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from withme.data.cells import person_key
 from withme.errors import WithmeWarning
-from withme.io.cells import person_key
 from withme.io.files import ClosingWriter, make_folder
 
 if TYPE_CHECKING:

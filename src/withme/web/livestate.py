@@ -11,7 +11,7 @@ and :meth:`~LiveView.state` (a JSON-ready dict). A page that is slower than the 
 gets the latest frame when it is ready: it skips frames, counted in ``dropped``.
 
 Per person: the current focus and probabilities, W over the trailing window (the core's),
-W over the session so far (an :class:`~withme.withmeness.OnlineWithmeness` over the whole
+W over the session so far (an :class:`~withme.withmeness.hard.OnlineWithmeness` over the whole
 run, on the configuration's tick, fed the same focus and phases), and one sample of W per
 :data:`SPARK_STEP` seconds of run time for the last :data:`SPARK_SPAN` seconds.
 """
@@ -28,15 +28,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV
 from withme.errors import WithmeError
-from withme.phasefeed import PhaseFeed
 
 if TYPE_CHECKING:
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
     from withme.online import TrackFrame
     from withme.scene import Scene
-    from withme.withmeness import OnlineWithmeness
+    from withme.withmeness.hard import OnlineWithmeness
 
 #: Run time between two samples of a person's W on the sparkline, seconds.
 SPARK_STEP = 1.0
@@ -174,7 +174,7 @@ class LiveView:
     """The sink of ``--serve`` (see the module docstring).
 
     ``scene``, ``config`` (the run's, for the phases and the session W) and ``fov``
-    (degrees, the cone drawn); ``feed``: the run's :class:`~withme.phasefeed.PhaseFeed`
+    (degrees, the cone drawn); ``feed``: the run's :class:`~withme.data.phases.PhaseFeed`
     that :meth:`set_phase` pushes into, ``None`` when the phases come from a file (the
     buttons are then refused); ``out_dir``: the session folder shown (and the files the
     pages may read); ``alerts``: the pages' starting alert settings.
@@ -220,7 +220,7 @@ class LiveView:
 
     # -- the sink (the pipeline's thread) ---------------------------------------------------
     def write(self, frame: TrackFrame) -> None:
-        from withme.withmeness import OnlineWithmeness
+        from withme.withmeness.hard import OnlineWithmeness
 
         now = time.time()
         with self._lock:

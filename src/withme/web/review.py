@@ -30,7 +30,7 @@ from urllib.parse import quote
 from withme.errors import WithmeError
 
 if TYPE_CHECKING:
-    from withme.config import StudyConfig
+    from withme.data.config import StudyConfig
 
 #: Video files looked for in the session folder when no ``--video`` is given.
 VIDEO_SUFFIXES = (".mp4", ".webm", ".mkv", ".mov", ".m4v", ".ogv")
@@ -168,8 +168,8 @@ def read_coding(path: Path, persons: list[str], config: StudyConfig | None,
 def _same(estimate: tuple[str, ...], coded: str, config: StudyConfig | None) -> bool | None:
     """Whether an estimate and a coded label agree (``None``: the label means unknown)."""
     if config is not None:
+        from withme.data.timeline import UNKNOWN
         from withme.focuseval import code_of
-        from withme.timeline import UNKNOWN
 
         try:
             ref = code_of(config, [coded])

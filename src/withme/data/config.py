@@ -29,10 +29,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from withme.data.timeline import MAX_SESSION, UNKNOWN, GazeShiftRule, check_targets, mask_from_names
 from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW, GAZE_SHIFT_THRESHOLD
 from withme.errors import WithmeError, collect
 from withme.io.files import shorten
-from withme.timeline import MAX_SESSION, UNKNOWN, GazeShiftRule, check_targets, mask_from_names
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -227,7 +227,7 @@ class FocusTimeline:
 
         Tick ``i`` takes the latest sample at or before its time ``t_i``, if that sample is
         at most ``max_hold`` seconds old; otherwise it is ``UNKNOWN``. ``times`` must be
-        non-decreasing (seconds). This is the rule :class:`~withme.withmeness.OnlineWithmeness`
+        non-decreasing (seconds). This is the rule :class:`~withme.withmeness.hard.OnlineWithmeness`
         applies as samples arrive.
         """
         dt = check_dt(dt)

@@ -1,6 +1,6 @@
 """With-me-ness from probabilities, and expectations as distributions over targets.
 
-An extension of the paper's Algorithm 1 (see :mod:`withme.withmeness`). Per tick ``i``:
+An extension of the paper's Algorithm 1 (see :mod:`withme.withmeness.hard`). Per tick ``i``:
 
 * ``p_i``: the probabilities of the states, the ``n`` targets then *no target* (a row of
   NaN: unknown, no estimate), e.g. from :mod:`withme.attention.probabilistic`;
@@ -22,7 +22,7 @@ targets at once (the cone's bitmask) has no one-hot form: use Algorithm 1 for it
 tick, ``0.5 * sum |p - q|`` over the states (``q`` normalised, no mass on *no target*): 0 when
 the person's focus is distributed as the task expects, 1 when they share no state.
 :class:`OnlineExpectedWithmeness` gives the expected W online, over a trailing window, as
-:class:`~withme.withmeness.OnlineWithmeness` gives W. Only numpy.
+:class:`~withme.withmeness.hard.OnlineWithmeness` gives W. Only numpy.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from withme.defaults import MAX_HOLD
 from withme.errors import WithmeError
-from withme.withmeness import OnlineUpdate, OnlineWithmeness
+from withme.withmeness.hard import OnlineUpdate, OnlineWithmeness
 
 FloatArray = NDArray[np.float64]
 
@@ -96,7 +96,7 @@ def total_variation(prob: ArrayLike, expected: ArrayLike) -> FloatArray:
 
 def one_hot(codes: ArrayLike, n_targets: int) -> FloatArray:
     """Probabilities (ticks, n + 1) of a hard single-target focus: focus codes as in
-    :mod:`withme.timeline` (``-1`` unknown -> NaN row, ``0`` other -> *no target*,
+    :mod:`withme.data.timeline` (``-1`` unknown -> NaN row, ``0`` other -> *no target*,
     ``1 << k`` -> target ``k``). A code with several targets is an error."""
     c = np.asarray(codes, dtype=np.int64).reshape(-1)
     out = np.zeros((c.size, n_targets + 1))
@@ -117,7 +117,7 @@ def hold_samples(
 ) -> FloatArray:
     """Per tick ``start + i * dt`` of ``n_ticks``: the latest sample row at or before it, held
     at most ``max_hold`` seconds (else NaN: unknown), as :class:`OnlineExpectedWithmeness`
-    and :meth:`withme.timeline.FocusTimeline.from_samples` hold samples. ``times`` (T,)
+    and :meth:`withme.data.timeline.FocusTimeline.from_samples` hold samples. ``times`` (T,)
     sorted, ``rows`` (T, N) (a row of NaN: unknown)."""
     t = np.asarray(times, dtype=np.float64).reshape(-1)
     r = np.asarray(rows, dtype=np.float64)
@@ -134,7 +134,7 @@ class OnlineExpectedWithmeness(OnlineWithmeness):
     """Expected W in the moment, from focus probabilities, one sample at a time.
 
     The tick grid, sample-and-hold, phases and trailing window of
-    :class:`~withme.withmeness.OnlineWithmeness`; each tick counts as in
+    :class:`~withme.withmeness.hard.OnlineWithmeness`; each tick counts as in
     :func:`soft_indicators` with the phase's expected targets (binary). Feed probabilities
     over the study targets by name, and ``"none"`` for no target, with
     :meth:`update_probabilities` (``None``: unknown). The running sums are floats, so the
@@ -186,7 +186,7 @@ class OnlineExpectedWithmeness(OnlineWithmeness):
         """:meth:`update_probabilities` with the probabilities as an array: the study's
         targets in order, then no target (``None``: unknown)."""
         t = self._check_time(t)
-        x = (t - self.start) / self.dt  # ticks as in withme.timeline.tick_of, in floats
+        x = (t - self.start) / self.dt  # ticks as in withme.data.timeline.tick_of, in floats
         self._advance(math.ceil(x - 1e-6))
         self._sample_t, self._sample_p = t, probabilities
         self._advance(math.floor(x + 1e-6) + 1)

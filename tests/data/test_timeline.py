@@ -7,8 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from withme.errors import WithmeError
-from withme.timeline import (
+from withme.data.timeline import (
     OTHER,
     UNKNOWN,
     FocusTimeline,
@@ -18,6 +17,7 @@ from withme.timeline import (
     runs,
     ticks_from_interval,
 )
+from withme.errors import WithmeError
 
 TARGETS = ("A", "B", "C")
 A, B, C = 1, 2, 4
@@ -185,7 +185,7 @@ def test_filter_threshold_zero_is_identity_and_bad_values_are_errors() -> None:
 def test_tick_ranges_equal_one_interval_at_a_time(
     spans: list[tuple[float, float]], n: int
 ) -> None:
-    from withme.timeline import tick_ranges
+    from withme.data.timeline import tick_ranges
 
     bounds = [(a, a + length) for a, length in spans]
     got = tick_ranges(bounds, 0.0, 0.1, n).tolist()

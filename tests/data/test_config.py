@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from withme.config import StudyConfig, check_config, load_preset, read_config
+from withme.data.config import StudyConfig, check_config, load_preset, read_config
 from withme.errors import WithmeError
 
 GOOD = """

@@ -30,7 +30,7 @@ from withme.errors import WithmeError
 
 if TYPE_CHECKING:
     import pandas as pd
-from withme.timeline import (
+from withme.data.timeline import (
     OTHER,
     UNKNOWN,
     FocusTimeline,
@@ -112,7 +112,7 @@ def compute_withmeness(
     """With-me-ness over ``[t0, t1)`` (seconds; default: the whole timeline).
 
     ``expected`` holds the expected-target mask of every tick of ``focus`` (see
-    :meth:`withme.timeline.PhaseTimeline.expected`).
+    :meth:`withme.data.timeline.PhaseTimeline.expected`).
     """
     counted, with_me = tick_indicators(focus.codes, expected, ignore_other)
     if t0 is not None and t1 is not None and t1 < t0:
@@ -228,7 +228,7 @@ class OnlineWithmeness:
     Feed timestamped focus samples (:meth:`update`) and phase changes (:meth:`set_phase`)
     in time order, from any source. Samples are put on the tick grid ``start + i * dt``
     by sample-and-hold: a tick takes the latest sample at or before its time, for at most
-    ``max_hold`` seconds (default :data:`~withme.timeline.MAX_HOLD`; after that the focus is
+    ``max_hold`` seconds (default :data:`~withme.data.timeline.MAX_HOLD`; after that the focus is
     unknown). A phase holds from the time it
     is set. Each tick then counts exactly as in the offline Algorithm 1, and W over the
     last ``window`` seconds is kept with running sums: constant time per tick.

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from withme.errors import WithmeError
-from withme.softwithmeness import (
+from withme.withmeness.expected import (
     expected_withmeness,
     one_hot,
     soft_indicators,
     total_variation,
 )
-from withme.withmeness import tick_indicators
+from withme.withmeness.hard import tick_indicators
 
 
 @pytest.mark.parametrize("ignore_other", [False, True])
@@ -55,8 +55,8 @@ def test_bad_shapes_and_weights() -> None:
 
 
 def _online_vs_offline(ignore_other: bool):
-    from withme.softwithmeness import OnlineExpectedWithmeness, hold_samples
-    from withme.withmeness import OnlineWithmeness
+    from withme.withmeness.expected import OnlineExpectedWithmeness, hold_samples
+    from withme.withmeness.hard import OnlineWithmeness
 
     rng = np.random.default_rng(5)
     targets = ("A", "B", "C")

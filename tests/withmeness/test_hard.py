@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from withme.data.timeline import UNKNOWN, FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError
-from withme.timeline import UNKNOWN, FocusTimeline, PhaseTimeline
-from withme.withmeness import (
+from withme.withmeness.hard import (
     OnlineWithmeness,
     compute_withmeness,
     sliding_withmeness,

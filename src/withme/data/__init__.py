@@ -1,0 +1,1 @@
+"""The data model: labels over time, study configurations, phases, poses, the table cells."""
