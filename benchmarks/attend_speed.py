@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from withme.cli.attend import attend_file
     from withme.data.config import StudyConfig
-    from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE, aflw_angles_from_rotation
+    from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE, aflw_angles_from_rotation
     from withme.io.posetable import read_pose_table
     from withme.io.scenefile import scene_from_dict
     from withme.online import OnlineCore

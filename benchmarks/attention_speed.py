@@ -20,8 +20,8 @@ import time
 import numpy as np
 
 from withme.attention.models import AttentionSettings, PersonAttention
-from withme.geometry import Transform
-from withme.scene import SceneView, Sphere
+from withme.geometry.scene import SceneView, Sphere
+from withme.geometry.transforms import Transform
 
 PEOPLE, TARGETS, FRAMES, RATE, REPEATS = 4, 10, 1000, 30.0, 7
 

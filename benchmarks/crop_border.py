@@ -37,8 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     import cv2
 
-    from withme.camera import CameraIntrinsics
-    from withme.geometry import aflw_angles_from_rotation
+    from withme.geometry.camera import CameraIntrinsics
+    from withme.geometry.transforms import aflw_angles_from_rotation
     from withme.pose import create_estimator
     from withme.pose.facemesh import LANDMARK_SIZE, FaceDetector, Roi
     from withme.pose.mesh import fit_mesh

@@ -3,7 +3,7 @@
 Usage: python benchmarks/descriptor_speed.py [--repeat 30]
 
 The face chip is scikit-image's astronaut (a real photo) as withme's estimator and
-:meth:`withme.appearance.FaceDescriptor.sample` cut it. Each runtime describes it
+:meth:`withme.people.appearance.FaceDescriptor.sample` cut it. Each runtime describes it
 ``--repeat`` times, the two interleaved in rounds of 5; one thread (BLAS and OpenCV), as a
 batch worker runs. Prints the median CPU ms per descriptor of each, the ratio dlib / numpy
 (dlib's runtime is the baseline of the run) and the largest difference between the two
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     import cv2
     from skimage import data
 
-    from withme.appearance import FaceDescriptor
+    from withme.people.appearance import FaceDescriptor
     from withme.pose import create_estimator
 
     cv2.setNumThreads(1)

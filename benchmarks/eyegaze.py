@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from withme.attention.models import AttentionSettings, PersonAttention
+from withme.geometry.scene import SceneView, Sphere
 from withme.pose import create_estimator
-from withme.scene import SceneView, Sphere
 
 VIDEOS = Path(__file__).resolve().parents[2] / "shared" / "data" / "videos"
 #: frames to check: (video, frame, what is seen on it)

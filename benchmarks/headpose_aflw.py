@@ -48,7 +48,7 @@ def load_labels(label: Path) -> tuple[float, float, float]:
 def evaluate(folder: Path, methods: list[str]) -> dict[str, dict[str, tuple[float, float, float]]]:
     import cv2
 
-    from withme.camera import CameraIntrinsics
+    from withme.geometry.camera import CameraIntrinsics
     from withme.pose import create_estimator
 
     cv2.setNumThreads(1)

@@ -95,9 +95,9 @@ def client(url: str, seconds: float, out: Path) -> None:
 def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
         work: Path) -> dict[str, Any]:
     """One paced run with ``pages`` client processes; costs (s) and the pages' results."""
-    from withme.appearance import ShotCutDetector, default_appearance
     from withme.data.phases import PhaseFeed
     from withme.online import OnlineCore
+    from withme.people.appearance import ShotCutDetector, default_appearance
     from withme.synthetic import TWO_PERSON_PHASES
     from withme.tracker import make_estimator, paced, run_frames
     from withme.web.liveapp import serve_live

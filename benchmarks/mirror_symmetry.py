@@ -118,7 +118,7 @@ def eye_yaw(pose: Any) -> float | None:
 
 def pairs(est: Any, img: np.ndarray) -> list[dict[str, Any]]:
     """One row per face of ``img`` paired with its mirror's face."""
-    from withme.camera import CameraIntrinsics
+    from withme.geometry.camera import CameraIntrinsics
 
     h, w = img.shape[:2]
     f = w / 2.0 / math.tan(math.radians(30.0))  # 60 degrees horizontally, as withme's default

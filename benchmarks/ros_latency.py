@@ -164,7 +164,7 @@ def drive(frames: list[np.ndarray], n: int, rate: float, node_pid: int, node_cpu
     over those ``n`` frames."""
     import rospy
 
-    from withme.camera import CameraIntrinsics
+    from withme.geometry.camera import CameraIntrinsics
     from withme.ros.messages import message_class
     from withme.ros.player import CameraPublisher
 

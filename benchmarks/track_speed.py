@@ -61,11 +61,11 @@ def main(argv: list[str] | None = None) -> int:
 
     import cv2
 
-    from withme.appearance import ShotCutDetector, default_appearance
     from withme.io.posecsv import PoseCsvWriter
     from withme.io.scenefile import load_scene
     from withme.online import OnlineCore
     from withme.outputs.session import SessionWriter
+    from withme.people.appearance import ShotCutDetector, default_appearance
     from withme.pose import DEFAULT_METHOD, create_estimator
 
     cv2.setNumThreads(1)

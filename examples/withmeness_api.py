@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from withme.analysis import analyze_session
+from withme.evaluation.study import analyze_session
 from withme.data.config import load_preset
 from withme.io.session import load_session
 from withme.synthetic import make_session

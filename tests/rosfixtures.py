@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from withme.camera import CameraIntrinsics
-from withme.geometry import OPTICAL_FROM_BODY, Transform
+from withme.geometry.camera import CameraIntrinsics
+from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
 CLIP = ("videos", "pyfeat_single_face.mp4")
 FPS = 30.0

@@ -17,7 +17,7 @@ from withme.cli import main
 from withme.data.config import StudyConfig
 from withme.data.poses import PoseTable
 from withme.errors import WithmeError
-from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.posetable import read_pose_table
 from withme.io.scenefile import scene_from_dict
 from withme.online import OnlineCore
@@ -222,7 +222,7 @@ def test_attend_gives_the_focus_of_track(tmp_path: Path) -> None:
 def test_vectorised_pieces_equal_the_scalar_ones() -> None:
     """The numpy box test of attend = the online core's, and the angle conversions."""
     from withme.attention.cone import AttentionField
-    from withme.geometry import rotation_from_aflw_angles
+    from withme.geometry.transforms import rotation_from_aflw_angles
     from withme.io.posetable import euler_xyz, rotation_from_angles
 
     rng = np.random.default_rng(3)
@@ -239,7 +239,7 @@ def test_vectorised_pieces_equal_the_scalar_ones() -> None:
     a, b, c = rng.uniform(-1.5, 1.5, (3, 50))
     ref = Rotation.from_euler("XYZ", np.column_stack([a, b, c])).as_matrix()
     assert np.allclose(euler_xyz(a, b, c), ref, atol=1e-12)
-    from withme.geometry import aflw_angles_from_rotation
+    from withme.geometry.transforms import aflw_angles_from_rotation
     from withme.io.tracklogs import aflw_angles
 
     for r in Rotation.random(200, random_state=6).as_matrix():

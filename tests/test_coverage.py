@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from withme.analysis import analyze_session
 from withme.cli import main
 from withme.data.config import load_preset
 from withme.errors import WithmeError
+from withme.evaluation.study import analyze_session
 from withme.io.elan import write_elan
 from withme.io.session import load_people, load_session
 from withme.synthetic import make_session

@@ -15,7 +15,7 @@ from withme.attention.cone import DEFAULT_FOV
 from withme.attention.probabilistic import DEFAULT_DWELL
 from withme.data.config import StudyConfig
 from withme.data.timeline import DEFAULT_TICK, GAZE_SHIFT_THRESHOLD, MAX_HOLD
-from withme.persons import DEFAULT_MAX_PEOPLE
+from withme.people.identity import DEFAULT_MAX_PEOPLE
 from withme.pose.base import DEFAULT_MAX_FACES
 from withme.withmeness.hard import DEFAULT_STEP, DEFAULT_WINDOW
 

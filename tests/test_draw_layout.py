@@ -10,7 +10,7 @@ import pytest
 
 from withme.data.config import StudyConfig
 from withme.draw import annotate_frame
-from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.scenefile import read_scene
 from withme.labels import box_inside, boxes_intersect
 from withme.online import OnlineCore

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from withme.cli import main
-from withme.focuseval import compare_codes, kappa_of, match_times
+from withme.evaluation.frames import compare_codes, kappa_of, match_times
 from withme.io.focustable import format_probabilities, parse_probabilities
 
 CONFIG = """name = "two"
@@ -153,9 +153,9 @@ def _vfoa_focus_table(data: Path, model: str, out: Path) -> Path:
     import csv
 
     from withme.attention.models import AttentionSettings, PersonAttention
-    from withme.geometry import Transform, rotation_from_aflw_angles
+    from withme.geometry.scene import SceneView, Sphere
+    from withme.geometry.transforms import Transform, rotation_from_aflw_angles
     from withme.io.focustable import format_probabilities
-    from withme.scene import SceneView, Sphere
 
     frames: dict[int, tuple[float, dict[str, Transform]]] = {}
     with (data / "pose.csv").open(newline="", encoding="utf-8") as f:

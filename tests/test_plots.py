@@ -11,10 +11,10 @@ from matplotlib.collections import PathCollection
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
-from withme.analysis import SessionData, SessionResult, analyze_session
 from withme.data.config import StudyConfig
 from withme.data.timeline import FocusTimeline, PhaseTimeline
-from withme.evaluation import tick_agreement
+from withme.evaluation.agreement import tick_agreement
+from withme.evaluation.study import SessionData, SessionResult, analyze_session
 from withme.plots import (
     AGREE_COLOR,
     DISAGREE_COLOR,

@@ -12,7 +12,7 @@ import pytest
 
 from conftest import shared_path
 from test_plots import CONFIG, make_result
-from withme.analysis import SessionResult, summarize
+from withme.evaluation.study import SessionResult, summarize
 from withme.report import figure_stem, format_value, write_report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -141,8 +141,8 @@ def test_format_value() -> None:
 
 def test_report_on_the_shared_hri2016_session(tmp_path: Path) -> None:
     folder = shared_path("hri2016", "subject_2")
-    from withme.analysis import analyze_session
     from withme.data.config import load_preset
+    from withme.evaluation.study import analyze_session
     from withme.io.session import load_session
 
     cfg = load_preset("hri2016")

@@ -25,8 +25,8 @@ def test_contents_link_to_every_section_and_sessions_are_folded(tmp_path: Path) 
     assert html.count('<details class="session"') == 3
     assert re.search(r'<details class="session" id="session-s2">\s*<summary>s2</summary>', html)
     # the time share per target: one row per session, the shares of the robot's focus
-    from withme.analysis import analyze_session
     from withme.data.config import load_preset
+    from withme.evaluation.study import analyze_session
     from withme.io.session import load_session
     from withme.report import time_shares
 

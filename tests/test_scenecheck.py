@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from withme.attention.models import AttentionSettings
-from withme.camera import CameraIntrinsics
 from withme.data.poses import PoseTable
 from withme.errors import WithmeError, WithmeWarning
+from withme.geometry.camera import CameraIntrinsics
 from withme.io.scenefile import scene_from_toml
 from withme.labels import box_inside, boxes_intersect
 from withme.scenecheck import MIN_ROWS_TO_WARN, check_pose_table

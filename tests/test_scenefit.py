@@ -14,7 +14,7 @@ import pytest
 from withme.attention.models import AttentionSettings
 from withme.cli import main
 from withme.errors import WithmeError
-from withme.geometry import R_OPTICAL_FROM_BODY
+from withme.geometry.transforms import R_OPTICAL_FROM_BODY
 from withme.io.scenefile import read_scene
 from withme.io.tracklogs import aflw_angles
 from withme.scenefit import (

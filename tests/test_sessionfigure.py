@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from test_plots import CONFIG, make_result
-from withme.analysis import SessionData, analyze_session
 from withme.data.timeline import FocusTimeline, PhaseTimeline
+from withme.evaluation.study import SessionData, analyze_session
 from withme.sessionfigure import (
     AGREE_COLOR,
     CODING_COLOR,

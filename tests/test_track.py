@@ -27,7 +27,7 @@ from withme.data.config import StudyConfig, load_preset
 from withme.data.phases import PhaseFeed
 from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError, WithmeWarning
-from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.phases import read_phase_rows, read_phases_csv
 from withme.io.phasestream import parse_phase_line
 from withme.io.scenefile import scene_from_dict
@@ -163,8 +163,8 @@ def test_two_people_look_at_each_other(scene, abc_config: StudyConfig) -> None:
     right = np.array([0.3, 0.0, 1.0])
 
     def facing(at: np.ndarray, towards: np.ndarray, face_id: int) -> HeadPose:
-        from withme.geometry import OPTICAL_FROM_BODY
-        from withme.scene import look_at_rotation
+        from withme.geometry.scene import look_at_rotation
+        from withme.geometry.transforms import OPTICAL_FROM_BODY
 
         # look_at_rotation works in a z-up frame: build it in the camera body frame
         body = OPTICAL_FROM_BODY.inverse()
@@ -280,7 +280,7 @@ def test_hri2016_scene_with_its_preset() -> None:
     optical_from_world = scene.optical_from_root()
 
     def looking_at(point: list[float]) -> HeadPose:
-        from withme.scene import look_at_rotation
+        from withme.geometry.scene import look_at_rotation
 
         r_world = look_at_rotation(sellion, point)
         r = optical_from_world.rotation @ r_world
@@ -322,7 +322,7 @@ def test_moving_target(tmp_path: Path, abc_config: StudyConfig) -> None:
     # B at angle atan(y / 0.6) off the face's axis: in once y < 0.6 tan(20 deg) = 0.218 m
     assert got == [(), (), (), ("B",), ("B",), ("B",)]
     # a pose pushed at run time overrides the trajectory
-    from withme.geometry import Transform
+    from withme.geometry.transforms import Transform
 
     tracker.scene.set_pose("B", Transform(translation=[0, 0.5, 0]))
     assert tracker.step([head(0.0)], 3.1).persons[0].targets == ()
@@ -543,7 +543,7 @@ def test_nobody_in_view_at_first_is_covered_unknown(tmp_path: Path, scene,
     back-dated a '?' row), so that withme
     analyze takes the folder (it was a coverage error: focus.csv covered 15-20 s of the
     session's 0-20 s), and the time before them counts as unknown, not as any focus."""
-    from withme.analysis import analyze_session
+    from withme.evaluation.study import analyze_session
     from withme.io.session import load_people
 
     n = 200  # 20 s at 10 fps; a face from 15 s on

@@ -21,8 +21,8 @@ from typing import Any
 
 def draw_figures(out: Path, png: bool = False) -> list[Path]:
     """Write the figures into ``out``; the files written."""
-    from withme.analysis import analyze_session
     from withme.data.config import load_preset
+    from withme.evaluation.study import analyze_session
     from withme.io.session import load_session
     from withme.sessionfigure import write_session_figure
     from withme.synthetic import make_session

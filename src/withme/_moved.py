@@ -1,14 +1,16 @@
 """The import paths of withme 0.1, kept working after the modules moved (withme 0.2).
 
 withme 0.2 groups its modules into one package per pipeline stage (``withme.attention``,
-``withme.geometry``, ...; see the architecture page of the documentation). Code written for
+``withme.geometry.transforms``, ...; see the architecture page of the documentation). Code written
+for
 0.1 imports the old paths, such as ``from withme.gazemodel import EyeHeadModel``: an import
 finder, installed by ``import withme``, answers each old path of :data:`MOVED` with the
 module at its new path (the same module object, so that a monkeypatch on either name is seen
 by both) and a :class:`DeprecationWarning` that names the new path.
 
 An old module whose name a package now bears (``withme.attention``, ``withme.withmeness.hard``,
-``withme.evaluation``, ``withme.report``, ``withme.synthetic``) is that package: its old names
+``withme.evaluation.agreement``, ``withme.report``, ``withme.synthetic``) is that package: its old
+names
 are handed on by the package's ``__getattr__`` (:func:`forward`), with the same warning.
 """
 
@@ -25,16 +27,25 @@ from typing import Any
 
 #: old module path -> new module path
 MOVED: dict[str, str] = {
+    "withme.analysis": "withme.evaluation.study",
+    "withme.appearance": "withme.people.appearance",
     "withme.attentionmodels": "withme.attention.models",
+    "withme.camera": "withme.geometry.camera",
     "withme.config": "withme.data.config",
+    "withme.dlibresnet": "withme.people.dlibresnet",
     "withme.eyegaze": "withme.attention.eyes",
+    "withme.focuseval": "withme.evaluation.frames",
     "withme.focusprob": "withme.attention.probabilistic",
     "withme.gazeadapt": "withme.attention.adaptive",
     "withme.gazemodel": "withme.attention.eyehead",
     "withme.io.cells": "withme.data.cells",
+    "withme.persons": "withme.people.identity",
     "withme.phasefeed": "withme.data.phases",
     "withme.posetable": "withme.data.poses",
+    "withme.scene": "withme.geometry.scene",
     "withme.softwithmeness": "withme.withmeness.expected",
+    "withme.statistics": "withme.evaluation.statistics",
+    "withme.tftree": "withme.geometry.tf",
     "withme.timeline": "withme.data.timeline",
 }
 

@@ -55,6 +55,7 @@ from withme.data.config import StudyConfig
 from withme.data.poses import PoseTable
 from withme.defaults import DEFAULT_FOV, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning
+from withme.geometry.scene import Box, Scene, SceneView, Sphere
 from withme.online import (
     HEAD_CENTRE_BEHIND,
     HEAD_RADIUS,
@@ -64,7 +65,6 @@ from withme.online import (
     person_name,
     target_map,
 )
-from withme.scene import Box, Scene, SceneView, Sphere
 from withme.withmeness.expected import OnlineExpectedWithmeness
 
 if TYPE_CHECKING:

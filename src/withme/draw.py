@@ -28,12 +28,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.defaults import DEFAULT_FOV
-from withme.geometry import Transform
-from withme.scene import Box, Sphere
+from withme.geometry.scene import Box, Sphere
+from withme.geometry.transforms import Transform
 
 if TYPE_CHECKING:
+    from withme.geometry.scene import Scene
     from withme.online import TrackFrame
-    from withme.scene import Scene
 
 Image = NDArray[np.uint8]
 #: Okabe-Ito colours, BGR: bluish green (in focus), orange (a cone, nothing in focus), sky
@@ -385,7 +385,7 @@ def annotate_frame(
     out = np.ascontiguousarray(image.copy())
     h, w = out.shape[:2]
     if camera is None:
-        from withme.camera import CameraIntrinsics
+        from withme.geometry.camera import CameraIntrinsics
 
         camera = CameraIntrinsics.from_image_size(w, h)
     in_view = [p for p in frame.persons if p.pose is not None]
@@ -442,6 +442,6 @@ def draw_track_frame(
 ) -> Image:
     """An annotated copy of ``image`` (BGR): every person's head, cone and label, the
     targets, the map, W and the legend (:func:`annotate_frame`). ``camera``: the intrinsics
-    (default: from the image size, the uncalibrated default of :mod:`withme.camera`);
+    (default: from the image size, the uncalibrated default of :mod:`withme.geometry.camera`);
     ``fov`` the cone's aperture, degrees; ``overlay`` ``minimal`` or ``full``."""
     return annotate_frame(image, frame, scene, camera, fov, overlay)[0]

@@ -1,6 +1,6 @@
 """The online core: the head poses of one frame -> persons -> focus -> with-me-ness.
 
-:class:`OnlineCore` takes a :class:`~withme.scene.Scene` and a
+:class:`OnlineCore` takes a :class:`~withme.geometry.scene.Scene` and a
 :class:`~withme.data.config.StudyConfig` (objects, no paths) and, frame by frame
 (:meth:`OnlineCore.step` on poses, :meth:`OnlineCore.process` on an image), returns a
 :class:`TrackFrame` with one :class:`PersonFrame` per person: the persons in view and, as
@@ -9,7 +9,7 @@ the core knows no file, stream or window.
 
 The person model:
 
-* every face followed gets a person id (:mod:`withme.persons`: stable, never reused);
+* every face followed gets a person id (:mod:`withme.people.identity`: stable, never reused);
 * a person whose head (the sellion) is in a seat of the scene takes the seat's role, once
   and for the session, unless another person holds it already; their **name** is the role,
   else ``person_<id>``;
@@ -52,8 +52,8 @@ from withme.data.config import StudyConfig
 from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE, MAX_HOLD
 from withme.errors import WithmeError, WithmeWarning, collect
-from withme.persons import Appearance, PersonTracker
-from withme.scene import Scene, SceneView, Sphere
+from withme.geometry.scene import Scene, SceneView, Sphere
+from withme.people.identity import Appearance, PersonTracker
 from withme.withmeness.expected import OnlineExpectedWithmeness
 from withme.withmeness.hard import OnlineUpdate, OnlineWithmeness
 
@@ -246,9 +246,9 @@ class OnlineCore:
     ``scene`` and ``config`` are objects (see :func:`default_config` for a scene without a
     configuration). ``estimator``: any object with ``estimate(frame_bgr, t) ->
     list[HeadPose]``, used by :meth:`process` (:meth:`step` takes poses). ``persons``: the
-    :class:`~withme.persons.PersonTracker` (default: ``max_people`` at once,
+    :class:`~withme.people.identity.PersonTracker` (default: ``max_people`` at once,
     ``appearance`` for re-identification); ``cuts``: an object with ``is_cut(image) ->
-    bool`` (shot cuts, see :mod:`withme.appearance`), or ``None``. ``fov`` (degrees),
+    bool`` (shot cuts, see :mod:`withme.people.appearance`), or ``None``. ``fov`` (degrees),
     ``use_size`` and ``occlusion`` are the options of
     :class:`~withme.attention.cone.AttentionField`; ``attention``: the attention model
     (:mod:`withme.attention.models`: a name or :class:`AttentionSettings`; default

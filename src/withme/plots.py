@@ -31,9 +31,9 @@ from matplotlib.path import Path as MplPath
 from matplotlib.ticker import FuncFormatter, MultipleLocator
 from numpy.typing import ArrayLike
 
-from withme.analysis import SessionResult
 from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline, runs
-from withme.evaluation import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
+from withme.evaluation.agreement import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
+from withme.evaluation.study import SessionResult
 from withme.sessionfigure import (
     AGREE_COLOR,
     CODING_COLOR,

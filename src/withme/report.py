@@ -16,10 +16,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from withme import __version__
-from withme.analysis import SUMMARY_COLUMNS, SessionResult, StudySummary, summary_row
 from withme.data.config import StudyConfig
 from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW
-from withme.evaluation import Correlation
+from withme.evaluation.agreement import Correlation
+from withme.evaluation.study import SUMMARY_COLUMNS, SessionResult, StudySummary, summary_row
 
 #: Column headers of the summary table.
 COLUMN_TITLES: dict[str, str] = {

@@ -56,14 +56,14 @@ from numpy.typing import NDArray
 from withme.attention.eyehead import EyeHeadModel, gaze_rows, pan_tilt, person_frame
 from withme.attention.models import AttentionSettings, bounding_radius
 from withme.errors import WithmeError, WithmeWarning
+from withme.geometry.scene import Box, Scene, SceneView, Sphere
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS
-from withme.scene import Box, Scene, SceneView, Sphere
 
 if TYPE_CHECKING:
     from withme.attend import AttendResult
-    from withme.camera import CameraIntrinsics
     from withme.data.config import StudyConfig
     from withme.data.poses import PoseTable
+    from withme.geometry.camera import CameraIntrinsics
     from withme.online import TrackFrame
 
 FloatArray = NDArray[np.float64]
@@ -453,7 +453,7 @@ def check_rows(
     fpos, frot = rows.target_positions, rows.target_rotations
     nf = len(rows.frame_t)
     if camera is None and rows.image_size is not None:
-        from withme.camera import CameraIntrinsics
+        from withme.geometry.camera import CameraIntrinsics
 
         camera = CameraIntrinsics.from_image_size(*rows.image_size)
     elif camera is not None and rows.image_size is not None:

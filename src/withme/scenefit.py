@@ -52,10 +52,10 @@ from withme.data.poses import PoseTable
 from withme.data.timeline import OTHER, UNKNOWN
 from withme.defaults import DEFAULT_MIN_FRAMES
 from withme.errors import WithmeError
-from withme.focuseval import code_of, resolve
-from withme.geometry import Transform
+from withme.evaluation.frames import code_of, resolve
+from withme.geometry.scene import Scene, SceneView, Sphere
+from withme.geometry.transforms import Transform
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS, person_name, target_map
-from withme.scene import Scene, SceneView, Sphere
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -354,7 +354,7 @@ def coded_codes(samples: Mapping[str, PersonSamples], coding: object, config: St
     unknown labels, coded targets the scene does not have, coded people without poses, a
     coding that meets no pose row."""
     from withme.errors import collect
-    from withme.focuseval import match_times
+    from withme.evaluation.frames import match_times
 
     problems: list[str] = []
     persons = sorted(samples)

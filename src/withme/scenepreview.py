@@ -3,7 +3,7 @@
 :func:`preview` draws, for a few frames of an image, a video or a session folder, one
 figure each (matplotlib, PNG):
 
-* the camera image with every target projected into it (:mod:`withme.camera`'s model: the
+* the camera image with every target projected into it (:mod:`withme.geometry.camera`'s model: the
   intrinsics, OpenCV's distortion): a box's edges, a sphere's outline, the name; the parts
   hidden from the camera by a nearer target or a person's head dashed; a target outside the
   image marked at the image's border, an arrow pointing its way, with its angle off the
@@ -35,15 +35,15 @@ from numpy.typing import NDArray
 
 from withme.attention.models import AttentionSettings, bounding_radius
 from withme.errors import WithmeError
+from withme.geometry.scene import Box, Scene, Sphere
 from withme.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS
-from withme.scene import Box, Scene, Sphere
 from withme.scenefigures import LabelLayer, draw_labels, new_figure, save_png, to_pixels
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from withme.camera import CameraIntrinsics
     from withme.data.poses import PoseTable
+    from withme.geometry.camera import CameraIntrinsics
 
 FloatArray = NDArray[np.float64]
 #: Frames drawn from a video or a session.
@@ -558,7 +558,7 @@ def preview(
     given). Without ``poses``, a head-pose ``estimator`` (``estimate(image, t)``; e.g.
     :func:`withme.tracker.make_estimator`) gives the people of each frame drawn (their
     head axes, without a gaze model: one frame has no history). Returns the frames drawn."""
-    from withme.camera import CameraIntrinsics
+    from withme.geometry.camera import CameraIntrinsics
 
     s = settings or AttentionSettings()
     wanted = _pose_frames(poses, count) if poses is not None and len(poses) else None

@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from withme.analysis import SessionResult
 from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline, runs
-from withme.evaluation import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
+from withme.evaluation.agreement import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
+from withme.evaluation.study import SessionResult
 
 #: The Okabe-Ito palette (Okabe & Ito, *Color Universal Design*, 2008): told apart by
 #: readers with any common colour-vision deficiency. The figures, the report and the

@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.camera import CameraIntrinsics
 from withme.data.config import StudyConfig
+from withme.geometry.camera import CameraIntrinsics
 from withme.io.elan import write_elan
 from withme.io.files import make_folder
 
@@ -239,7 +239,7 @@ def _texture(name: str) -> tuple[np.ndarray, tuple[float, float], float, np.ndar
         path = cbook.get_sample_data("grace_hopper.jpg", asfileobj=False)
         bgr = np.asarray(cv2.imread(str(path), cv2.IMREAD_COLOR), dtype=np.uint8)
         sellion, width_px, angles = (264.3, 185.2), 182.5, (0.5, -14.5, -3.3)
-    from withme.geometry import rotation_from_aflw_angles
+    from withme.geometry.transforms import rotation_from_aflw_angles
 
     offset = rotation_from_aflw_angles(*angles) @ _FRONTAL.T  # the photo's head rotation
     return np.ascontiguousarray(bgr), sellion, width_px / FACE_WIDTH, offset
@@ -422,10 +422,10 @@ def truth_focus(
     cell as in focus.csv, W)`` (``?`` while out of view), from the online core of this
     package (persons by role; ``config``: default the scene's)."""
     from withme.data.phases import PhaseFeed
+    from withme.geometry.scene import Scene
     from withme.io.tracklogs import format_targets
     from withme.online import OnlineCore
     from withme.pose.types import HeadPose
-    from withme.scene import Scene
 
     assert isinstance(scene, Scene)
     core = OnlineCore(scene, config, phases=PhaseFeed.from_intervals(list(phases)))

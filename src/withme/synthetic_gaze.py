@@ -39,7 +39,7 @@ from withme.online import HEAD_RADIUS
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
     from withme.data.poses import PoseTable
-    from withme.scene import Scene
+    from withme.geometry.scene import Scene
 
 FloatArray = NDArray[np.float64]
 
@@ -234,10 +234,10 @@ def agreement(recording: GeneratedRecording, focus: dict[str, NDArray[np.int64]]
 
 
 def recording_scene(recording: GeneratedRecording) -> Scene:
-    """The recording's fixed targets as a :class:`withme.scene.Scene` (the camera at the
+    """The recording's fixed targets as a :class:`withme.geometry.scene.Scene` (the camera at the
     root's origin, looking along its x axis; every target a sphere)."""
-    from withme.geometry import R_OPTICAL_FROM_BODY, Transform
-    from withme.scene import CAMERA, Frame, Scene, Sphere
+    from withme.geometry.scene import CAMERA, Frame, Scene, Sphere
+    from withme.geometry.transforms import R_OPTICAL_FROM_BODY, Transform
 
     body_from_optical = R_OPTICAL_FROM_BODY.T
     frames = [Frame(CAMERA, "world", Transform(np.eye(3), np.zeros(3)), is_target=False)]
@@ -275,7 +275,7 @@ def recording_config() -> StudyConfig:
 def truth_codes(recording: GeneratedRecording, person: GeneratedPerson) -> NDArray[np.int64]:
     """The generated focus of ``person`` per frame as focus codes of
     :func:`recording_config` (``0`` = no target)."""
-    from withme.focuseval import code_of
+    from withme.evaluation.frames import code_of
 
     config = recording_config()
     cache: dict[str | None, int] = {}

@@ -28,9 +28,9 @@ from withme.data.config import StudyConfig, check_config
 from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
 from withme.errors import WithmeError, WithmeWarning
+from withme.geometry.scene import Scene
 from withme.online import OnlineCore, TrackFrame
 from withme.outputs import FrameSink
-from withme.scene import Scene
 
 if TYPE_CHECKING:
     from withme.sessiontables import SessionTables
@@ -268,7 +268,7 @@ def run_tracker(
     more outputs. ``max_people``: faces followed at once; ``appearance``: the
     re-identification model (``"auto"``: dlib's face descriptor when dlib is installed,
     ``None``: position only); ``cuts``: the shot-cut detector (``"auto"``:
-    :class:`withme.appearance.ShotCutDetector`, ``None``: none). ``realtime``: play the
+    :class:`withme.people.appearance.ShotCutDetector`, ``None``: none). ``realtime``: play the
     source at its own frame rate (:func:`paced`). ``attention``: the attention model (see
     :class:`~withme.online.OnlineCore`). Returns a :class:`TrackSummary`.
     """
@@ -287,11 +287,11 @@ def run_tracker(
 
         check_output_file(annotate, "annotated video")
     if appearance == "auto":
-        from withme.appearance import default_appearance
+        from withme.people.appearance import default_appearance
 
         appearance = default_appearance()
     if cuts == "auto":
-        from withme.appearance import ShotCutDetector
+        from withme.people.appearance import ShotCutDetector
 
         cuts = ShotCutDetector()
     if estimator is None:

@@ -10,7 +10,7 @@ import pytest
 from withme.attention.adaptive import MAX_OFFSET, AdaptSettings, PersonGaze, TargetOffsets
 from withme.attention.models import AttentionSettings, PersonAttention
 from withme.errors import WithmeError
-from withme.geometry import Transform
+from withme.geometry.transforms import Transform
 from withme.synthetic_gaze import (
     PopulationRanges,
     agreement,
@@ -72,7 +72,7 @@ def test_a_fitted_gaze_is_checked() -> None:
 def test_adaptive_is_probabilistic_exactly_on_the_first_frame() -> None:
     rec = generate_recording(7, duration=2.0)
     person = rec.people[0]
-    from withme.scene import SceneView, Sphere
+    from withme.geometry.scene import SceneView, Sphere
 
     names = tuple(rec.targets)
     view = SceneView(0.0, names, names, np.array([rec.targets[n][0] for n in names]),

@@ -18,8 +18,8 @@ from withme.attention.cone import (
     focus_of,
 )
 from withme.errors import WithmeError
-from withme.geometry import OPTICAL_FROM_BODY, Transform
-from withme.scene import Box, Frame, Scene, SceneView, Sphere
+from withme.geometry.scene import Box, Frame, Scene, SceneView, Sphere
+from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
 
 def view_of(points_face: list[list[float]], shapes=None, names=None) -> SceneView:

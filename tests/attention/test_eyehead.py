@@ -19,8 +19,8 @@ from withme.attention.eyehead import (
 )
 from withme.attention.models import NO_TARGET, AttentionSettings, PersonAttention
 from withme.errors import WithmeError
-from withme.geometry import Transform
-from withme.scene import SceneView, Sphere
+from withme.geometry.scene import SceneView, Sphere
+from withme.geometry.transforms import Transform
 
 HEAD = np.array([0.0, 0.0, 2.0])  # 2 m in front of the camera, optical frame
 FRAME = person_frame(HEAD)

@@ -26,7 +26,7 @@ from withme.attention.eyes import (
 )
 from withme.attention.models import AttentionSettings, PersonAttention, gaze_json
 from withme.errors import WithmeError
-from withme.scene import SceneView, Sphere
+from withme.geometry.scene import SceneView, Sphere
 
 FOCAL = 800.0  # pixels
 CENTRE = np.array([320.0, 240.0])

@@ -19,8 +19,8 @@ if unavailable_reason("mesh"):
 
 from withme.attention.eyes import EyeEstimate, EyeGazeModel  # noqa: E402
 from withme.attention.models import AttentionSettings, PersonAttention  # noqa: E402
+from withme.geometry.scene import SceneView, Sphere  # noqa: E402
 from withme.pose import create_estimator  # noqa: E402
-from withme.scene import SceneView, Sphere  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -12,9 +12,9 @@ from withme.attend import attend
 from withme.cli import main
 from withme.data.config import StudyConfig
 from withme.data.poses import PoseTable
-from withme.geometry import Transform
+from withme.geometry.scene import Scene
+from withme.geometry.transforms import Transform
 from withme.online import OnlineCore
-from withme.scene import Scene
 
 CONFIG = StudyConfig(name="two", targets=("Robot",), phases={"talk": ("Robot",)})
 
@@ -110,7 +110,7 @@ def test_the_paper_model_is_the_cone(tmp_path: Path) -> None:
 
 
 def write_pose_csv(path: Path, t: PoseTable) -> None:
-    from withme.geometry import aflw_angles_from_rotation
+    from withme.geometry.transforms import aflw_angles_from_rotation
 
     with path.open("w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)

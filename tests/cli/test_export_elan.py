@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-from withme.analysis import analyze_session
 from withme.cli import main
 from withme.data.config import load_preset
+from withme.evaluation.study import analyze_session
 from withme.io.session import load_session
 from withme.synthetic import make_session
 

@@ -31,9 +31,9 @@ import numpy as np
 import pytest
 
 from fuzz.engine import TALLY, Tally, assert_no_findings, count, rng_for, run_one
-from withme.analysis import analyze_session
 from withme.data.config import StudyConfig, load_preset
 from withme.errors import WithmeError
+from withme.evaluation.study import analyze_session
 from withme.io.elan import write_elan
 from withme.io.phases import write_phases_csv
 from withme.io.session import load_session
@@ -254,7 +254,7 @@ def _usable(k: np.ndarray) -> bool:
 
 def _camera(root: Path, rng: random.Random, k: int) -> str:
     pytest.importorskip("cv2")
-    from withme.camera import read_camera_info
+    from withme.geometry.camera import read_camera_info
 
     root.mkdir(parents=True, exist_ok=True)
     good = rng.uniform(100, 2000)

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pytest
 
-from withme.analysis import analyze_session
 from withme.data.config import StudyConfig, load_preset
 from withme.errors import WithmeError, WithmeWarning
+from withme.evaluation.study import analyze_session
 from withme.io.boris import read_boris
 from withme.io.elan import read_elan
 from withme.io.phases import write_phases_csv

@@ -114,7 +114,7 @@ def test_the_irises_of_a_mirrored_face_are_the_mirrored_irises() -> None:
     if unavailable_reason("mesh"):
         pytest.skip(f"mesh: {unavailable_reason('mesh')}")
     skimage_data = pytest.importorskip("skimage.data")
-    from withme.camera import CameraIntrinsics
+    from withme.geometry.camera import CameraIntrinsics
 
     img = np.ascontiguousarray(cv2.cvtColor(skimage_data.astronaut(), cv2.COLOR_RGB2BGR))
     h, w = img.shape[:2]

@@ -10,9 +10,13 @@ import numpy as np
 import pytest
 
 from conftest import shared_path as shared
-from withme.camera import CameraIntrinsics
 from withme.errors import WithmeError
-from withme.geometry import Transform, aflw_angles_from_rotation, rotation_from_aflw_angles
+from withme.geometry.camera import CameraIntrinsics
+from withme.geometry.transforms import (
+    Transform,
+    aflw_angles_from_rotation,
+    rotation_from_aflw_angles,
+)
 
 cv2 = pytest.importorskip("cv2")
 pytest.importorskip("dlib")

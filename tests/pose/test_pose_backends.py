@@ -43,8 +43,8 @@ def clean_registry(monkeypatch: pytest.MonkeyPatch) -> None:
 # The "Adding a backend" example of docs/headpose.md, as written there (a test below checks
 # that they agree).
 # --- backend example start ---
-from withme.camera import CameraIntrinsics  # noqa: E402
-from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE, Transform  # noqa: E402
+from withme.geometry.camera import CameraIntrinsics  # noqa: E402
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE, Transform  # noqa: E402
 from withme.pose.headmodel import HEAD_MODEL_MM  # noqa: E402
 from withme.pose.solve import project, solve_pnp  # noqa: E402
 

@@ -116,7 +116,7 @@ def main() -> int:
     compressed = plan.get("compressed")  # None, "png" or "jpeg"
     intrinsics = None
     if plan.get("camera"):  # fx, fy, cx, cy of the camera_info published
-        from withme.camera import CameraIntrinsics
+        from withme.geometry.camera import CameraIntrinsics
 
         fx, fy, cx, cy = plan["camera"]
         intrinsics = CameraIntrinsics(fx, fy, cx, cy, width=640, height=360)

@@ -102,7 +102,7 @@ def test_compressed_images_and_their_camera_info(ros: Ros, tmp_path: Path,
                                                  clip: Path) -> None:
     """PNG CompressedImage frames, with a camera_info of another focal length than the
     default: the same focus as ``withme track`` with that calibration."""
-    from withme.camera import CameraIntrinsics
+    from withme.geometry.camera import CameraIntrinsics
 
     calibration = (420.0, 420.0, 330.0, 175.0)
     expected = _track_first_frames(clip, tmp_path / "ref", CameraIntrinsics(

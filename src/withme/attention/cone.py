@@ -1,16 +1,16 @@
 """The field of attention: a cone along the face's x axis, and the focus it gives.
 
 A head pose ``T_camera_face`` (face frame: origin at the sellion, x forward, y left, z up;
-metres) and a :class:`~withme.scene.SceneView` (targets in the camera's optical frame) give
+metres) and a :class:`~withme.geometry.scene.SceneView` (targets in the camera's optical frame) give
 the targets in focus. A target at ``(X, Y, Z)`` in the face frame is in the field of
 attention of aperture ``fov`` when ``sqrt(Y^2 + Z^2) < tan(fov / 2) * X`` (the paper's test,
 with ``X > 0``); equivalently when its angle to the cone's axis is below ``fov / 2``.
 
 Beyond the paper:
 
-* a target with a size is in focus when the cone meets it: a :class:`~withme.scene.Sphere`
+* a target with a size is in focus when the cone meets it: a :class:`~withme.geometry.scene.Sphere`
   when ``angle < fov/2 + asin(r / d)`` (or the sellion is inside it), a
-  :class:`~withme.scene.Box` when the cone meets the box (exact test: a corner inside the
+  :class:`~withme.geometry.scene.Box` when the cone meets the box (exact test: a corner inside the
   cone, the cone's axis through the box, or an edge crossing the cone);
 * ``occlusion=True``: a target whose origin is hidden, along the line of sight from the
   sellion, by another sized target that is nearer is not in focus;
@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from withme.defaults import DEFAULT_FOV
 from withme.errors import WithmeError
-from withme.scene import Box, SceneView, Shape, Sphere
+from withme.geometry.scene import Box, SceneView, Shape, Sphere
 
 FloatArray = NDArray[np.float64]
 

@@ -70,7 +70,7 @@ from withme.attention.probabilistic import (
 )
 from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_FOV
 from withme.errors import WithmeError, collect
-from withme.scene import Box, SceneView, Sphere
+from withme.geometry.scene import Box, SceneView, Sphere
 
 FloatArray = NDArray[np.float64]
 
@@ -412,7 +412,7 @@ def make_attention(settings: AttentionSettings | None = None,
 
 def with_scene_gaze(settings: AttentionSettings, scene: object) -> AttentionSettings:
     """``settings`` with the fitted gaze of a scene file's people (``[attention.people]``,
-    :attr:`withme.scene.Scene.fitted_gaze`) for those it does not name itself."""
+    :attr:`withme.geometry.scene.Scene.fitted_gaze`) for those it does not name itself."""
     fitted = getattr(scene, "fitted_gaze", None)
     if not fitted:
         return settings

@@ -2,7 +2,8 @@
 manifest's free columns in ``summary.csv`` and the failures in ``failures.csv`` and the report.
 
 It calls the analysis' public functions (:func:`~withme.io.session.load_session`,
-:func:`~withme.analysis.analyze_session`, :func:`~withme.analysis.summarize`, the table and
+:func:`~withme.evaluation.study.analyze_session`, :func:`~withme.evaluation.study.summarize`, the
+table and
 report writers) and adds to their files in separate post-steps: the free columns are inserted
 after ``session`` in the summary that :func:`~withme.io.tables.write_summary` wrote, and a
 "Batch" section (sessions, free columns, failures) is inserted into the report.

@@ -86,8 +86,8 @@ def compare(a: FocusTimeline, b: FocusTimeline, phases: PhaseTimeline | None) ->
     """Agreement of two codings of one grid: overall, per target, per phase."""
     import numpy as np  # here, not at parser time: `withme --help` imports this module
 
-    from withme.evaluation import compared_ticks
-    from withme.statistics import cohen_kappa_labels, krippendorff_alpha_nominal
+    from withme.evaluation.agreement import compared_ticks
+    from withme.evaluation.statistics import cohen_kappa_labels, krippendorff_alpha_nominal
 
     both = compared_ticks(a, b)
 

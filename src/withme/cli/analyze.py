@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any
 from withme.errors import WithmeError
 
 if TYPE_CHECKING:
-    from withme.analysis import StudySummary
     from withme.data.config import StudyConfig
+    from withme.evaluation.study import StudySummary
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -75,7 +75,7 @@ def analyze_folders(
     """Analyse session folders into ``out``; the summary and the main files written.
     ``progress``: a bar on stderr (None: only when it is a terminal); ``results_out``,
     when given, receives the per-session results."""
-    from withme.analysis import analyze_session, summarize
+    from withme.evaluation.study import analyze_session, summarize
     from withme.io.files import make_folder
     from withme.io.session import load_people
     from withme.io.tables import (

@@ -11,7 +11,7 @@ from withme.errors import WithmeError, collect
 
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
-    from withme.focuseval import FocusComparison
+    from withme.evaluation.frames import FocusComparison
     from withme.io.focustable import FocusRow
 
 
@@ -45,7 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.data.config import check_config
-    from withme.focuseval import format_comparison
+    from withme.evaluation.frames import format_comparison
 
     config = check_config(args.preset if args.preset else args.config)
     if not args.time_tolerance >= 0:
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _estimates(path: Path, config: StudyConfig) -> dict[str, tuple[list[float], list[int]]]:
     """Per person of the focus table: times and focus codes (unknown names: one error)."""
-    from withme.focuseval import code_of
+    from withme.evaluation.frames import code_of
     from withme.io.focustable import read_focus_table
 
     rows: list[FocusRow] = read_focus_table(path)
@@ -106,7 +106,7 @@ def evaluate(
     """The comparison of every coded person (see the command's description)."""
     import numpy as np
 
-    from withme.focuseval import code_of, compare_codes, match_times
+    from withme.evaluation.frames import code_of, compare_codes, match_times
 
     estimates = _estimates(focus, config)
     persons = sorted(estimates)

@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING
 from withme.errors import WithmeError
 
 if TYPE_CHECKING:
-    from withme.analysis import SessionResult
     from withme.data.config import StudyConfig
+    from withme.evaluation.study import SessionResult
     from withme.io.elan import Annotation
 
 #: Name of the with-me-ness tier (followed by the person when there are several).
@@ -90,7 +90,7 @@ def export_elan(
     folder: Path, config: StudyConfig, video: Path, out: Path, force: bool = False
 ) -> Path:
     """Write the ELAN file ``out`` for the session in ``folder``; returns its path."""
-    from withme.analysis import analyze_session
+    from withme.evaluation.study import analyze_session
     from withme.io.elan import write_elan
     from withme.io.session import load_people
 

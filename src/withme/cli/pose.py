@@ -71,8 +71,8 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.camera import read_camera_info
     from withme.cli.common import progress_choice, summary
+    from withme.geometry.camera import read_camera_info
     from withme.io.files import (
         check_output_file,
         check_output_folder,

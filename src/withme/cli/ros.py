@@ -203,7 +203,7 @@ def build_node(settings: dict[str, Any], serve: argparse.Namespace | None = None
         from withme.outputs.session import SessionWriter
 
         sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
-        from withme.camera import read_camera_info
+        from withme.geometry.camera import read_camera_info
         from withme.scenecheck import SceneCheckSink
 
         camera = read_camera_info(s["camera_info"]) if s["camera_info"] else None
@@ -224,14 +224,14 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     """The online core of the node of ``settings`` (see :data:`DEFAULTS`; no ROS needed),
     the one ``withme track`` builds: the same estimator, person tracker, shot cuts and
     attention options; and the TF frame of each scene target that follows one."""
-    from withme.appearance import ShotCutDetector, default_appearance
     from withme.attention.cone import check_fov
-    from withme.camera import read_camera_info
     from withme.data.config import check_config
     from withme.data.phases import PhaseFeed
     from withme.errors import WithmeError
+    from withme.geometry.camera import read_camera_info
     from withme.io.scenefile import load_scene
     from withme.online import OnlineCore
+    from withme.people.appearance import ShotCutDetector, default_appearance
     from withme.tracker import make_estimator
 
     s = settings

@@ -118,8 +118,8 @@ def _no_subcommand(parser: argparse.ArgumentParser) -> int:
 def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
     """(scene, config, attention settings, camera) of the options."""
     from withme.attention.cone import check_fov
-    from withme.camera import read_camera_info
     from withme.cli.attentionargs import attention_from_args, study_from_args
+    from withme.geometry.camera import read_camera_info
 
     check_fov(args.fov)
     scene, config = study_from_args(args)
@@ -206,7 +206,7 @@ def run_check(args: argparse.Namespace) -> int:
     table = _read_poses(table_path)
     video = session_video(path) if path.is_dir() else None
     if camera is None and video is not None:  # the image size, for "in view"
-        from withme.camera import CameraIntrinsics
+        from withme.geometry.camera import CameraIntrinsics
         from withme.scenepreview import read_frames
 
         _, _, image = read_frames(video, [0])[0]

@@ -129,7 +129,7 @@ def _report(samples: Any, fits: Any, scored: Any, scene: Any, config: Any) -> No
     part, held-out part, per coded target)."""
     from withme.attention.models import AttentionSettings
     from withme.data.timeline import UNKNOWN
-    from withme.focuseval import category_name
+    from withme.evaluation.frames import category_name
     from withme.scenefit import focus_codes
 
     default = AttentionSettings()

@@ -86,11 +86,11 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.attention.cone import check_fov
-    from withme.camera import read_camera_info
     from withme.cli.attentionargs import attention_from_args, study_from_args
     from withme.cli.common import progress_choice
     from withme.data.phases import PhaseFeed
     from withme.errors import WithmeError
+    from withme.geometry.camera import read_camera_info
     from withme.io.files import refuse_overwriting_inputs, same_path
     from withme.outputs.session import SESSION_FILES
     from withme.pose import METHODS

@@ -11,7 +11,7 @@
 
 and gives, per coded person, labelled times (frames) or labelled intervals, each with
 where it was read (``file:line``, or ``file@seconds``) for messages. Labels stay text: the
-study configuration reads them (:func:`withme.focuseval.resolve`).
+study configuration reads them (:func:`withme.evaluation.frames.resolve`).
 """
 
 from __future__ import annotations

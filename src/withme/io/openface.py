@@ -32,7 +32,7 @@ import numpy as np
 
 from withme.data.poses import PoseTable
 from withme.errors import WithmeError
-from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 
 REQUIRED = ("frame", "face_id", "timestamp", "confidence", "success",
             "pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz")

@@ -1,7 +1,8 @@
 """Head-pose rows as CSV, written incrementally (each row flushed).
 
 Header: ``source,frame,t,face,yaw,pitch,roll,x,y,z,quality`` — angles in degrees (AFLW2000-3D
-``Pose_Para`` convention, see :func:`withme.geometry.aflw_angles_from_rotation`), x, y, z the
+``Pose_Para`` convention, see :func:`withme.geometry.transforms.aflw_angles_from_rotation`), x, y,
+z the
 sellion in the camera's optical frame in metres, t in seconds, quality in [0, 1].
 """
 

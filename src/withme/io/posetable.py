@@ -19,7 +19,7 @@ import numpy as np
 
 from withme.data.poses import PoseTable
 from withme.errors import WithmeError, collect
-from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.files import parse_csv, read_text
 
 WITHME_REQUIRED = ("frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z")
@@ -27,9 +27,9 @@ WITHME_REQUIRED = ("frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z")
 
 def rotation_from_angles(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
     """``T_camera_face`` rotations (n, 3, 3) of AFLW2000-3D angles in degrees, vectorised:
-    :func:`withme.geometry.rotation_from_aflw_angles` for many rows (the same
+    :func:`withme.geometry.transforms.rotation_from_aflw_angles` for many rows (the same
     ``Rx(-pitch) Ry(-yaw) Rz(-roll)``, in numpy)."""
-    from withme.geometry import _P_VIEWER_FROM_FACE
+    from withme.geometry.transforms import _P_VIEWER_FROM_FACE
 
     m = euler_xyz(np.radians(-np.asarray(pitch)), np.radians(-np.asarray(yaw)),
                   np.radians(-np.asarray(roll)))

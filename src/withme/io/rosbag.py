@@ -9,8 +9,8 @@ bag's record time when the stamp is zero) in seconds since the first image's;
 :attr:`BagSource.stamps` keeps the stamps (integer nanoseconds) and frame ids per index. The
 camera's intrinsics come from the bag's ``camera_info`` next to the image topic (else
 ``None``: the pose estimator's default, a 60-degree horizontal field of view, with one
-warning). ``/tf`` and ``/tf_static`` fill a :class:`~withme.tftree.TfTree`, so that scene
-targets can follow TF frames (:class:`~withme.tftree.TfTargets`): the source places them
+warning). ``/tf`` and ``/tf_static`` fill a :class:`~withme.geometry.tf.TfTree`, so that scene
+targets can follow TF frames (:class:`~withme.geometry.tf.TfTargets`): the source places them
 before it yields each image.
 
 Out: :class:`BagWriter` is a frame sink (``write(frame)``, ``close()``) that writes withme's
@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from withme.camera import CameraIntrinsics
 from withme.errors import WithmeError, WithmeWarning, require_module
-from withme.geometry import Transform
+from withme.geometry.camera import CameraIntrinsics
+from withme.geometry.tf import TfTargets, TfTree
+from withme.geometry.transforms import Transform
 from withme.io.rosmsg import CARRIED_TYPES, Message, Time, definition, description_message
-from withme.tftree import TfTargets, TfTree
 
 Frame = tuple[int, float, Any]
 

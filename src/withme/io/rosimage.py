@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.camera import CameraIntrinsics
 from withme.errors import WithmeError
+from withme.geometry.camera import CameraIntrinsics
 
 Image = NDArray[np.uint8]
 

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from importlib import resources
 from typing import Any
 
-from withme.geometry import OPTICAL_FROM_BODY, Transform
+from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
 #: The message types withme carries (``package/Name``), in dependency order.
 CARRIED_TYPES: tuple[str, ...] = (

@@ -45,9 +45,7 @@ from typing import Any
 import numpy as np
 
 from withme.errors import WithmeError, collect
-from withme.geometry import Transform
-from withme.io.files import parse_toml, read_csv, read_text
-from withme.scene import (
+from withme.geometry.scene import (
     CAMERA,
     Box,
     Frame,
@@ -58,6 +56,8 @@ from withme.scene import (
     look_at_rotation,
     shapes_overlap,
 )
+from withme.geometry.transforms import Transform
+from withme.io.files import parse_toml, read_csv, read_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -442,7 +442,7 @@ def load_scene(name_or_path: str | Path) -> Scene:
 
 
 def check_scene(scene: Scene | str | Path) -> Scene:
-    """A scene from a :class:`~withme.scene.Scene`, a built-in name or a TOML path."""
+    """A scene from a :class:`~withme.geometry.scene.Scene`, a built-in name or a TOML path."""
     if isinstance(scene, Scene):
         return scene
     return load_scene(str(scene))

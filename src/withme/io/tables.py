@@ -13,7 +13,7 @@ import csv
 import math
 from pathlib import Path
 
-from withme.analysis import (
+from withme.evaluation.study import (
     MEASURE_COLUMNS,
     SUMMARY_COLUMNS,
     SessionResult,
@@ -29,7 +29,7 @@ def _fmt(value: float) -> str:
 
 def write_summary(path: str | Path, summary: StudySummary) -> Path:
     """``summary.csv``: one row per session and person, columns
-    :data:`withme.analysis.SUMMARY_COLUMNS`; undefined values are empty. The study's mean
+    :data:`withme.evaluation.study.SUMMARY_COLUMNS`; undefined values are empty. The study's mean
     and SD go to ``study.csv`` beside it (:func:`write_study`; withme 0.1 appended them
     here as rows ``mean,all`` and ``sd,all``)."""
     p = Path(path)
@@ -62,7 +62,7 @@ def write_study(path: str | Path, summary: StudySummary) -> Path:
 def write_ticks(path: str | Path, result: SessionResult) -> Path:
     """One row per tick: time, phase, expected targets, robot (raw and filtered), coding,
     and the Algorithm 1 indicators (``counted`` = in d_e, ``with_me`` = in d_w); ``agree``
-    is 1, 0, or -1 where not compared. See :func:`withme.analysis.tick_columns`."""
+    is 1, 0, or -1 where not compared. See :func:`withme.evaluation.study.tick_columns`."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     cols = tick_columns(result)

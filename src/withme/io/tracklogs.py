@@ -171,7 +171,8 @@ class PersonPoseWriter(_CsvLog):
 
 def aflw_angles(rotation: Any) -> tuple[float, float, float]:
     """(yaw, pitch, roll) degrees of a ``T_camera_face`` rotation: the closed form of
-    :func:`withme.geometry.aflw_angles_from_rotation` (``M = Rx(a) Ry(b) Rz(c)``, yaw = -b,
+    :func:`withme.geometry.transforms.aflw_angles_from_rotation` (``M = Rx(a) Ry(b) Rz(c)``, yaw =
+    -b,
     pitch = -a, roll = -c), in plain floats (the log writes one per face per frame)."""
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation.tolist()
     # M = P F^T R P^T (F = R_CAMERA_FROM_FRONTAL_FACE, P the viewer permutation): its rows

@@ -6,8 +6,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from withme.geometry.scene import Scene
     from withme.online import TrackFrame
-    from withme.scene import Scene
 
 
 class AnnotatedVideo:

@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING
 from withme.errors import WithmeWarning
 
 if TYPE_CHECKING:
+    from withme.geometry.scene import Scene
     from withme.online import TrackFrame
-    from withme.scene import Scene
 
 
 class LiveWindow:

@@ -19,7 +19,7 @@ Angles (``HeadPose.yaw/pitch/roll``) follow AFLW2000-3D's ``Pose_Para``, so that
 against its labels is a plain difference: +yaw = the nose turns toward the image's left,
 +pitch = the face looks up, +roll = the top of the head tips toward the image's right,
 relative to a face looking along the optical axis, composed as 3DDFA's
-``Rx(pitch) Ry(yaw) Rz(roll)`` (see :func:`withme.geometry.aflw_angles_from_rotation`).
+``Rx(pitch) Ry(yaw) Rz(roll)`` (see :func:`withme.geometry.transforms.aflw_angles_from_rotation`).
 How this was verified: (1) the signs on the shared AFLW2000 images (image00004, labelled
 yaw +68: both methods give a positive yaw; image00075, pitch -31: negative pitch;
 image00084, roll -20: negative roll) and by mirroring images (yaw and roll flip, pitch
@@ -69,7 +69,7 @@ def __getattr__(name: str) -> Any:
         from withme.pose import base
 
         return getattr(base, name)
-    if name == "HeadPose":  # on first use: its module imports SciPy (withme.geometry)
+    if name == "HeadPose":  # on first use: its module imports SciPy (withme.geometry.transforms)
         from withme.pose.types import HeadPose
 
         return HeadPose

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.camera import CameraIntrinsics
 from withme.defaults import DEFAULT_MAX_FACES
 from withme.errors import WithmeError, require_module
+from withme.geometry.camera import CameraIntrinsics
 from withme.pose.solve import Fit
 from withme.pose.tracking import Box, IdAssigner, Track
 from withme.pose.types import HeadPose

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.camera import CameraIntrinsics
 from withme.defaults import DEFAULT_FOV
+from withme.geometry.camera import CameraIntrinsics
 from withme.pose.types import HeadPose
 
 #: Aperture of the drawn field-of-attention cone, degrees: the default field's.

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.camera import CameraIntrinsics
-from withme.geometry import Transform
+from withme.geometry.camera import CameraIntrinsics
+from withme.geometry.transforms import Transform
 from withme.pose.base import Candidate, box_of, to_gray
 from withme.pose.solve import Fit, project, solve_pnp, trusted_transform
 

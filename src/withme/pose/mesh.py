@@ -12,9 +12,9 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.camera import CameraIntrinsics
 from withme.defaults import DEFAULT_MAX_FACES
 from withme.errors import WithmeError
+from withme.geometry.camera import CameraIntrinsics
 from withme.pose.base import Candidate, PoseEstimator, StageTimes, box_of, to_rgb
 from withme.pose.facemesh import DETECTOR_SIZE, NMS_IOU, Detection, FaceLandmarker, Roi
 from withme.pose.flow import FlowTracker

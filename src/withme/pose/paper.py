@@ -7,9 +7,9 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.camera import CameraIntrinsics
 from withme.defaults import DEFAULT_MAX_FACES
 from withme.errors import WithmeError
+from withme.geometry.camera import CameraIntrinsics
 from withme.pose.base import Candidate, PoseEstimator, StageTimes, box_of, to_gray, to_rgb
 from withme.pose.headmodel import model_points_from_68
 from withme.pose.models import load_hog_detector, load_shape_predictor

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 from withme.errors import WithmeError, WithmeWarning
 
 if TYPE_CHECKING:
-    from withme.camera import CameraIntrinsics
+    from withme.geometry.camera import CameraIntrinsics
     from withme.pose.base import PoseEstimator
 
 

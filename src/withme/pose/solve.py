@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.camera import CameraIntrinsics
-from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE, Transform
+from withme.geometry.camera import CameraIntrinsics
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE, Transform
 from withme.pose.headmodel import HEAD_MODEL_MM
 
 FloatArray = NDArray[np.float64]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.geometry import Transform, aflw_angles_from_rotation, rotation_to_direction
+from withme.geometry.transforms import Transform, aflw_angles_from_rotation, rotation_to_direction
 
 FloatArray = NDArray[np.float64]
 

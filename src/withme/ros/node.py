@@ -29,7 +29,7 @@ says so in one line, takes a new origin so that ``t`` goes on one camera period 
 last image's, clears its TF buffer, and keeps processing; an image with the stamp of the
 image before is dropped (counted). Scene targets that name a TF frame are looked up in
 tf2's buffer at the image's stamp, from the image's ``frame_id`` (its optical frame), held
-up to ``tf_tolerance`` seconds (:class:`withme.tftree.TfTargets`).
+up to ``tf_tolerance`` seconds (:class:`withme.geometry.tf.TfTargets`).
 
 Robustness: an image that cannot be decoded (an unsupported encoding...) is dropped with one
 error per kind of problem, not one per frame; images before any ``camera_info`` use the
@@ -57,7 +57,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from withme.errors import WithmeError, WithmeWarning
-from withme.geometry import Transform
+from withme.geometry.tf import DEFAULT_TOLERANCE, TfTargets
+from withme.geometry.transforms import Transform
 from withme.io.rosmsg import (
     FOCUS_TOPIC,
     TF_TOPIC,
@@ -69,7 +70,6 @@ from withme.io.rosmsg import (
     header,
     roi_topic,
 )
-from withme.tftree import DEFAULT_TOLERANCE, TfTargets
 
 #: Images whose latency is not counted: the models load and warm up on the first ones.
 WARMUP_IMAGES = 30
@@ -394,7 +394,7 @@ class WithmeNode:
 
     def _describe_ahead(self) -> bool:
         """One pending appearance sample described (see
-        :meth:`withme.persons.PersonTracker.describe_ahead`), the slot's lock released
+        :meth:`withme.people.identity.PersonTracker.describe_ahead`), the slot's lock released
         meanwhile; False when there is none (or the core has no person tracker)."""
         persons = getattr(self.core, "persons", None)
         if persons is None or not hasattr(persons, "describe_ahead"):

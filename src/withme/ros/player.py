@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from withme.camera import CameraIntrinsics
-from withme.geometry import Transform
+from withme.geometry.camera import CameraIntrinsics
+from withme.geometry.transforms import Transform
 from withme.io.rosmsg import Message, header, transform_fields
 
 

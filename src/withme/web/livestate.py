@@ -34,8 +34,8 @@ from withme.errors import WithmeError
 
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
+    from withme.geometry.scene import Scene
     from withme.online import TrackFrame
-    from withme.scene import Scene
     from withme.withmeness.hard import OnlineWithmeness
 
 #: Run time between two samples of a person's W on the sparkline, seconds.

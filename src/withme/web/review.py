@@ -169,7 +169,7 @@ def _same(estimate: tuple[str, ...], coded: str, config: StudyConfig | None) -> 
     """Whether an estimate and a coded label agree (``None``: the label means unknown)."""
     if config is not None:
         from withme.data.timeline import UNKNOWN
-        from withme.focuseval import code_of
+        from withme.evaluation.frames import code_of
 
         try:
             ref = code_of(config, [coded])

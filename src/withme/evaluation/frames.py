@@ -80,8 +80,8 @@ def category_name(code: int, targets: Sequence[str]) -> str:
 
 def kappa_of(confusion: ArrayLike) -> float:
     """Cohen's kappa of a square confusion matrix (NaN when empty): the one kappa of
-    :func:`withme.statistics.kappa_from_confusion`."""
-    from withme.statistics import kappa_from_confusion
+    :func:`withme.evaluation.statistics.kappa_from_confusion`."""
+    from withme.evaluation.statistics import kappa_from_confusion
 
     return kappa_from_confusion(confusion)
 

@@ -10,7 +10,7 @@ from scipy import stats
 
 from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline
 from withme.errors import WithmeError
-from withme.evaluation import agreement, cohen_kappa, mean_sd, pearson, tracking_rate
+from withme.evaluation.agreement import agreement, cohen_kappa, mean_sd, pearson, tracking_rate
 
 TARGETS = ("A", "B", "C")
 A, B, C = 1, 2, 4

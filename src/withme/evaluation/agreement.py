@@ -2,7 +2,8 @@
 
 All measures work per tick on two :class:`~withme.data.timeline.FocusTimeline` of one grid, over
 the ticks where both are known. Two ticks agree when they hold exactly the same set of
-targets (*other* = the empty set). Statistics in NumPy (:mod:`withme.statistics`), checked
+targets (*other* = the empty set). Statistics in NumPy (:mod:`withme.evaluation.statistics`),
+checked
 against scikit-learn and SciPy in the tests.
 """
 
@@ -67,7 +68,7 @@ def cohen_kappa(estimate: FocusTimeline, reference: FocusTimeline) -> float:
     """Cohen's kappa between the two codings over the compared ticks (NaN if none; 1 when
     both hold one and the same category throughout). Equal to scikit-learn's
     ``cohen_kappa_score`` (tested), computed here from the confusion matrix with NumPy."""
-    from withme.statistics import cohen_kappa_labels
+    from withme.evaluation.statistics import cohen_kappa_labels
 
     both = compared_ticks(estimate, reference)
     return cohen_kappa_labels(estimate.codes[both], reference.codes[both])
@@ -91,7 +92,7 @@ class Correlation:
 def pearson(x: ArrayLike, y: ArrayLike) -> Correlation:
     """Pearson correlation over the pairs where both values are finite; the p-value from
     Student's t with n - 2 df (as ``scipy.stats.pearsonr``, to 1e-12; NumPy only)."""
-    from withme.statistics import pearson_p
+    from withme.evaluation.statistics import pearson_p
 
     a = np.asarray(x, dtype=np.float64)
     b = np.asarray(y, dtype=np.float64)

@@ -12,10 +12,10 @@ import pytest
 from withme.cli import main
 from withme.data.config import StudyConfig
 from withme.errors import WithmeError
-from withme.geometry import R_CAMERA_FROM_FRONTAL_FACE
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.scenefile import read_scene, scene_from_dict, scene_from_toml
 from withme.online import OnlineCore
-from withme.persons import PersonTracker
+from withme.people.identity import PersonTracker
 from withme.pose.types import HeadPose
 
 
@@ -182,10 +182,10 @@ def test_seats_give_roles_and_people_are_targets(tmp_path: Path) -> None:
     config = StudyConfig(name="c", targets=("Robot", "Child", "Facilitator"),
                          phases={"p": ("Child",)})
     core = OnlineCore(scene, config, attention="paper")  # the cone's geometry
-    from withme.scene import look_at_rotation
+    from withme.geometry.scene import look_at_rotation
 
     def looking(at: list[float], towards: list[float], fid: int) -> HeadPose:
-        from withme.geometry import OPTICAL_FROM_BODY
+        from withme.geometry.transforms import OPTICAL_FROM_BODY
 
         body = OPTICAL_FROM_BODY.inverse()
         a, b = np.array(at), np.array(towards)
@@ -284,7 +284,7 @@ def test_face_descriptor_of_its_chip_is_dlibs() -> None:
     one (a real photo: scikit-image's astronaut)."""
     dlib = pytest.importorskip("dlib")
     skimage_data = pytest.importorskip("skimage.data")
-    from withme.appearance import FaceDescriptor
+    from withme.people.appearance import FaceDescriptor
     from withme.pose import create_estimator
 
     bgr = np.ascontiguousarray(skimage_data.astronaut()[:, :, ::-1])

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from withme.errors import WithmeError
-from withme.geometry import Transform
+from withme.geometry.scene import Box, Frame, Scene, Sphere, Trajectory, look_at_rotation
+from withme.geometry.transforms import Transform
 from withme.io.scenefile import BUILTIN_SCENES, check_scene, load_scene, read_scene, read_trajectory
-from withme.scene import Box, Frame, Scene, Sphere, Trajectory, look_at_rotation
 
 
 def write(tmp_path: Path, text: str, name: str = "scene.toml") -> Path:

@@ -8,7 +8,7 @@ not follow, or after a cut. :class:`PersonTracker` turns tracks into **persons**
   frame to frame by overlap);
 * a face that starts a new track is **re-identified** against the known persons that are
   not in view: by appearance when an :class:`Appearance` model is given (a face descriptor
-  of the track's first frame: dlib's ResNet descriptor in :mod:`withme.appearance`, whose
+  of the track's first frame: dlib's ResNet descriptor in :mod:`withme.people.appearance`, whose
   authors give a Euclidean distance of 0.6 as the threshold between the same and different
   people), else by position (the face's box centre within
   ``position_gate`` box widths of where the person was last seen, at most

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from withme.errors import WithmeError, collect
-from withme.geometry import OPTICAL_FROM_BODY, Transform
+from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
 FloatArray = NDArray[np.float64]
 
@@ -131,7 +131,7 @@ class Frame:
     ``trajectory`` (optional) makes it move; ``is_target`` makes it a target of attention,
     with an optional ``shape`` and the study ``label`` it reports (default: its name).
     ``tf_frame``: a target's TF frame, whose pose (looked up at each image's stamp) replaces
-    the scene's at run time (see :mod:`withme.tftree`).
+    the scene's at run time (see :mod:`withme.geometry.tf`).
     """
 
     name: str

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from withme.data.config import StudyConfig
 from withme.data.timeline import FocusTimeline, IntArray, PhaseTimeline, filter_gaze_shifts
-from withme.evaluation import (
+from withme.evaluation.agreement import (
     Correlation,
     agreement,
     cohen_kappa,
@@ -200,7 +200,11 @@ def _bootstrap(
     Politis-White length of the measures' linearised per-tick series (``x_i - theta y_i``
     for a ratio ``theta = sum x / sum y``): long enough for the slowest-decaying one.
     """
-    from withme.statistics import block_bootstrap_sums, percentile_interval, politis_white_block
+    from withme.evaluation.statistics import (
+        block_bootstrap_sums,
+        percentile_interval,
+        politis_white_block,
+    )
 
     cols: dict[str, np.ndarray] = {}
     c_r, w_r = tick_indicators(robot.codes, expected)
@@ -296,12 +300,12 @@ def analyze_session(
     3. agreement and Cohen's kappa, robot vs coding, over the ticks where both are known;
     4. sliding with-me-ness (``config.window``, ``config.step``) and the Pearson r between
        the coding-based and the robot-based series, with a test that counts the overlapping
-       windows as ``N_eff`` independent pairs (:func:`withme.statistics.effective_n`);
+       windows as ``N_eff`` independent pairs (:func:`withme.evaluation.statistics.effective_n`);
     5. a ``level`` confidence interval of every measure: circular block bootstrap,
        ``resamples`` resamples (0: none), block length by Politis & White (seed ``seed``);
     6. W and agreement per phase; the robot-vs-coding confusion of focus labels.
     """
-    from withme.statistics import confusion, effective_n, pearson_p
+    from withme.evaluation.statistics import confusion, effective_n, pearson_p
 
     robot = filter_gaze_shifts(data.robot, config.gaze_shift_threshold, config.gaze_shift_rule)
     expected = data.expected(config)

@@ -8,10 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from withme.analysis import SessionData, analyze_session
 from withme.data.config import StudyConfig
 from withme.data.timeline import FocusTimeline, PhaseTimeline
-from withme.statistics import (
+from withme.evaluation.statistics import (
     block_bootstrap_sums,
     cohen_kappa_labels,
     effective_n,
@@ -20,6 +19,7 @@ from withme.statistics import (
     politis_white_block,
     t_sf2,
 )
+from withme.evaluation.study import SessionData, analyze_session
 
 CFG = StudyConfig(name="g", targets=("Robot", "Tablet"), phases={"task": ("Robot",)})
 MEAN_IN, MEAN_OUT = 30, 15  # mean run lengths (ticks) on / off the expected target

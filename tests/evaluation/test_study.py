@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 
 from conftest import shared_path
-from withme.analysis import SUMMARY_COLUMNS, analyze_session, summarize
 from withme.cli import main
 from withme.data.config import load_preset
 from withme.errors import WithmeWarning
+from withme.evaluation.study import SUMMARY_COLUMNS, analyze_session, summarize
 from withme.io.session import load_session
 from withme.synthetic import KnownAnswer, make_session
 

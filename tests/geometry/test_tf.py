@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from withme.errors import WithmeError, WithmeWarning
-from withme.geometry import OPTICAL_FROM_BODY, Transform
-from withme.scene import Frame, Scene, Sphere
-from withme.tftree import TfTargets, TfTree
+from withme.geometry.scene import Frame, Scene, Sphere
+from withme.geometry.tf import TfTargets, TfTree
+from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
 S = 1_000_000_000
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from withme.camera import CameraIntrinsics, read_camera_info
 from withme.cli import main
 from withme.errors import WithmeError, WithmeWarning
+from withme.geometry.camera import CameraIntrinsics, read_camera_info
 
 K = [[900.0, 0.0, 640.0], [0.0, 900.0, 360.0], [0.0, 0.0, 1.0]]
 

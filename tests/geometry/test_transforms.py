@@ -1,4 +1,5 @@
-"""AFLW2000-3D angle convention and the helpers added to withme.geometry for head pose."""
+"""AFLW2000-3D angle convention and the helpers added to withme.geometry.transforms for head
+pose."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from withme.errors import WithmeError
-from withme.geometry import (
+from withme.geometry.transforms import (
     R_CAMERA_FROM_FRONTAL_FACE,
     R_OPTICAL_FROM_BODY,
     aflw_angles_from_rotation,
@@ -67,7 +68,7 @@ def test_rotation_check_decides_as_allclose_and_det() -> None:
     non-negative determinant accept, on rotations and on near-misses of every kind."""
     from scipy.spatial.transform import Rotation
 
-    from withme.geometry import _as_rotation_matrix
+    from withme.geometry.transforms import _as_rotation_matrix
 
     def reference(r: np.ndarray) -> bool:
         return bool(np.allclose(r @ r.T, np.eye(3), atol=1e-6)) and not np.linalg.det(r) < 0

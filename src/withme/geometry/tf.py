@@ -10,7 +10,7 @@ it: a frame rate apart of a camera and a TF publisher would then lose frames).
 :class:`TfTargets` moves scene targets that name a TF frame: before each image it looks up
 ``T_image_target`` (the image's ``frame_id`` is the camera's optical frame, as REP-103 has
 it for images) at the image's stamp and pushes the target's pose into the scene with
-:meth:`~withme.scene.Scene.set_pose`. A target whose TF frame cannot be looked up keeps its
+:meth:`~withme.geometry.scene.Scene.set_pose`. A target whose TF frame cannot be looked up keeps its
 pose from the scene file (its fixed position or trajectory), with one warning, not one per
 frame. The live node uses tf2's own buffer through the same ``lookup`` function.
 
@@ -28,8 +28,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from withme.errors import WithmeError, WithmeWarning
-from withme.geometry import OPTICAL_FROM_BODY, Transform
-from withme.scene import CAMERA, Scene
+from withme.geometry.scene import CAMERA, Scene
+from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
 #: How long a TF sample is held before its first or after its last stamp, seconds.
 DEFAULT_TOLERANCE = 0.5

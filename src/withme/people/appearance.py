@@ -6,10 +6,10 @@
   estimator found (dlib aligns the face chip from them). dlib's authors give 0.6
   (Euclidean) as the distance below which two descriptors are the same person (99.38% on
   LFW); that is :data:`SAME_PERSON` here, chosen from that documentation, not from our
-  data. The network runs in numpy (:mod:`withme.dlibresnet`: about 14 ms of CPU a
+  data. The network runs in numpy (:mod:`withme.people.dlibresnet`: about 14 ms of CPU a
   descriptor, where ``dlib-bin``, built without a BLAS, takes about 90), or in dlib itself
   with ``runtime="dlib"``; the two give the same descriptors to 1e-6.
-  :class:`~withme.persons.PersonTracker` cuts the face chip out when a face starts a new
+  :class:`~withme.people.identity.PersonTracker` cuts the face chip out when a face starts a new
   track and runs the network only when a comparison needs it.
 * :class:`ShotCutDetector`: a cut is a frame whose 32x32 grey thumbnail (of a copy
   subsampled to about 64 pixels on its short side) correlates with the previous frame's by
@@ -52,7 +52,7 @@ def descriptor_model_path() -> Path:
     return face_recognition_model_path(MODEL_FILE)
 
 
-#: How the descriptor network runs: "numpy" (:mod:`withme.dlibresnet`) or "dlib".
+#: How the descriptor network runs: "numpy" (:mod:`withme.people.dlibresnet`) or "dlib".
 RUNTIMES = ("numpy", "dlib")
 
 
@@ -80,7 +80,7 @@ class FaceDescriptor:
                 if runtime == "dlib":
                     _MODELS[key] = dlib.face_recognition_model_v1(self.path)
                 else:
-                    from withme.dlibresnet import ResNet
+                    from withme.people.dlibresnet import ResNet
 
                     _MODELS[key] = ResNet(self.path)
         self._net = _MODELS[key]

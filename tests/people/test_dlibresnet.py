@@ -12,8 +12,8 @@ from withme.errors import WithmeError
 dlib = pytest.importorskip("dlib")
 pytest.importorskip("face_recognition_models")
 
-from withme.appearance import FaceDescriptor, descriptor_model_path  # noqa: E402
-from withme.dlibresnet import ResNet  # noqa: E402
+from withme.people.appearance import FaceDescriptor, descriptor_model_path  # noqa: E402
+from withme.people.dlibresnet import ResNet  # noqa: E402
 
 #: How far apart the two runtimes may be, per component (float32 sums in another order).
 TOLERANCE = 1e-5

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from withme.camera import CameraIntrinsics, read_camera_info
 from withme.errors import WithmeError
+from withme.geometry.camera import CameraIntrinsics, read_camera_info
 
 cv2 = pytest.importorskip("cv2")
 
@@ -141,7 +141,7 @@ def test_a_file_opencv_loops_on_is_an_error(tmp_path: Path, extra: str) -> None:
     good.write_text("camera_matrix:\n  rows: 3\n  cols: 3\n  data: [500, 0, 320, 0, 500, 240, "
                     "0, 0, 1]\n")
     code = (
-        "import sys, withme.camera as c\n"
+        "import sys, withme.geometry.camera as c\n"
         "from withme.errors import WithmeError\n"
         "c.PARSE_TIMEOUT = 0.5\n"
         "try:\n"

@@ -1,0 +1,1 @@
+"""Rigid transforms and frame conventions, the camera, the scene and its frames."""

@@ -1,0 +1,1 @@
+"""People across frames: identities, re-identification by appearance, shot cuts."""
