@@ -3,7 +3,7 @@
 Usage: python benchmarks/adaptive_choice.py [--recordings N] [--first-seed S] [--duration S]
                                            [--no-fit | --fit-only]
 
-Generates ``N`` recordings (:func:`withme.synthetic_gaze.generate_recording`: a robot's head
+Generates ``N`` recordings (:func:`withme.synthetic.gaze.generate_recording`: a robot's head
 camera, two or three seated people with eye-head shares drawn from 0.35 to 0.95 in pan and
 0.5 to 1 in tilt, tilt biases, seats, noise, optionally an object on the table), runs the
 ``paper``, ``probabilistic`` and ``adaptive`` models (the latter with each sample teaching
@@ -26,7 +26,7 @@ import numpy as np
 
 from withme.attention.adaptive import AdaptSettings
 from withme.attention.models import AttentionSettings
-from withme.synthetic_gaze import agreement, generate_recording, run_attention
+from withme.synthetic.gaze import agreement, generate_recording, run_attention
 
 
 def settings_grid() -> list[tuple[str, AttentionSettings]]:
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
                     "the population's 12 degrees)")
     ap.add_argument("--no-fit", action="store_true", help="only the models, not the fit")
     args = ap.parse_args(argv)
-    from withme.synthetic_gaze import PopulationRanges
+    from withme.synthetic.gaze import PopulationRanges
 
     ranges = (PopulationRanges() if args.unfocused_clearance is None
               else PopulationRanges(unfocused_clearance=args.unfocused_clearance))
@@ -92,8 +92,8 @@ def fit_protocol(recordings: list, low: np.ndarray) -> None:  # type: ignore[typ
     """``withme scene fit`` as a researcher uses it: fit on the first third of each
     person's frames with the generated focus as the coding, score the other two thirds;
     and the unsupervised fit on the whole recording, scored on the same two thirds."""
-    from withme.scenefit import fit_supervised, fit_unsupervised, focus_codes, person_samples
-    from withme.synthetic_gaze import (
+    from withme.fitting.fit import fit_supervised, fit_unsupervised, focus_codes, person_samples
+    from withme.synthetic.gaze import (
         coded_first_third,
         recording_config,
         recording_scene,

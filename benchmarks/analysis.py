@@ -7,8 +7,8 @@ and ELAN files included, imports excluded and reported apart), the block bootstr
 measure (1,000 resamples per session), and the 30 s / 1 s sliding with-me-ness of a
 20-minute session; each beside a straightforward Python loop that computes the same
 numbers (per tick, or per resample), with the ratio. Then the report's four session
-figures (SVG and PNG, :mod:`withme.sessionfigure`) beside the same figures drawn with
-matplotlib (:func:`withme.plots.plot_session`, PNG and SVG: what the report did before),
+figures (SVG and PNG, :mod:`withme.report.sessionfigure`) beside the same figures drawn with
+matplotlib (:func:`withme.report.plots.plot_session`, PNG and SVG: what the report did before),
 matplotlib's import apart. Medians over repeats, in CPU seconds of the process.
 
 Then the whole command as a user runs it, as separate processes pinned to one core
@@ -188,7 +188,7 @@ def main() -> int:
     if folders:
         results = [analyze_session(s, cfg, resamples=0) for s in sessions]
         with tempfile.TemporaryDirectory() as tmp:
-            from withme.sessionfigure import write_session_figure
+            from withme.report.sessionfigure import write_session_figure
 
             def ours_figures() -> None:
                 for k, r in enumerate(results):
@@ -197,7 +197,7 @@ def main() -> int:
             ours_figures()  # warm Pillow's import and fonts
             t_figs = median_time(ours_figures, 5)
             t = time.process_time()
-            from withme.plots import plot_session, save_figure
+            from withme.report.plots import plot_session, save_figure
 
             t_mpl_import = time.process_time() - t
 

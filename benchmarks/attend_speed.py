@@ -9,8 +9,8 @@ boxes, one turned, and a point). Timed, best of ``--repeat``:
 * ``attend``, per attention model (``probabilistic``, the default; ``eyehead``; ``paper``):
   read the table, focus + W of every row, write ``focus.csv`` and ``withmeness.csv``
   (:func:`withme.cli.attend.attend_file`), as ``withme attend --attention MODEL`` does;
-* ``core``: the online core with the default model (:meth:`withme.online.OnlineCore.step`,
-  frame by frame, person ids given) and :class:`~withme.outputs.session.SessionWriter` on
+* ``core``: the online core with the default model (:meth:`withme.pipeline.online.OnlineCore.step`,
+  frame by frame, person ids given) and :class:`~withme.pipeline.outputs.session.SessionWriter` on
   the same poses, already in memory (the baseline: what ``withme track`` spends after the
   estimator, and what ``attend`` computed before it was vectorised per person).
 
@@ -57,8 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE, aflw_angles_from_rotation
     from withme.io.posetable import read_pose_table
     from withme.io.scenefile import scene_from_dict
-    from withme.online import OnlineCore
-    from withme.outputs.session import SessionWriter
+    from withme.pipeline.online import OnlineCore
+    from withme.pipeline.outputs.session import SessionWriter
     from withme.pose.types import HeadPose
 
     scene = scene_from_dict(SCENE, "five")

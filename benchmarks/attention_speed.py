@@ -7,7 +7,7 @@ model of :mod:`withme.attention.models` on them (one model object per person, as
 core does). Prints the time per frame of each and what each adds to the paper's cone,
 measured in the same run: the CPU time of this process (``time.process_time``, so that other
 processes on a shared machine do not count), the best of 7 runs, the models' runs
-alternating. A second table does the same through :meth:`withme.online.OnlineCore.step`
+alternating. A second table does the same through :meth:`withme.pipeline.online.OnlineCore.step`
 (7 scene targets plus the 3 other heads = 10 targets per person; person bookkeeping and W
 included).
 """
@@ -63,7 +63,7 @@ def run_core(model: str, poses: list[list[Transform]], view: SceneView) -> float
     from pathlib import Path
 
     from withme.io.scenefile import read_scene
-    from withme.online import OnlineCore
+    from withme.pipeline.online import OnlineCore
 
     lines = ["[camera]"]
     for k in range(7):  # the first 7 targets, given in the camera's body frame

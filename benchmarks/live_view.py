@@ -3,8 +3,8 @@ and 3 pages open.
 
 Usage: python benchmarks/live_view.py [--frames N] [--browsers 0,1,3]
 
-The generated two-person video (:func:`withme.synthetic.two_person_video`, 10 frames/s,
-rendered once, in memory) is played at its own rate (:func:`withme.tracker.paced`) through
+The generated two-person video (:func:`withme.synthetic.session.two_person_video`, 10 frames/s,
+rendered once, in memory) is played at its own rate (:func:`withme.pipeline.track.paced`) through
 the real pipeline (the default head-pose estimator, persons, attention, W) into a
 :class:`~withme.web.livestate.LiveView` served on 127.0.0.1 (:func:`withme.web.liveapp.
 serve_live`), once per number of pages. A page is a separate process (this script with
@@ -96,10 +96,10 @@ def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
         work: Path) -> dict[str, Any]:
     """One paced run with ``pages`` client processes; costs (s) and the pages' results."""
     from withme.data.phases import PhaseFeed
-    from withme.online import OnlineCore
     from withme.people.appearance import ShotCutDetector, default_appearance
-    from withme.synthetic import TWO_PERSON_PHASES
-    from withme.tracker import make_estimator, paced, run_frames
+    from withme.pipeline.online import OnlineCore
+    from withme.pipeline.track import make_estimator, paced, run_frames
+    from withme.synthetic.session import TWO_PERSON_PHASES
     from withme.web.liveapp import serve_live
     from withme.web.livestate import LiveView
     from withme.web.safety import ServeSettings
@@ -152,7 +152,7 @@ def main() -> None:
     import tempfile
 
     from withme.io.scenefile import scene_from_toml
-    from withme.synthetic import two_person_config, two_person_video
+    from withme.synthetic.session import two_person_config, two_person_video
 
     video = two_person_video(fps=10.0)
     images = [im for _, _, im in video.frames()]

@@ -28,8 +28,10 @@ network whose outputs are read in the wrong pixel convention is off by that much
 
 Sources (each skipped with a note when absent): the shared photos (``../shared/data/faces``),
 ``--frames`` evenly spaced frames of each shared video (``../shared/data/videos``), and the
-generated faces of :mod:`withme.synthetic` (10 frames of :func:`~withme.synthetic.demo_frames`,
-12 of :func:`~withme.synthetic.two_person_video`). The AFLW2000 images are not used: they are
+generated faces of :mod:`withme.synthetic.session` (10 frames of
+:func:`~withme.synthetic.session.demo_frames`,
+12 of :func:`~withme.synthetic.session.two_person_video`). The AFLW2000 images are not used: they
+are
 the evaluation set of ``headpose_aflw.py``.
 """
 
@@ -85,7 +87,7 @@ def images(frames: int) -> Iterator[tuple[str, str, np.ndarray]]:
             cap.release()
     else:
         print(f"video frames skipped: {videos} not found")
-    from withme.synthetic import demo_frames, render_frame, two_person_video
+    from withme.synthetic.session import demo_frames, render_frame, two_person_video
 
     for k, _, img in demo_frames(60):
         if k % 6 == 0:

@@ -3,7 +3,7 @@ memory and frames per second over time.
 
 Usage: python benchmarks/soak.py [--minutes 10] [--every 30] [--size 320x240] [--out DIR]
 
-The frames: the built-in demo video (:func:`withme.synthetic.demo_frames`, a real photo that
+The frames: the built-in demo video (:func:`withme.synthetic.session.demo_frames`, a real photo that
 scikit-image ships, moved and tilted) looped for as long as asked, video time running on at
 10 fps; head pose with the default method, the session folder written and flushed as
 ``withme track`` writes it (``pose.csv``, ``focus.csv``, ``withmeness.csv``, live
@@ -48,7 +48,7 @@ def looped_frames(seconds: float, size: tuple[int, int],
                   fps: float = 10.0) -> Iterator[tuple[int, float, NDArray[np.uint8]]]:
     """The demo video (60 frames) again and again, video time running on, for ``seconds``
     of wall time."""
-    from withme.synthetic import demo_frames
+    from withme.synthetic.session import demo_frames
 
     clip = [img for _, _, img in demo_frames(60, fps, size)]
     end = time.monotonic() + seconds
@@ -69,7 +69,7 @@ def main() -> None:
 
     from withme.data.config import load_preset
     from withme.data.phases import PhaseFeed
-    from withme.tracker import run_tracker
+    from withme.pipeline.track import run_tracker
 
     phases = list(load_preset("hri2016").phases)
     feed = PhaseFeed()

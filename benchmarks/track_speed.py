@@ -10,9 +10,9 @@ frames (decoding is timed apart, once):
 * ``pose``: head pose alone as ``withme pose`` does it (``estimator.estimate``, and the rows
   of ``pose.csv`` written and flushed);
 * ``track``: the same, then persons, focus and online with-me-ness for every person
-  (:meth:`withme.online.OnlineCore.step`) and the rows of ``pose.csv`` (with the person),
+  (:meth:`withme.pipeline.online.OnlineCore.step`) and the rows of ``pose.csv`` (with the person),
   ``focus.csv`` and ``withmeness.csv`` written and flushed
-  (:class:`withme.outputs.session.SessionWriter`), as ``withme track`` does without
+  (:class:`withme.pipeline.outputs.session.SessionWriter`), as ``withme track`` does without
   ``--annotate``; the time of everything after the estimator is also summed apart;
 * ``replay``: persons + focus + W + their logs alone, on the head poses recorded by the
   track pass.
@@ -63,9 +63,9 @@ def main(argv: list[str] | None = None) -> int:
 
     from withme.io.posecsv import PoseCsvWriter
     from withme.io.scenefile import load_scene
-    from withme.online import OnlineCore
-    from withme.outputs.session import SessionWriter
     from withme.people.appearance import ShotCutDetector, default_appearance
+    from withme.pipeline.online import OnlineCore
+    from withme.pipeline.outputs.session import SessionWriter
     from withme.pose import DEFAULT_METHOD, create_estimator
 
     cv2.setNumThreads(1)

@@ -22,13 +22,13 @@ import matplotlib.pyplot as plt
 
 import withme
 from withme.io.scenefile import scene_from_toml
-from withme.synthetic import (
+from withme.synthetic.session import (
     TWO_PERSON_PHASES,
     truth_focus,
     two_person_config,
     two_person_video,
 )
-from withme.tracker import run_tracker
+from withme.pipeline.track import run_tracker
 
 out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp())
 video = two_person_video()

@@ -15,7 +15,7 @@ import numpy as np
 from withme.evaluation.study import analyze_session
 from withme.data.config import load_preset
 from withme.io.session import load_session
-from withme.synthetic import make_session
+from withme.synthetic.session import make_session
 from withme.withmeness.hard import (
     OnlineWithmeness,
     compute_withmeness,

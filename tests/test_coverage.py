@@ -15,7 +15,7 @@ from withme.errors import WithmeError
 from withme.evaluation.study import analyze_session
 from withme.io.elan import write_elan
 from withme.io.session import load_people, load_session
-from withme.synthetic import make_session
+from withme.synthetic.session import make_session
 
 CFG = load_preset("hri2016")
 

@@ -59,7 +59,7 @@ def test_a_0_1_session_folder_analyses_to_the_numbers_0_1_gave(tmp_path: Path) -
 def test_a_session_folder_in_the_new_form_analyses_to_the_same_numbers(tmp_path: Path) -> None:
     """The same session rewritten in the new form (``other``, no back-dated rows, person
     keys, probabilities in their own table) gives the same tables."""
-    from withme.sessiontables import read_session
+    from withme.io.sessiontables import read_session
 
     new = tmp_path / "track"
     new.mkdir()
@@ -77,7 +77,7 @@ def test_a_session_folder_in_the_new_form_analyses_to_the_same_numbers(tmp_path:
 def test_the_back_dated_rows_of_0_1_are_left_out_and_other_spelled_out(tmp_path: Path) -> None:
     """0.1 wrote a ``?`` row at t = 0 for each person first seen later, after rows of later
     times; the reader leaves them out (unknown before a person's first row says the same)."""
-    from withme.sessiontables import read_session
+    from withme.io.sessiontables import read_session
 
     track = tmp_path / "old"
     track.mkdir()
@@ -96,7 +96,7 @@ def test_the_back_dated_rows_of_0_1_are_left_out_and_other_spelled_out(tmp_path:
 
 def test_read_session_names_a_bad_file_and_line(tmp_path: Path) -> None:
     from withme.errors import WithmeError
-    from withme.sessiontables import read_session
+    from withme.io.sessiontables import read_session
 
     with pytest.raises(WithmeError, match="not a session folder"):
         read_session(tmp_path)
@@ -142,7 +142,7 @@ def test_every_table_of_every_command_reads_with_pandas_and_polars(tmp_path: Pat
     """track (the Hamilton clip: six people, late arrivals, the probabilistic model), attend
     (its pose table), analyze (the demo's generated session and the tracked one), and the
     demo's own folders."""
-    from withme.sessiontables import read_session
+    from withme.io.sessiontables import read_session
 
     clip = shared_path("videos", "face_recognition_short_hamilton_clip.mp4")
     track, attend = tmp_path / "track", tmp_path / "attend"
@@ -174,10 +174,10 @@ def test_every_table_of_every_command_reads_with_pandas_and_polars(tmp_path: Pat
     sums = probs.groupby(["t", "person"])["p"].sum()
     assert ((sums - 1).abs() < 2e-3).all()
     # the Python API gives the tables the folder holds: read_session, attend(...).tables()
-    from withme.attend import attend as attend_poses
     from withme.data.config import load_preset
     from withme.io.posetable import read_pose_table
     from withme.io.scenefile import builtin_scene
+    from withme.pipeline.attend import attend as attend_poses
 
     folder = read_session(attend)
     memory = attend_poses(read_pose_table(track / "pose.csv"), builtin_scene("hri2016"),

@@ -61,7 +61,7 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     pytest.importorskip("skimage")
     if not (SHARED_DATA / "hri2016").is_dir():
         pytest.skip(f"{SHARED_DATA} not found: the examples read the shared HRI 2016 data")
-    from withme.synthetic import demo_frames
+    from withme.synthetic.session import demo_frames
 
     base = tmp_path_factory.mktemp("readme")
     (base / "shared").symlink_to(SHARED_DATA.parent)

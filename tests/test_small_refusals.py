@@ -10,7 +10,7 @@ import pytest
 from withme.cli import main
 from withme.errors import WithmeError
 from withme.io.phasestream import parse_phase_line
-from withme.synthetic import make_session
+from withme.synthetic.session import make_session
 
 POSE_HEADER = "source,frame,t,face,yaw,pitch,roll,x,y,z,quality\n"
 

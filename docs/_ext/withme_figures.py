@@ -3,10 +3,10 @@ what this version draws): written into ``docs/_generated/`` before the pages are
 
 * ``demo-session.svg``: the figure of ``withme analyze``'s report (robot vs coded focus with
   the agreement strip; expected targets and the sliding with-me-ness) for the demo session
-  of ``withme demo`` (:func:`withme.synthetic.make_session`), analysed with the ``hri2016``
+  of ``withme demo`` (:func:`withme.synthetic.session.make_session`), analysed with the ``hri2016``
   preset;
 * ``two-person.png``: a frame of the generated two-person video of ``withme demo``
-  (:func:`withme.synthetic.two_person_video`), the two people looking at each other.
+  (:func:`withme.synthetic.session.two_person_video`), the two people looking at each other.
 
 ``python docs/_ext/withme_figures.py DIR`` writes them into ``DIR`` (the README's picture,
 ``docs/images/demo-session.png``, is the PNG of the first, made so)."""
@@ -24,8 +24,8 @@ def draw_figures(out: Path, png: bool = False) -> list[Path]:
     from withme.data.config import load_preset
     from withme.evaluation.study import analyze_session
     from withme.io.session import load_session
-    from withme.sessionfigure import write_session_figure
-    from withme.synthetic import make_session
+    from withme.report.sessionfigure import write_session_figure
+    from withme.synthetic.session import make_session
 
     out.mkdir(parents=True, exist_ok=True)
     cfg = load_preset("hri2016")
@@ -41,7 +41,7 @@ def _two_person_frame(path: Path) -> Path:
     """A frame of the demo's two-person video at 4.5 s (both look at each other)."""
     from PIL import Image
 
-    from withme.synthetic import render_frame, two_person_video
+    from withme.synthetic.session import render_frame, two_person_video
 
     video = two_person_video(fps=2.0)
     bgr = render_frame(video, 9)

@@ -14,7 +14,7 @@ from withme.errors import WithmeError, WithmeWarning
 _moved.install()  # the import paths of withme 0.1 keep working (withme._moved)
 
 if TYPE_CHECKING:
-    from withme.sessiontables import SessionTables
+    from withme.io.sessiontables import SessionTables
 
 __version__ = "0.1.0"
 
@@ -22,8 +22,8 @@ __all__ = ["WithmeError", "WithmeWarning", "__version__", "read_session"]
 
 
 def read_session(folder: Any) -> SessionTables:
-    """A session folder's tables as pandas DataFrames: :func:`withme.sessiontables.read_session`
+    """A session folder's tables as pandas DataFrames: :func:`withme.io.sessiontables.read_session`
     (imported on first use: ``import withme`` stays light)."""
-    from withme.sessiontables import read_session as read
+    from withme.io.sessiontables import read_session as read
 
     return read(folder)

@@ -9,7 +9,8 @@ module at its new path (the same module object, so that a monkeypatch on either 
 by both) and a :class:`DeprecationWarning` that names the new path.
 
 An old module whose name a package now bears (``withme.attention``, ``withme.withmeness.hard``,
-``withme.evaluation.agreement``, ``withme.report``, ``withme.synthetic``) is that package: its old
+``withme.evaluation.agreement``, ``withme.report.html``, ``withme.synthetic.session``) is that
+package: its old
 names
 are handed on by the package's ``__getattr__`` (:func:`forward`), with the same warning.
 """
@@ -29,24 +30,44 @@ from typing import Any
 MOVED: dict[str, str] = {
     "withme.analysis": "withme.evaluation.study",
     "withme.appearance": "withme.people.appearance",
+    "withme.attend": "withme.pipeline.attend",
     "withme.attentionmodels": "withme.attention.models",
+    "withme.batch.stamps": "withme.io.stamps",
     "withme.camera": "withme.geometry.camera",
     "withme.config": "withme.data.config",
     "withme.dlibresnet": "withme.people.dlibresnet",
+    "withme.draw": "withme.pipeline.draw",
     "withme.eyegaze": "withme.attention.eyes",
     "withme.focuseval": "withme.evaluation.frames",
     "withme.focusprob": "withme.attention.probabilistic",
     "withme.gazeadapt": "withme.attention.adaptive",
     "withme.gazemodel": "withme.attention.eyehead",
     "withme.io.cells": "withme.data.cells",
+    "withme.labels": "withme.report.labels",
+    "withme.online": "withme.pipeline.online",
+    "withme.outputs": "withme.pipeline.outputs",
+    "withme.outputs.jsonlines": "withme.pipeline.outputs.jsonlines",
+    "withme.outputs.record": "withme.io.record",
+    "withme.outputs.session": "withme.pipeline.outputs.session",
+    "withme.outputs.video": "withme.pipeline.outputs.video",
+    "withme.outputs.window": "withme.pipeline.outputs.window",
     "withme.persons": "withme.people.identity",
     "withme.phasefeed": "withme.data.phases",
+    "withme.plots": "withme.report.plots",
     "withme.posetable": "withme.data.poses",
     "withme.scene": "withme.geometry.scene",
+    "withme.scenecheck": "withme.fitting.check",
+    "withme.scenefigures": "withme.fitting.figures",
+    "withme.scenefit": "withme.fitting.fit",
+    "withme.scenepreview": "withme.fitting.preview",
+    "withme.sessionfigure": "withme.report.sessionfigure",
+    "withme.sessiontables": "withme.io.sessiontables",
     "withme.softwithmeness": "withme.withmeness.expected",
     "withme.statistics": "withme.evaluation.statistics",
+    "withme.synthetic_gaze": "withme.synthetic.gaze",
     "withme.tftree": "withme.geometry.tf",
     "withme.timeline": "withme.data.timeline",
+    "withme.tracker": "withme.pipeline.track",
 }
 
 

@@ -52,7 +52,7 @@ DEFAULT_ATTENTION: str = "adaptive"
 DEFAULT_DWELL: float = GAZE_SHIFT_THRESHOLD
 
 #: The fewest coded frames a coded target needs in ``withme scene fit --coding``
-#: (``--min-frames``; :mod:`withme.scenefit`).
+#: (``--min-frames``; :mod:`withme.fitting.fit`).
 DEFAULT_MIN_FRAMES: int = 20
 
 __all__ = [

@@ -11,7 +11,7 @@ from withme.attention.adaptive import MAX_OFFSET, AdaptSettings, PersonGaze, Tar
 from withme.attention.models import AttentionSettings, PersonAttention
 from withme.errors import WithmeError
 from withme.geometry.transforms import Transform
-from withme.synthetic_gaze import (
+from withme.synthetic.gaze import (
     PopulationRanges,
     agreement,
     generate_recording,

@@ -239,7 +239,7 @@ def test_bad_input_is_a_clear_error() -> None:
         AttentionSettings("paper", eyes=True)
     with pytest.raises(WithmeError, match="'eye_settings' must be EyeSettings, not dict"):
         AttentionSettings("eyehead", eyes=True, eye_settings={})  # type: ignore[arg-type]
-    from withme.tracker import make_estimator
+    from withme.pipeline.track import make_estimator
 
     with pytest.raises(WithmeError, match="need the iris points of the head-pose method "
                                           "'mesh', not 'paper'"):

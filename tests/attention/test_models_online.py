@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from withme.attend import attend
 from withme.cli import main
 from withme.data.config import StudyConfig
 from withme.data.poses import PoseTable
 from withme.geometry.scene import Scene
 from withme.geometry.transforms import Transform
-from withme.online import OnlineCore
+from withme.pipeline.attend import attend
+from withme.pipeline.online import OnlineCore
 
 CONFIG = StudyConfig(name="two", targets=("Robot",), phases={"talk": ("Robot",)})
 

@@ -22,9 +22,9 @@ import pytest
 
 from conftest import shared_path
 from withme.batch import BatchSettings, run_batch
-from withme.batch.stamps import STAMP
 from withme.cli import main
 from withme.errors import WithmeError
+from withme.io.stamps import STAMP
 
 pytest.importorskip("cv2")
 

@@ -21,7 +21,7 @@ from withme.batch import run_batch
 from withme.cli import main
 from withme.errors import WithmeError
 from withme.io.lock import FolderLock
-from withme.synthetic import make_session
+from withme.synthetic.session import make_session
 
 cv2 = pytest.importorskip("cv2")
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from withme.batch.stamps import (
+from withme.io.record import write_record
+from withme.io.stamps import (
     OLD_STAMP,
     STAMP,
     InputRecord,
@@ -13,7 +14,6 @@ from withme.batch.stamps import (
     output_records,
     write_stamp,
 )
-from withme.outputs.record import write_record
 
 
 def _folder(tmp_path: Path) -> Path:

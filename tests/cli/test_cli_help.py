@@ -42,8 +42,8 @@ def test_method_choices_are_listed() -> None:
 
 
 def test_markup_shown_plain() -> None:
-    assert plain("see :mod:`withme.synthetic` and ``withme analyze``") == (
-        "see withme.synthetic and withme analyze"
+    assert plain("see :mod:`withme.synthetic.session` and ``withme analyze``") == (
+        "see withme.synthetic.session and withme analyze"
     )
     assert plain(":class:`~withme.pose.HeadPose`") == "HeadPose"
 
@@ -97,7 +97,7 @@ def test_quiet_everywhere_a_bar_or_a_summary_is_printed() -> None:
 def test_quiet_track_and_attend_print_nothing(tmp_path, capfd) -> None:  # type: ignore[no-untyped-def]
     cv2 = pytest.importorskip("cv2")
     pytest.importorskip("skimage")
-    from withme.synthetic import demo_frames
+    from withme.synthetic.session import demo_frames
 
     video = tmp_path / "clip.mp4"
     writer = None

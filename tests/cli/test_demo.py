@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from withme.cli import main
-from withme.synthetic import KnownAnswer
+from withme.synthetic.session import KnownAnswer
 
 
 def test_demo_checks_the_known_answer_and_runs_the_tracker(

@@ -14,7 +14,7 @@ from withme.cli import main
 from withme.data.config import load_preset
 from withme.evaluation.study import analyze_session
 from withme.io.session import load_session
-from withme.synthetic import make_session
+from withme.synthetic.session import make_session
 
 #: EAF 3.0 (ELAN's EAFv3.0.xsd), written down from the schema and ELAN's documentation: the
 #: children of ANNOTATION_DOCUMENT in order (each group optional-repeatable except HEADER and

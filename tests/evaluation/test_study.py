@@ -16,7 +16,7 @@ from withme.data.config import load_preset
 from withme.errors import WithmeWarning
 from withme.evaluation.study import SUMMARY_COLUMNS, analyze_session, summarize
 from withme.io.session import load_session
-from withme.synthetic import KnownAnswer, make_session
+from withme.synthetic.session import KnownAnswer, make_session
 
 #: Table I and III of the paper (EXPECTED.md): agreement %, kappa, W coding %, W robot %.
 PUBLISHED = {

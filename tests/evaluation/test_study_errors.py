@@ -14,7 +14,7 @@ from withme.errors import WithmeError, WithmeWarning
 from withme.io.boris import read_boris
 from withme.io.elan import write_elan
 from withme.io.session import load_people, load_session
-from withme.synthetic import make_session
+from withme.synthetic.session import make_session
 
 HEAD = ("Observation id,Subject,Behavior,Behavior type,Time\n")
 

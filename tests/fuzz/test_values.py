@@ -300,7 +300,7 @@ NAMES = ["s 1", "s_1", "S_1", "mean", "MEAN", "sd", "a" * 161, "é" * 81, "ok", 
 
 def _manifest(root: Path, rng: random.Random, k: int) -> str:
     from withme.io.manifest import MAX_NAME_BYTES, RESERVED_NAMES, read_manifest
-    from withme.report import figure_stem
+    from withme.report.html import figure_stem
 
     root.mkdir(parents=True, exist_ok=True)
     (root / "v.mp4").write_bytes(b"x")

@@ -25,7 +25,7 @@ from withme.io.boris import read_boris
 from withme.io.elan import read_elan
 from withme.io.phases import write_phases_csv
 from withme.io.session import load_people, load_session
-from withme.synthetic import KnownAnswer, make_session
+from withme.synthetic.session import KnownAnswer, make_session
 
 FOCUS, PHASES = "Attention focus", "Robot state"
 

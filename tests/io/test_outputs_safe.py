@@ -21,7 +21,7 @@ import pytest
 from withme.cli import main
 from withme.errors import WithmeError
 from withme.io.files import atomic_open, refuse_overwriting_inputs
-from withme.synthetic import make_session
+from withme.synthetic.session import make_session
 
 
 def _jpeg(path: Path) -> Path:

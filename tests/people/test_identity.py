@@ -14,8 +14,8 @@ from withme.data.config import StudyConfig
 from withme.errors import WithmeError
 from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.scenefile import read_scene, scene_from_dict, scene_from_toml
-from withme.online import OnlineCore
 from withme.people.identity import PersonTracker
+from withme.pipeline.online import OnlineCore
 from withme.pose.types import HeadPose
 
 
@@ -251,8 +251,8 @@ def test_two_person_video_known_answers(tmp_path: Path) -> None:
     if unavailable_reason("mesh"):
         pytest.skip(f"mesh: {unavailable_reason('mesh')}")
     pytest.importorskip("skimage")
-    from withme.synthetic import truth_focus, two_person_video
-    from withme.tracker import run_tracker
+    from withme.pipeline.track import run_tracker
+    from withme.synthetic.session import truth_focus, two_person_video
 
     video = two_person_video(fps=10.0)
     scene = scene_from_toml(video.scene_toml, "two-person scene")

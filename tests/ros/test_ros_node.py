@@ -123,7 +123,7 @@ def test_compressed_images_and_their_camera_info(ros: Ros, tmp_path: Path,
 
 def _track_first_frames(clip: Path, folder: Path, camera: Any) -> list[tuple[str, list]]:
     """``withme track`` on the first 12 frames: (focus, sellion x y z) of each."""
-    from withme.tracker import run_tracker
+    from withme.pipeline.track import run_tracker
 
     scene, config, phases = write_study(folder, tf=False)
     run_tracker(clip, scene, config, folder / "out", phases=phases, progress=False,

@@ -40,7 +40,7 @@ class DemoFiles:
 
 
 def write_demo_files(folder: Path, fps: float = 10.0) -> DemoFiles:
-    """The generated two-person video (:func:`withme.synthetic.two_person_video`) as an
+    """The generated two-person video (:func:`withme.synthetic.session.two_person_video`) as an
     MP4 (the tracker's input) and a VP8 WebM (the review page's video: Chromium plays it)
     in ``folder``, with its scene and configuration as TOML files and its camera."""
     pytest.importorskip("skimage")
@@ -49,7 +49,7 @@ def write_demo_files(folder: Path, fps: float = 10.0) -> DemoFiles:
     if unavailable_reason("mesh"):
         pytest.skip(f"mesh: {unavailable_reason('mesh')}")
     from withme.io.video import VideoWriter
-    from withme.synthetic import two_person_video
+    from withme.synthetic.session import two_person_video
 
     video = two_person_video(fps=fps)
     folder.mkdir(parents=True, exist_ok=True)
@@ -62,7 +62,7 @@ def write_demo_files(folder: Path, fps: float = 10.0) -> DemoFiles:
     (folder / "scene.toml").write_text(video.scene_toml, encoding="utf-8")
     (folder / "config.toml").write_text(CONFIG_TOML, encoding="utf-8")
     from withme.io.phases import write_phases_csv
-    from withme.synthetic import TWO_PERSON_PHASES
+    from withme.synthetic.session import TWO_PERSON_PHASES
 
     write_phases_csv(folder / "phases.csv", list(TWO_PERSON_PHASES))
     c = video.camera

@@ -17,9 +17,9 @@ from withme.errors import WithmeError
 def frames_on_true_poses(phases: Any, image: bool = False) -> Any:
     """(core, the frames' generator) on the video's true head poses."""
     from withme.io.scenefile import scene_from_toml
-    from withme.online import OnlineCore
+    from withme.pipeline.online import OnlineCore
     from withme.pose.types import HeadPose
-    from withme.synthetic import two_person_config, two_person_video
+    from withme.synthetic.session import two_person_config, two_person_video
 
     video = two_person_video(fps=10.0)
     scene = scene_from_toml(video.scene_toml, "two-person scene")
@@ -39,7 +39,7 @@ def frames_on_true_poses(phases: Any, image: bool = False) -> Any:
 
 def test_session_w_is_the_cores_while_the_window_holds_the_session() -> None:
     from withme.data.phases import PhaseFeed
-    from withme.synthetic import TWO_PERSON_PHASES
+    from withme.synthetic.session import TWO_PERSON_PHASES
     from withme.web.livestate import LiveView
 
     core, scene, frames = frames_on_true_poses(PhaseFeed.from_intervals(list(TWO_PERSON_PHASES)))
@@ -91,7 +91,7 @@ def test_a_phase_from_the_page_reaches_the_next_frame() -> None:
 def test_the_image_is_the_annotated_frame() -> None:
     cv2 = pytest.importorskip("cv2")
     from withme.data.phases import PhaseFeed
-    from withme.draw import draw_track_frame
+    from withme.pipeline.draw import draw_track_frame
     from withme.web.livestate import LiveView
 
     core, scene, frames = frames_on_true_poses(PhaseFeed(), image=True)

@@ -2,7 +2,7 @@
 
 :func:`run_batch` checks everything it can before any work (the manifest, the output folder,
 the Dask scheduler), skips the sessions that are complete with unchanged inputs and settings
-(see :mod:`withme.batch.stamps`), runs the others on an engine
+(see :mod:`withme.io.stamps`), runs the others on an engine
 (:mod:`withme.batch.engines`), and analyses the study (:mod:`withme.batch.study`).
 
 Layout of the output folder ``OUT``:
@@ -33,10 +33,10 @@ from typing import IO, Any, Literal
 
 from withme.batch.engines import DaskEngine, Engine, LocalEngine
 from withme.batch.session import BatchSettings, SessionOutcome, SessionTask
-from withme.batch.stamps import input_records, is_complete, read_stamp, session_key
 from withme.batch.study import Failure, SessionCheck, analyze_study, check_session
 from withme.errors import WithmeError
 from withme.io.manifest import Manifest, SessionSpec, read_manifest
+from withme.io.stamps import input_records, is_complete, read_stamp, session_key
 
 #: The file that marks an output folder as a batch's, and names its manifest.
 MARKER = "withme-batch.json"

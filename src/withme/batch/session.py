@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from withme.batch.stamps import InputRecord, write_stamp
 from withme.defaults import DEFAULT_FOV
 from withme.io.manifest import SessionSpec
+from withme.io.stamps import InputRecord, write_stamp
 
 #: The keyframe intervals of the pose methods, in frames at the video's own rate, scaled
 #: to the decimated rate so that they stay the same in seconds (or shorter): attribute name
@@ -123,7 +123,7 @@ def track(source: Any, scene: Any, config: Any, out_dir: Path, *, phases: Path |
           on_frame: Callable[[int, bool], None]) -> tuple[int, int]:
     """The one call of the tracker: ``withme track`` on ``source`` into ``out_dir``.
     ``on_frame(index, with_face)`` after each processed frame. Returns (frames, with a face)."""
-    from withme.tracker import run_tracker
+    from withme.pipeline.track import run_tracker
 
     summary = run_tracker(
         source, scene, config, out_dir,

@@ -79,7 +79,7 @@ def add_free_columns(path: Path, free: Sequence[str],
 def _config_of(spec: SessionSpec) -> Any:
     from withme.data.config import check_config, load_preset
     from withme.io.scenefile import load_scene
-    from withme.online import default_config
+    from withme.pipeline.online import default_config
 
     if spec.preset is not None:
         return load_preset(spec.preset)

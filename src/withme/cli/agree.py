@@ -167,7 +167,7 @@ def _figure(a: FocusTimeline, b: FocusTimeline, overall: AgreementRow, base: Pat
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 
-    from withme.plots import (
+    from withme.report.plots import (
         CODING_COLOR,
         MARGINS,
         ROBOT_COLOR,

@@ -77,6 +77,7 @@ def analyze_folders(
     when given, receives the per-session results."""
     from withme.evaluation.study import analyze_session, summarize
     from withme.io.files import make_folder
+    from withme.io.record import command_line, input_entry, now, write_record
     from withme.io.session import load_people
     from withme.io.tables import (
         write_confusion,
@@ -85,9 +86,8 @@ def analyze_folders(
         write_summary,
         write_ticks,
     )
-    from withme.outputs.record import command_line, input_entry, now, write_record
     from withme.progress import bar as progress_bar
-    from withme.report import figure_stem
+    from withme.report.html import figure_stem
 
     started = now()
     names = [f.resolve().name for f in folders]
@@ -126,7 +126,7 @@ def analyze_folders(
     write_phases_table(out / "phases.csv", results)
     write_confusion(out / "confusion.csv", results)
     if report:
-        from withme.report import write_report
+        from withme.report.html import write_report
 
         with progress_bar(total=len(results), label="figures", unit="session",
                           show=progress) as fig_bar:
@@ -162,7 +162,7 @@ def check_outputs(out: Path, names: list[str], report: bool) -> None:
     check_output_file(out / "summary.csv", "summary table")
     check_output_file(out / "study.csv", "study table")
     check_output_file(out / "session.json", "record of the run")
-    from withme.report import figure_stem
+    from withme.report.html import figure_stem
 
     ticks: set[str] = set()
     for name in names:

@@ -88,12 +88,12 @@ def attend_file(
     """Read the pose table, compute, and write the session folder ``out`` (with its
     ``session.json``; ``scene_arg``/``config_arg`` in ``options``: the scene and
     configuration as given, a path or a built-in name, for the record); with ``check`` also
-    the scene check (:mod:`withme.scenecheck`; returned last, else ``None``)."""
-    from withme.attend import attend
+    the scene check (:mod:`withme.fitting.check`; returned last, else ``None``)."""
     from withme.data.cells import phase_cell
     from withme.io.files import atomic_path, make_folder
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table
+    from withme.io.record import now
     from withme.io.tracklogs import (
         PROBABILITIES_CSV,
         PersonFocusWriter,
@@ -101,7 +101,7 @@ def attend_file(
         ProbabilitiesWriter,
         format_targets,
     )
-    from withme.outputs.record import now
+    from withme.pipeline.attend import attend
 
     started = now()
     scene_arg, config_arg = options.pop("scene_arg", None), options.pop("config_arg", None)
@@ -138,15 +138,15 @@ def attend_file(
     if intervals:
         # as withme track writes it: the time without a phase as explicit rows, so that the
         # folder covers the pose table's span for withme analyze's coverage check
-        from withme.outputs.session import without_phase
+        from withme.pipeline.outputs.session import without_phase
 
         span = (float(result.t[0]), float(result.t[-1])) if len(result) else (0.0, 0.0)
         files.append(write_phases_csv(folder / "phases.csv", without_phase(intervals, *span)))
     scene_check = None
     if check and len(table):
         from withme.defaults import DEFAULT_FOV
-        from withme.online import attention_settings
-        from withme.scenecheck import check_pose_table
+        from withme.fitting.check import check_pose_table
+        from withme.pipeline.online import attention_settings
 
         settings = attention_settings(options.get("attention"),
                                       options.get("fov", DEFAULT_FOV),
@@ -159,8 +159,8 @@ def attend_file(
 
 def _write_attend_record(folder: Path, result: Any, poses: Path, phases: Path | None,
                          options: dict[str, Any], started: str, named: dict[str, Any]) -> Path:
-    """``session.json`` of an attend folder (:mod:`withme.outputs.record`)."""
-    from withme.outputs.record import (
+    """``session.json`` of an attend folder (:mod:`withme.io.record`)."""
+    from withme.io.record import (
         command_line,
         inputs_of,
         now,

@@ -62,7 +62,7 @@ def bag_input(args: argparse.Namespace, scene: Any, config: Any,
     (its camera_info unless ``--camera-info`` was given), and the ``--bag-out`` sink."""
     from withme.errors import WithmeError
     from withme.io.rosbag import BagWriter, is_bag, open_bag, video_stamps
-    from withme.online import default_config
+    from withme.pipeline.online import default_config
 
     source: Any = args.source
     tf_frames = parse_tf_targets(args.tf_target, scene)

@@ -1,10 +1,10 @@
 """``withme demo``: the main job on built-in inputs.
 
-1. Generates an HRI 2016-style session (:mod:`withme.synthetic`), analyses it as
+1. Generates an HRI 2016-style session (:mod:`withme.synthetic.session`), analyses it as
    ``withme analyze --preset hri2016`` would, writes the report, and checks every measure
    against the value known by construction (a non-zero exit if one differs).
 2. Runs the real-time tracker (head pose, persons, attention cones, online with-me-ness
-   per person) on a generated two-person video (:func:`withme.synthetic.two_person_video`:
+   per person) on a generated two-person video (:func:`withme.synthetic.session.two_person_video`:
    the photos of Eileen Collins (scikit-image) and Grace Hopper (matplotlib) on 3D heads
    that look at the robot, at each other and away at known times; one leaves for 2 s),
    writes its logs and an annotated video, and checks each person's focus (at least 95% of
@@ -40,7 +40,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.cli.analyze import analyze_folders, format_table
     from withme.data.config import load_preset
-    from withme.synthetic import make_session
+    from withme.synthetic.session import make_session
 
     out: Path = args.out
     session, known = make_session(out / "input")
@@ -75,14 +75,14 @@ def run_tracker_demo(out: Path, method: str | None = None,
 
     from withme.errors import WithmeError
     from withme.io.scenefile import scene_from_toml
+    from withme.pipeline.track import run_tracker
     from withme.pose import methods, unavailable_reason
-    from withme.synthetic import (
+    from withme.synthetic.session import (
         TWO_PERSON_PHASES,
         truth_focus,
         two_person_config,
         two_person_video,
     )
-    from withme.tracker import run_tracker
 
     preferred = method or methods()[0]
     why = unavailable_reason(preferred) if preferred == "mesh" else None

@@ -140,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         node.close()
     from withme.cli.scene import report_check
-    from withme.scenecheck import SceneCheckSink
+    from withme.fitting.check import SceneCheckSink
 
     for sink in node.sinks:  # the scene check of the session folder (with --out)
         if isinstance(sink, SceneCheckSink):
@@ -200,11 +200,11 @@ def build_node(settings: dict[str, Any], serve: argparse.Namespace | None = None
     core, tf_frames = build_core(s)
     sinks: list[Any] = []
     if s["out"]:
-        from withme.outputs.session import SessionWriter
+        from withme.pipeline.outputs.session import SessionWriter
 
         sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
+        from withme.fitting.check import SceneCheckSink
         from withme.geometry.camera import read_camera_info
-        from withme.scenecheck import SceneCheckSink
 
         camera = read_camera_info(s["camera_info"]) if s["camera_info"] else None
         sinks.append(SceneCheckSink(core.scene, core.attention_settings, camera, s["out"]))
@@ -230,9 +230,9 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     from withme.errors import WithmeError
     from withme.geometry.camera import read_camera_info
     from withme.io.scenefile import load_scene
-    from withme.online import OnlineCore
     from withme.people.appearance import ShotCutDetector, default_appearance
-    from withme.tracker import make_estimator
+    from withme.pipeline.online import OnlineCore
+    from withme.pipeline.track import make_estimator
 
     s = settings
     if not s["scene"]:

@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
 def _frames(video: str | None) -> Any:
     """A function giving the ``(index, t, bgr)`` of the video (again at each call)."""
     if video is None:
-        from withme.synthetic import demo_frames
+        from withme.synthetic.session import demo_frames
 
         return lambda: demo_frames(120, 10.0, (640, 360))
     from withme.io.video import open_source

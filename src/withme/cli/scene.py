@@ -152,7 +152,7 @@ def session_video(folder: Path) -> Path | None:
 
 
 def run_preview(args: argparse.Namespace) -> int:
-    from withme.scenepreview import PREVIEW_FRAMES, preview
+    from withme.fitting.preview import PREVIEW_FRAMES, preview
 
     scene, _, settings, camera = _inputs(args)
     source: Path | None = args.input
@@ -177,7 +177,7 @@ def run_preview(args: argparse.Namespace) -> int:
         size = (camera.width, camera.height)
     estimator = None
     if poses is None and source is not None and not args.no_faces:
-        from withme.tracker import make_estimator
+        from withme.pipeline.track import make_estimator
 
         estimator = make_estimator(args.method, camera, 4)
     frames = preview(source, scene, args.out, poses, camera, settings, count, size, estimator)
@@ -187,7 +187,7 @@ def run_preview(args: argparse.Namespace) -> int:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from withme.scenecheck import check_pose_table
+    from withme.fitting.check import check_pose_table
 
     scene, config, settings, camera = _inputs(args)
     path: Path = args.input
@@ -206,15 +206,15 @@ def run_check(args: argparse.Namespace) -> int:
     table = _read_poses(table_path)
     video = session_video(path) if path.is_dir() else None
     if camera is None and video is not None:  # the image size, for "in view"
+        from withme.fitting.preview import read_frames
         from withme.geometry.camera import CameraIntrinsics
-        from withme.scenepreview import read_frames
 
         _, _, image = read_frames(video, [0])[0]
         camera = CameraIntrinsics.from_image_size(image.shape[1], image.shape[0])
     check = check_pose_table(table, scene, config, settings, camera)
     files = check.write(out)
     if not args.no_figures:
-        from withme.scenefigures import write_check_figures
+        from withme.fitting.figures import write_check_figures
 
         files += [p for p, _ in write_check_figures(check, out)]
     if not args.quiet:

@@ -58,11 +58,11 @@ def run(args: argparse.Namespace) -> int:
     from withme import __version__
     from withme.cli.attentionargs import study_from_args
     from withme.errors import WithmeError
+    from withme.fitting.fit import coded_codes, fit_supervised, fit_unsupervised, person_samples
     from withme.io.files import refuse_overwriting_inputs
     from withme.io.fittedscene import file_record, fitted_text, scene_text, write_fitted_scene
     from withme.io.posetable import read_pose_table
-    from withme.online import default_config
-    from withme.scenefit import coded_codes, fit_supervised, fit_unsupervised, person_samples
+    from withme.pipeline.online import default_config
 
     out: Path = args.out
     refuse_overwriting_inputs([args.poses, args.coding, args.scene, args.config],
@@ -130,7 +130,7 @@ def _report(samples: Any, fits: Any, scored: Any, scene: Any, config: Any) -> No
     from withme.attention.models import AttentionSettings
     from withme.data.timeline import UNKNOWN
     from withme.evaluation.frames import category_name
-    from withme.scenefit import focus_codes
+    from withme.fitting.fit import focus_codes
 
     default = AttentionSettings()
     for name, fit in fits.items():

@@ -55,7 +55,7 @@ def start_live_view(args: argparse.Namespace, scene: Any, config: Any, feed: Any
     settings = serve_settings_of(args)
     if settings is None:
         return None
-    from withme.online import default_config
+    from withme.pipeline.online import default_config
     from withme.web.liveapp import serve_live
     from withme.web.livestate import AlertSettings, LiveView
 

@@ -92,9 +92,9 @@ def run(args: argparse.Namespace) -> int:
     from withme.errors import WithmeError
     from withme.geometry.camera import read_camera_info
     from withme.io.files import refuse_overwriting_inputs, same_path
-    from withme.outputs.session import SESSION_FILES
+    from withme.pipeline.outputs.session import SESSION_FILES
+    from withme.pipeline.track import run_tracker
     from withme.pose import METHODS
-    from withme.tracker import run_tracker
 
     refuse_overwriting_inputs(
         [args.source, args.scene, args.config, args.phases, args.camera_info],
@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     if args.serve is not None and phases is None:
         phases = PhaseFeed()  # the page's buttons feed it
     source, camera, sinks = bag_input(args, scene, config, camera)
-    from withme.scenecheck import SceneCheckSink
+    from withme.fitting.check import SceneCheckSink
 
     attention = attention_from_args(args)
     checker = SceneCheckSink(scene, attention, camera, args.out)

@@ -1,7 +1,7 @@
 """A table of head poses: one row per face per frame, as arrays (no file formats here).
 
 The readers (:func:`withme.io.posetable.read_pose_table`: withme's ``pose.csv`` and
-OpenFace 2.x CSVs) build it; :mod:`withme.attend` turns it into focus and with-me-ness.
+OpenFace 2.x CSVs) build it; :mod:`withme.pipeline.attend` turns it into focus and with-me-ness.
 """
 
 from __future__ import annotations

@@ -1,1 +1,7 @@
-"""Rigid transforms and frame conventions, the camera, the scene and its frames."""
+"""Where things are: rigid transforms and frame conventions, the camera, the scene.
+
+* :mod:`~withme.geometry.transforms`: transforms and withme's frame and angle conventions;
+* :mod:`~withme.geometry.camera`: camera intrinsics;
+* :mod:`~withme.geometry.scene`: the camera and the targets as named frames in a tree;
+* :mod:`~withme.geometry.tf`: a small TF buffer, and the scene targets it moves.
+"""

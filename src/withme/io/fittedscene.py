@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, Any
 from withme.io.files import read_text, write_text_atomic
 
 if TYPE_CHECKING:
-    from withme.scenefit import PersonFit
+    from withme.fitting.fit import PersonFit
 
 _TABLE = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\"' -]+?)\s*\]\]?\s*(#.*)?$")
 

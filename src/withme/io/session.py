@@ -203,7 +203,7 @@ def _phase_holes(name: str, rows: list[tuple[float, float, str]], tolerance: flo
 def _record_start(root: Path) -> float:
     """The time of the run's first frame in the folder's ``session.json`` (``inf`` without
     one): a log whose first person came into view later covers the run from there."""
-    from withme.outputs.record import read_record
+    from withme.io.record import read_record
 
     record = read_record(root) or {}
     t = record.get("t_first")

@@ -1,10 +1,10 @@
 """The live view's sink: the latest frame and each person's state, for any number of pages.
 
-:class:`LiveView` is a :class:`~withme.outputs.FrameSink`. Its :meth:`~LiveView.write`
+:class:`LiveView` is a :class:`~withme.pipeline.outputs.FrameSink`. Its :meth:`~LiveView.write`
 only keeps a reference to the frame and updates a few numbers per person under a lock
 (no drawing, no encoding, no I/O): the pipeline never waits for a page. The pages' server
 threads ask for :meth:`~LiveView.jpeg` (the latest frame drawn as ``--annotate`` draws it,
-:func:`withme.draw.draw_track_frame`, JPEG-encoded once per frame however many pages ask,
+:func:`withme.pipeline.draw.draw_track_frame`, JPEG-encoded once per frame however many pages ask,
 and only when one asks: at the pace of the fastest page; drawn in a process of its own, so
 that the drawing's Python work does not hold the interpreter's lock the pipeline needs)
 and :meth:`~LiveView.state` (a JSON-ready dict). A page that is slower than the camera
@@ -35,7 +35,7 @@ from withme.errors import WithmeError
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
     from withme.geometry.scene import Scene
-    from withme.online import TrackFrame
+    from withme.pipeline.online import TrackFrame
     from withme.withmeness.hard import OnlineWithmeness
 
 #: Run time between two samples of a person's W on the sparkline, seconds.
@@ -71,11 +71,11 @@ def _init_worker(scene: Scene, fov: float) -> None:
 
 
 def draw_jpeg(image: Any, frame: TrackFrame, scene: Scene, fov: float) -> bytes | None:
-    """``image`` with the overlay of ``--annotate`` (:func:`withme.draw.draw_track_frame`)
+    """``image`` with the overlay of ``--annotate`` (:func:`withme.pipeline.draw.draw_track_frame`)
     as JPEG bytes (``None`` if the encoder fails)."""
     import cv2
 
-    from withme.draw import draw_track_frame
+    from withme.pipeline.draw import draw_track_frame
 
     drawn = draw_track_frame(image, frame, scene, frame.camera, fov)
     ok, data = cv2.imencode(".jpg", drawn, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
@@ -85,7 +85,7 @@ def draw_jpeg(image: Any, frame: TrackFrame, scene: Scene, fov: float) -> bytes 
 def _warm_up() -> None:
     import cv2  # noqa: F401
 
-    import withme.draw  # noqa: F401
+    import withme.pipeline.draw  # noqa: F401
 
 
 def _draw_in_worker(image: Any, frame: TrackFrame) -> bytes | None:

@@ -1,0 +1,171 @@
+"""A session folder's tables as pandas DataFrames, for a notebook: :func:`read_session`.
+
+``withme track`` and ``withme attend`` write a session folder (formats in
+:mod:`withme.io.tracklogs` and docs/formats-tables.md); :func:`read_session` reads it into a
+:class:`SessionTables`, in the current table convention whichever withme wrote it (0.1's
+forms are converted: *other* spelled ``other``, the back-dated ``?`` rows left out, the
+packed probabilities unpacked, ``person`` keys ``person_<id>`` in the pose table, no phase
+``-``). :func:`withme.pipeline.track.run_tracker` and :func:`withme.pipeline.attend.attend` results
+give the
+same object (their ``tables()``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from withme.errors import WithmeError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+@dataclass
+class SessionTables:
+    """The tables of one session folder (DataFrames; an absent file is an empty frame).
+
+    * ``poses``: ``pose.csv`` (one row per frame and face; ``person`` ``person_<id>``).
+    * ``focus``: ``focus.csv``, ``t, person, targets`` (``other``, ``?`` = unknown).
+    * ``probabilities``: one row per ``t, person``, one column ``p_<target>`` per candidate
+      target (``p_none`` = no target); NaN where a target was not a candidate then.
+    * ``withmeness``: ``withmeness.csv``, ``t, person, phase, w, w_expected``.
+    * ``phases``: ``phases.csv``, ``start, end, phase`` (``-`` = no phase).
+    * ``record``: ``session.json`` as a dict (empty without one).
+    """
+
+    folder: Path
+    poses: pd.DataFrame
+    focus: pd.DataFrame
+    probabilities: pd.DataFrame
+    withmeness: pd.DataFrame
+    phases: pd.DataFrame
+    record: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def persons(self) -> list[str]:
+        """The persons of ``focus.csv``, in order of appearance."""
+        return list(dict.fromkeys(self.focus["person"].tolist())) if len(self.focus) else []
+
+    def person(self, name: str) -> pd.DataFrame:
+        """One person's focus and W on the rows of ``focus.csv``: ``t, targets, phase, w,
+        w_expected`` (and ``p_<target>`` with the probabilistic model)."""
+        import pandas as pd
+
+        focus = self.focus[self.focus["person"] == name]
+        if focus.empty:
+            raise WithmeError(f"{self.folder}: no person {name!r} in focus.csv (persons: "
+                              f"{', '.join(self.persons) or 'none'}).")
+        out = focus.merge(self.withmeness, on=["t", "person"], how="left")
+        if len(self.probabilities):
+            out = out.merge(self.probabilities, on=["t", "person"], how="left")
+        return pd.DataFrame(out.drop(columns=["person"]).reset_index(drop=True))
+
+
+def _csv(path: Path, dtype: dict[str, Any] | None = None) -> pd.DataFrame:
+    import pandas as pd
+
+    if not path.is_file():
+        return pd.DataFrame()
+    try:
+        return pd.read_csv(path, dtype=dtype, keep_default_na=False, na_values=[""])
+    except (ValueError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise WithmeError(f"{path}: cannot read the table ({exc}).") from None
+
+
+def _labels(df: pd.DataFrame, columns: tuple[str, ...], empty: str) -> None:
+    """Label columns as strings; an empty cell (0.1's spelling) becomes ``empty``."""
+    for c in columns:
+        if c in df.columns:
+            df[c] = df[c].fillna(empty).astype(str)
+
+
+def read_session(folder: str | Path) -> SessionTables:
+    """The tables of a session folder of ``withme track`` or ``withme attend``."""
+    import pandas as pd
+
+    from withme.data.cells import NO_PHASE_TEXT, OTHER_TEXT, person_id, person_key
+    from withme.io.focustable import parse_probabilities
+
+    root = Path(folder)
+    if not (root / "focus.csv").is_file():
+        raise WithmeError(f"{root}: not a session folder (no focus.csv).")
+    text = {"person": str, "targets": str, "phase": str, "target": str, "source": str}
+    poses = _csv(root / "pose.csv", {"source": str, "person": str})
+    if "person" in poses.columns:
+        keys = []
+        for line, cell in enumerate(poses["person"].astype(str), start=2):
+            try:
+                keys.append(person_key(person_id(cell)))
+            except ValueError:
+                raise WithmeError(f"{root / 'pose.csv'}:{line}: 'person' is not a person "
+                                  f"(person_<id> or an integer id): {cell!r}") from None
+        poses["person"] = keys
+    focus = _csv(root / "focus.csv", text)
+    _labels(focus, ("person",), "")
+    _labels(focus, ("targets",), OTHER_TEXT)
+    packed = focus.pop("probabilities") if "probabilities" in focus.columns else None
+    if len(focus):
+        # 0.1 back-dated a '?' row to the run's start for a person first seen later: the
+        # reader's rule (unknown before a person's first row) says the same, so it goes
+        # (they are the rows whose time goes back in file order)
+        backdated = focus["t"] < focus["t"].cummax().shift(fill_value=-math.inf)
+        focus = focus[~backdated].reset_index(drop=True)
+        if packed is not None:
+            packed = packed[~backdated.to_numpy()].reset_index(drop=True)
+    if packed is not None:
+        rows = [{"t": t, "person": p, **{f"p_{k}": v for k, v in probs.items()}}
+                for t, p, cell in zip(focus["t"], focus["person"], packed.fillna(""),
+                                      strict=True)
+                if (probs := parse_probabilities(str(cell)))]
+        probabilities = pd.DataFrame(rows)
+    else:
+        long = _csv(root / "probabilities.csv", text)
+        if long.empty:
+            probabilities = pd.DataFrame()
+        else:  # wide, in the order of focus.csv's rows (the targets in order of appearance)
+            wide = long.pivot_table(index=["t", "person"], columns="target", values="p",
+                                    sort=False)
+            wide = wide[list(dict.fromkeys(long["target"]))].add_prefix("p_").reset_index()
+            wide.columns.name = None
+            probabilities = focus[["t", "person"]].merge(wide, on=["t", "person"])
+    withmeness = _csv(root / "withmeness.csv", text)
+    _labels(withmeness, ("person",), "")
+    _labels(withmeness, ("phase",), NO_PHASE_TEXT)
+    phases = _csv(root / "phases.csv", {"phase": str})
+    _labels(phases, ("phase",), NO_PHASE_TEXT)
+    record: dict[str, Any] = {}
+    if (root / "session.json").is_file():
+        try:
+            record = json.loads((root / "session.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise WithmeError(f"{root / 'session.json'}: cannot read the record ({exc}).") \
+                from None
+    return SessionTables(root, poses, focus, probabilities, withmeness, phases, record)
+
+
+def tables_of_attend(result: Any) -> SessionTables:
+    """The tables of an :class:`withme.pipeline.attend.AttendResult` (in memory, as ``withme
+    attend``
+    would write them; no poses, phases or record)."""
+    import pandas as pd
+
+    from withme.data.cells import phase_cell
+    from withme.io.tracklogs import format_targets
+
+    t = result.t.tolist()
+    focus = pd.DataFrame({"t": t, "person": result.names,
+                          "targets": [format_targets(x) for x in result.targets]})
+    w_expected = (result.w_expected.tolist() if result.w_expected is not None
+                  else [math.nan] * len(t))
+    withmeness = pd.DataFrame({"t": t, "person": result.names,
+                               "phase": [phase_cell(p) for p in result.phases],
+                               "w": result.w.tolist(), "w_expected": w_expected})
+    rows = [{"t": a, "person": b, **{f"p_{k}": v for k, v in probs.items()}}
+            for a, b, probs in zip(t, result.names, result.probabilities or [], strict=False)
+            if probs]
+    return SessionTables(Path("."), pd.DataFrame(), focus, pd.DataFrame(rows), withmeness,
+                         pd.DataFrame())
