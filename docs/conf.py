@@ -5,6 +5,7 @@ time (``_ext/withme_figures.py``). Build: ``make docs`` (warnings are errors).""
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,9 @@ myst_heading_anchors = 3
 smartquotes = False
 
 autosummary_generate = True
+# the API pages are generated afresh at every build: a page of a module that moved or went
+# away must not outlive it (it would be an orphan, a warning)
+shutil.rmtree(HERE / "_api", ignore_errors=True)
 autosummary_imported_members = False
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_plots import make_result
+from sessions import make_result
 from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline
 from withme.evaluation.study import MEASURE_COLUMNS, label_of, summarize
 from withme.io.tables import write_confusion, write_phases_table, write_summary, write_ticks

@@ -9,9 +9,9 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
-from test_plots import CONFIG, make_result
 
 from conftest import shared_path
+from sessions import CONFIG, make_result
 from withme.evaluation.study import SessionResult, summarize
 from withme.report.html import figure_stem, format_value, write_report
 

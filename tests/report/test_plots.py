@@ -11,10 +11,10 @@ from matplotlib.collections import PathCollection
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
-from withme.data.config import StudyConfig
+from sessions import CONFIG, N, make_result
 from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.evaluation.agreement import tick_agreement
-from withme.evaluation.study import SessionData, SessionResult, analyze_session
+from withme.evaluation.study import SessionData, analyze_session
 from withme.report.plots import (
     AGREE_COLOR,
     DISAGREE_COLOR,
@@ -25,27 +25,6 @@ from withme.report.plots import (
     spans,
     time_step,
 )
-
-N = 100  # 10 s of 0.1 s ticks
-CONFIG = StudyConfig(name="t", targets=("A", "B"), phases={"p": ("A",), "q": ("B",)},
-                     window=2.0, step=1.0)
-
-
-def make_result(name: str = "s1", coded: bool = True) -> SessionResult:
-    """Robot: A [0,3), B [3,5), other [5,6), unknown [6,8), A [8,10).
-
-    Coding: A [0,4), B [4,6), A [6,10). Phases: p (expects A) [0,6), q (expects B) [6,10).
-    """
-    targets = CONFIG.targets
-    robot = FocusTimeline.from_intervals(
-        [(0, 3, ["A"]), (3, 5, ["B"]), (5, 6, []), (6, 8, None), (8, 10, ["A"])], targets, N
-    )
-    coding = FocusTimeline.from_intervals(
-        [(0, 4, ["A"]), (4, 6, ["B"]), (6, 10, ["A"])], targets, N
-    )
-    phases = PhaseTimeline.from_intervals([(0, 6, "p"), (6, 10, "q")], N)
-    data = SessionData(name, robot, phases, coding if coded else None)
-    return analyze_session(data, CONFIG)
 
 
 def rectangles(collection: PathCollection) -> list[np.ndarray]:

@@ -10,8 +10,8 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
-from test_plots import CONFIG, make_result
 
+from sessions import CONFIG, make_result
 from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.evaluation.study import SessionData, analyze_session
 from withme.report.sessionfigure import (
