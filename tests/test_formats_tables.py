@@ -14,7 +14,7 @@ import pytest
 from conftest import TESTS, shared_path
 from withme.cli import main
 
-OLD = TESTS / "data" / "session_0_1"
+OLD = TESTS / "fixtures" / "session_0_1"
 
 #: columns that hold labels: strings in every row, never a missing value
 LABELS = {"person", "targets", "target", "label", "phase", "expected", "robot_raw", "robot",

@@ -120,7 +120,9 @@ def _caller_level() -> int:
 def install() -> None:
     """Put the finder of old paths on :data:`sys.meta_path` (once)."""
     if not any(isinstance(f, _Finder) for f in sys.meta_path):
-        sys.meta_path.append(_Finder())
+        # first: a submodule of an old package path (withme.outputs.session) would otherwise
+        # be found by the path finder in the new package's folder, and loaded a second time
+        sys.meta_path.insert(0, _Finder())
 
 
 def forward(package: str, old: str, new: str) -> Callable[[str], Any]:
@@ -144,6 +146,8 @@ def forward(package: str, old: str, new: str) -> Callable[[str], Any]:
             DeprecationWarning,
             stacklevel=2,
         )
+        # said once: ``from package import name`` asks twice (hasattr, then getattr)
+        setattr(sys.modules[package], name, value)
         return value
 
     return __getattr__
