@@ -37,7 +37,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "data"
+SHARED = (ROOT.parent / "shared" / "data").resolve()  # one spelling from every checkout
 
 #: keys of session.json (at any depth) whose values are the run's clock, not its result
 VOLATILE_KEYS = ("started", "ended", "mtime_ns")
