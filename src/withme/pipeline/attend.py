@@ -32,7 +32,6 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
-from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -69,8 +68,8 @@ from withme.withmeness.expected import OnlineExpectedWithmeness
 
 if TYPE_CHECKING:
     from withme.io.sessiontables import SessionTables
-from withme.data.timeline import FocusTimeline, PhaseTimeline, tick_of
-from withme.withmeness.hard import TrailingSums, tick_indicators
+from withme.data.timeline import FocusTimeline, PhaseTimeline
+from withme.withmeness.hard import trailing_withmeness
 
 FloatArray = NDArray[np.float64]
 
@@ -434,7 +433,7 @@ def _with_unknown_rows_and_w(
             rows = np.flatnonzero(persons == pid)
             focus = FocusTimeline.from_samples(times[rows], codes[rows], config.targets,
                                                n_ticks, dt, 0.0, max_hold)
-            series = _trailing_w(focus.codes, expected, window_ticks, dt)
+            series = trailing_withmeness(focus.codes, expected, window_ticks, dt=dt)
             w[rows] = series[tick_now[rows]]
         phase_codes = timeline.codes[np.clip(tick_now, 0, n_ticks - 1)]
         # the phase of a row: the phase of the tick at its time (as the online W reports)
@@ -589,24 +588,6 @@ def _attend_models(
                         result.w, probabilities, w_expected)
 
 
-def _trailing_w(
-    codes: NDArray[np.int64], expected: NDArray[np.int64], window_ticks: int, dt: float
-) -> FloatArray:
-    """W at every tick over the trailing window, as
-    :func:`~withme.withmeness.hard.trailing_withmeness` (the same tick counts) but divided as
-    :meth:`~withme.withmeness.hard.OnlineWithmeness.current` divides them, ``(d_w dt) / (d_e dt)``,
-    so that it equals the online W to the last bit."""
-    counted, with_me = tick_indicators(codes, expected)
-    c_e = np.concatenate(([0], np.cumsum(counted, dtype=np.int64)))
-    c_w = np.concatenate(([0], np.cumsum(with_me, dtype=np.int64)))
-    hi = np.arange(1, counted.size + 1)
-    lo = np.maximum(hi - window_ticks, 0)
-    d_e = c_e[hi] - c_e[lo]
-    d_w = c_w[hi] - c_w[lo]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(d_e > 0, (d_w * dt) / (d_e * dt), np.nan).astype(np.float64)
-
-
 def _layout(table: PoseTable) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """The output rows of :func:`_with_unknown_rows_and_w`, in its order: the table's row
     of each (-1: an unknown row) and its frame index (0 = the table's first frame)."""
@@ -686,7 +667,8 @@ def _filter_rows(
     targets (the scene's, then the frame's heads in frame order; ``valid`` marks the row's
     own). Per row: the logged targets, the probabilities, and the expected-W vector over the
     study targets and *no target* (as ``OnlineCore._expected_w``), as its values and the
-    study target of each (``np.bincount(dest, weights=values)``, see :class:`_ExpectedW`)."""
+    study target of each (``np.bincount(dest, weights=values)``, see
+    :meth:`~withme.withmeness.expected.OnlineExpectedWithmeness.update_parts`)."""
     n = lik.shape[0]
     dwell = settings.dwell
     none = math.exp(-0.5 * settings.unfocused_at ** 2)
@@ -800,66 +782,6 @@ def _filter_rows(
 _Vector = tuple[list[float], tuple[int, ...]]
 
 
-class _ExpectedW:
-    """:class:`~withme.withmeness.expected.OnlineExpectedWithmeness` of one person in plain
-    floats (the same ticks, holds, phases and running sums; probabilities as lists), for
-    :func:`_expected_w`. ``template``: an accumulator with the settings to copy."""
-
-    __slots__ = ("changes", "dt", "hold", "idx", "ignore", "last_t", "n_study", "next_tick",
-                 "phase", "sample_p", "sample_t", "start", "sums")
-
-    def __init__(self, template: OnlineExpectedWithmeness) -> None:
-        self.dt, self.start = template.dt, template.start
-        self.sums = TrailingSums(template.window_ticks)
-        self.hold = template.max_hold
-        self.ignore = template.ignore_other
-        self.idx = {p: idx.tolist() for p, idx in template._expected_idx.items()}
-        self.next_tick = 0
-        self.last_t = -math.inf
-        self.sample_t = -math.inf
-        self.sample_p: _Vector | None = None
-        self.n_study = len(template.targets) + 1
-        self.changes: deque[tuple[int, str | None]] = deque()
-        self.phase: str | None = None
-
-    def set_phase(self, t: float, phase: str | None) -> None:
-        self.last_t = t = float(t)
-        tick = max(int(tick_of(t, self.start, self.dt)), self.next_tick)
-        self.changes.append((tick, phase))
-
-    def _advance(self, until: int) -> None:
-        for i in range(self.next_tick, until):
-            while self.changes and self.changes[0][0] <= i:
-                self.phase = self.changes.popleft()[1]
-            t_i = self.start + i * self.dt
-            held = self.sample_t <= t_i + 1e-9 and t_i - self.sample_t <= self.hold + 1e-9
-            p = self.sample_p if held else None
-            idx = self.idx.get(self.phase) if self.phase is not None else None
-            counted = with_me = 0.0
-            if p is not None and idx:
-                vector = [0.0] * self.n_study  # np.bincount(dest, weights=values)
-                for d, v in zip(p[1], p[0], strict=True):
-                    vector[d] += v
-                counted = 1.0 - vector[-1] if self.ignore else 1.0
-                with_me = float_sum([vector[k] for k in idx])
-            self.sums.push(counted, with_me)
-        self.next_tick = max(self.next_tick, until)
-
-    def update(self, t: float, p: _Vector | None) -> float:
-        self.last_t = t
-        x = (t - self.start) / self.dt
-        until = math.ceil(x - 1e-6)
-        if until > self.next_tick:
-            self._advance(until)
-        self.sample_t, self.sample_p = t, p
-        until = math.floor(x + 1e-6) + 1
-        if until > self.next_tick:
-            self._advance(until)
-        sums = self.sums
-        return ((sums.with_me * self.dt) / (sums.counted * self.dt) if sums.counted > 1e-12
-                else math.nan)
-
-
 def _expected_w(
     rows: NDArray[np.int64],
     frames: NDArray[np.int64],
@@ -873,13 +795,11 @@ def _expected_w(
     max_hold: float,
 ) -> FloatArray:
     """The expected W of every output row: per person, the online accumulator
-    (:class:`~withme.withmeness.expected.OnlineExpectedWithmeness`, in plain floats) fed and told
-    the phases exactly as the online core does."""
+    (:class:`~withme.withmeness.expected.OnlineExpectedWithmeness`, fed plain floats by
+    :meth:`~withme.withmeness.expected.OnlineExpectedWithmeness.update_parts`) told the
+    phases exactly as the online core tells them."""
     out = [math.nan] * rows.size
-    template = OnlineExpectedWithmeness(
-        config.targets, config.phases, window=config.window if window is None else window,
-        dt=config.tick, max_hold=max_hold)
-    online: dict[int, _ExpectedW] = {}
+    online: dict[int, OnlineExpectedWithmeness] = {}
     last_frame = -1
     for k, (r, f, p) in enumerate(zip(rows.tolist(), frames.tolist(), persons.tolist(),
                                       strict=True)):
@@ -890,9 +810,14 @@ def _expected_w(
             last_frame = f
         tracker = online.get(p)
         if tracker is None:
-            tracker = online[p] = _ExpectedW(template)
+            tracker = online[p] = OnlineExpectedWithmeness(
+                config.targets, config.phases,
+                window=config.window if window is None else window, dt=config.tick,
+                max_hold=max_hold)
             start_phase, asked = after[f]
             if start_phase is not None:
                 tracker.set_phase(asked, start_phase)
-        out[k] = tracker.update(frame_t[f], vectors[r] if r >= 0 else None)
+        vector = vectors[r] if r >= 0 else None
+        out[k] = (tracker.update_parts(frame_t[f], None) if vector is None
+                  else tracker.update_parts(frame_t[f], *vector)).w
     return np.array(out, dtype=np.float64)

@@ -28,12 +28,13 @@ the person's focus is distributed as the task expects, 1 when they share no stat
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from withme.attention.probabilistic import float_sum
 from withme.defaults import MAX_HOLD
 from withme.errors import WithmeError
 from withme.withmeness.hard import OnlineUpdate, OnlineWithmeness
@@ -134,19 +135,20 @@ class OnlineExpectedWithmeness(OnlineWithmeness):
     """Expected W in the moment, from focus probabilities, one sample at a time.
 
     The tick grid, sample-and-hold, phases and trailing window of
-    :class:`~withme.withmeness.hard.OnlineWithmeness`; each tick counts as in
-    :func:`soft_indicators` with the phase's expected targets (binary). Feed probabilities
-    over the study targets by name, and ``"none"`` for no target, with
-    :meth:`update_probabilities` (``None``: unknown). The running sums are floats, so the
-    result equals the offline series (:func:`hold_samples`, :func:`soft_indicators`, trailing
-    sums) to rounding.
+    :class:`~withme.withmeness.hard.OnlineWithmeness` (:class:`~withme.withmeness.hard.
+    TickAccumulator`); each tick counts as in :func:`soft_indicators` with the phase's
+    expected targets (binary). Feed probabilities over the study targets by name, and
+    ``"none"`` for no target, with :meth:`update_probabilities` (``None``: unknown), as an
+    array (:meth:`update_vector`) or as plain floats (:meth:`update_parts`). The running sums
+    are floats, so the result equals the offline series (:func:`hold_samples`,
+    :func:`soft_indicators`, trailing sums) to rounding.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._sample_p: FloatArray | None = None
         self._expected_idx = {p: np.flatnonzero([(m >> k) & 1 for k in range(len(self.targets))])
                               for p, m in self._expected.items()}
+        self._expected_list = {p: idx.tolist() for p, idx in self._expected_idx.items()}
 
     def _vector(self, probabilities: Mapping[str, float] | None) -> FloatArray | None:
         if probabilities is None:
@@ -157,21 +159,23 @@ class OnlineExpectedWithmeness(OnlineWithmeness):
             v[-1 if k is None else k] += p  # "none" and names outside the study: no target
         return v
 
-    def _advance(self, until: int) -> None:
-        for i in range(self._next_tick, until):
-            while self._phase_changes and self._phase_changes[0][0] <= i:
-                self._tick_phase = self._phase_changes.popleft()[1]
-            t_i = self.start + i * self.dt
-            held = self._sample_t <= t_i + 1e-9 and t_i - self._sample_t <= self.max_hold + 1e-9
-            p = self._sample_p if held else None
-            idx = self._expected_idx.get(self._tick_phase) if self._tick_phase is not None \
-                else None
-            counted = with_me = 0.0
-            if p is not None and idx is not None and idx.size:
-                counted = 1.0 - float(p[-1]) if self.ignore_other else 1.0
-                with_me = float(p[idx].sum())
-            self._sums.push(counted, with_me)
-        self._next_tick = max(self._next_tick, until)
+    def count(self, sample: Any, phase: str | None) -> tuple[float, float]:
+        """One tick as :func:`soft_indicators` counts it: ``sample`` the probabilities (an
+        array, or the ``(values, dest)`` of :meth:`update_parts`; ``None``: unknown)."""
+        if sample is None or phase is None:
+            return 0.0, 0.0
+        idx = self._expected_idx.get(phase)
+        if idx is None or not idx.size:
+            return 0.0, 0.0
+        if isinstance(sample, tuple):  # plain floats: np.bincount(dest, weights=values)
+            values, dest = sample
+            vector = [0.0] * (len(self.targets) + 1)
+            for d, v in zip(dest, values, strict=True):
+                vector[d] += v
+            counted = 1.0 - vector[-1] if self.ignore_other else 1.0
+            return counted, float_sum([vector[k] for k in self._expected_list[phase]])
+        counted = 1.0 - float(sample[-1]) if self.ignore_other else 1.0
+        return counted, float(sample[idx].sum())
 
     def update(self, t: float, targets: Iterable[str] | int | None) -> OnlineUpdate:
         raise WithmeError("OnlineExpectedWithmeness takes probabilities: update_probabilities.")
@@ -185,16 +189,19 @@ class OnlineExpectedWithmeness(OnlineWithmeness):
     def update_vector(self, t: float, probabilities: FloatArray | None) -> OnlineUpdate:
         """:meth:`update_probabilities` with the probabilities as an array: the study's
         targets in order, then no target (``None``: unknown)."""
+        return self._update(t, probabilities)
+
+    def update_parts(
+        self, t: float, values: Sequence[float] | None, dest: Sequence[int] = ()
+    ) -> OnlineUpdate:
+        """:meth:`update_vector` with the probabilities as plain floats: ``values[j]`` goes
+        to study target ``dest[j]`` (``len(targets)``: no target), added in order, as
+        ``np.bincount(dest, weights=values)`` adds them; the same numbers to the last bit,
+        without an array per sample (``values=None``: unknown)."""
+        return self._update(t, None if values is None else (values, dest))
+
+    def _update(self, t: float, sample: Any) -> OnlineUpdate:
         t = self._check_time(t)
         x = (t - self.start) / self.dt  # ticks as in withme.data.timeline.tick_of, in floats
-        self._advance(math.ceil(x - 1e-6))
-        self._sample_t, self._sample_p = t, probabilities
-        self._advance(math.floor(x + 1e-6) + 1)
+        self._take(t, sample, math.ceil(x - 1e-6), math.floor(x + 1e-6) + 1)
         return self.current(t)
-
-    def current(self, t: float | None = None) -> OnlineUpdate:
-        d_e = self._sums.counted * self.dt
-        d_w = self._sums.with_me * self.dt
-        w = d_w / d_e if self._sums.counted > 1e-12 else math.nan
-        when = self._last_t if t is None else t
-        return OnlineUpdate(when, self._next_tick - 1, self._tick_phase, w, d_w, d_e)

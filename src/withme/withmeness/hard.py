@@ -20,7 +20,7 @@ import math
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -191,11 +191,14 @@ def trailing_withmeness(
     expected: ArrayLike,
     window_ticks: int,
     ignore_other: bool = False,
+    dt: float | None = None,
 ) -> FloatArray:
     """W at every tick ``i`` over the last ``window_ticks`` ticks ``(i - window_ticks, i]``.
 
     At the start of a session the window holds the ticks seen so far. This is what
-    :class:`OnlineWithmeness` reports, computed offline in O(n).
+    :class:`OnlineWithmeness` reports, computed offline in O(n). With the tick ``dt``
+    (seconds) the tick counts are divided as the online W divides them, as durations
+    ``(d_w dt) / (d_e dt)``, so that the series equals the online W to the last bit.
     """
     counted, with_me = tick_indicators(_as_codes(focus), expected, ignore_other)
     if window_ticks < 1:
@@ -207,6 +210,8 @@ def trailing_withmeness(
     d_e = c_e[hi] - c_e[lo]
     d_w = c_w[hi] - c_w[lo]
     with np.errstate(invalid="ignore", divide="ignore"):
+        if dt is not None:
+            return np.where(d_e > 0, (d_w * dt) / (d_e * dt), np.nan).astype(np.float64)
         return np.where(d_e > 0, d_w / np.maximum(d_e, 1), np.nan).astype(np.float64)
 
 
@@ -222,47 +227,41 @@ class OnlineUpdate:
     d_e: float
 
 
-class OnlineWithmeness:
-    """With-me-ness in the moment, over a trailing window, one sample at a time.
+class TickAccumulator:
+    """The trailing W of one person, one sample at a time: the machinery every online W
+    shares (:class:`OnlineWithmeness`, and
+    :class:`~withme.withmeness.expected.OnlineExpectedWithmeness`).
 
-    Feed timestamped focus samples (:meth:`update`) and phase changes (:meth:`set_phase`)
-    in time order, from any source. Samples are put on the tick grid ``start + i * dt``
-    by sample-and-hold: a tick takes the latest sample at or before its time, for at most
-    ``max_hold`` seconds (default :data:`~withme.data.timeline.MAX_HOLD`; after that the focus is
-    unknown). A phase holds from the time it
-    is set. Each tick then counts exactly as in the offline Algorithm 1, and W over the
-    last ``window`` seconds is kept with running sums: constant time per tick.
-
-    On the same data the result equals :func:`trailing_withmeness` tick for tick.
+    Samples are put on the tick grid ``start + i * dt`` (seconds) by sample-and-hold: a tick
+    takes the latest sample at or before its time, for at most ``max_hold`` seconds (after
+    that it holds ``None``: unknown). A phase holds from the first tick not yet final at or
+    after the time it is set. What a tick counts, from the sample it holds and its phase, is
+    :meth:`count`'s, which a subclass defines; the last ``window_ticks`` ticks' counts are
+    kept in running sums (:class:`TrailingSums`), so each tick takes constant time.
     """
 
     def __init__(
-        self,
-        targets: Sequence[str],
-        expected: Mapping[str, Iterable[str]],
-        window: float = DEFAULT_WINDOW,
-        dt: float = DEFAULT_TICK,
-        start: float = 0.0,
-        max_hold: float = MAX_HOLD,
-        ignore_other: bool = False,
+        self, window_ticks: int, dt: float, start: float = 0.0, max_hold: float = MAX_HOLD
     ) -> None:
-        self.targets = check_targets(targets)
         self.dt = check_dt(dt)
         self.start = float(start)
-        self.window_ticks = _window_ticks(window, self.dt, "window")
-        index = {name: k for k, name in enumerate(self.targets)}
-        self._expected = {p: mask_from_names(ts, index) for p, ts in expected.items()}
-        self._index = index
+        self.window_ticks = int(window_ticks)
+        if self.window_ticks < 1:
+            raise WithmeError(f"Expected a window of at least 1 tick, but got {window_ticks}.")
         self.max_hold = float(max_hold)
-        self.ignore_other = ignore_other
         self._next_tick = 0  # first tick not yet final
         self._last_t = -math.inf
         self._sample_t = -math.inf
-        self._sample_code = UNKNOWN
-        self._phase: str | None = None
+        self._sample: Any = None
         self._phase_changes: deque[tuple[int, str | None]] = deque()
         self._tick_phase: str | None = None
         self._sums = TrailingSums(self.window_ticks)
+
+    def count(self, sample: Any, phase: str | None) -> tuple[float, float]:
+        """What one tick adds to the sums, ``(counted, with_me)`` in ticks (booleans or
+        numbers in [0, 1]), from the sample it holds (``None``: unknown) and its phase
+        (``None``: no phase)."""
+        raise NotImplementedError
 
     def _check_time(self, t: float) -> float:
         t = float(t)
@@ -274,10 +273,6 @@ class OnlineWithmeness:
             )
         self._last_t = t
         return t
-
-    def code(self, targets: Iterable[str] | None) -> int:
-        """Focus code of a set of target names (``None`` = unknown)."""
-        return UNKNOWN if targets is None else mask_from_names(targets, self._index)
 
     def set_phase(self, t: float, phase: str | None) -> float:
         """The task phase from time ``t`` on (``None``: no phase).
@@ -298,29 +293,79 @@ class OnlineWithmeness:
                 self._tick_phase = self._phase_changes.popleft()[1]
             t_i = self.start + i * self.dt
             held = self._sample_t <= t_i + 1e-9 and t_i - self._sample_t <= self.max_hold + 1e-9
-            f = self._sample_code if held else UNKNOWN
-            e = self._expected.get(self._tick_phase, 0) if self._tick_phase is not None else 0
-            counted = e > 0 and f != UNKNOWN and not (self.ignore_other and f == OTHER)
-            with_me = counted and f > 0 and (f & e) != 0
+            counted, with_me = self.count(self._sample if held else None, self._tick_phase)
             self._sums.push(counted, with_me)
         self._next_tick = max(self._next_tick, until)
 
-    def update(self, t: float, targets: Iterable[str] | int | None) -> OnlineUpdate:
-        """Add the focus at time ``t`` (names, a code, or ``None`` = unknown); W now."""
-        t = self._check_time(t)
-        code = targets if isinstance(targets, int) else self.code(targets)
-        # ticks strictly before t take the previous sample; then this sample takes over
-        self._advance(int(tick_of(t, self.start, self.dt)))
-        self._sample_t, self._sample_code = t, int(code)
-        # ticks at or before t are final once this sample is in
-        last = int(np.floor((t - self.start) / self.dt + 1e-6))
-        self._advance(last + 1)
-        return self.current(t)
+    def _take(self, t: float, sample: Any, before: int, until: int) -> None:
+        """Sample ``sample`` at time ``t`` (checked already): ticks ``[next_tick, before)``
+        take the previous sample, then this one holds, and ticks up to ``until`` (excluded)
+        are final."""
+        self._advance(before)
+        self._sample_t, self._sample = t, sample
+        self._advance(until)
 
     def current(self, t: float | None = None) -> OnlineUpdate:
         """W over the trailing window of the ticks made final so far."""
         d_e = self._sums.counted * self.dt
         d_w = self._sums.with_me * self.dt
-        w = d_w / d_e if self._sums.counted else math.nan
+        w = d_w / d_e if self._sums.counted > 1e-12 else math.nan
         when = self._last_t if t is None else t
         return OnlineUpdate(when, self._next_tick - 1, self._tick_phase, w, d_w, d_e)
+
+
+class OnlineWithmeness(TickAccumulator):
+    """With-me-ness in the moment, over a trailing window, one sample at a time.
+
+    Feed timestamped focus samples (:meth:`update`) and phase changes (:meth:`set_phase`)
+    in time order, from any source. Samples are put on the tick grid ``start + i * dt``
+    by sample-and-hold: a tick takes the latest sample at or before its time, for at most
+    ``max_hold`` seconds (default :data:`~withme.data.timeline.MAX_HOLD`; after that the focus is
+    unknown). A phase holds from the time it
+    is set. Each tick then counts exactly as in the offline Algorithm 1, and W over the
+    last ``window`` seconds is kept with running sums: constant time per tick
+    (:class:`TickAccumulator`).
+
+    On the same data the result equals :func:`trailing_withmeness` tick for tick.
+    """
+
+    def __init__(
+        self,
+        targets: Sequence[str],
+        expected: Mapping[str, Iterable[str]],
+        window: float = DEFAULT_WINDOW,
+        dt: float = DEFAULT_TICK,
+        start: float = 0.0,
+        max_hold: float = MAX_HOLD,
+        ignore_other: bool = False,
+    ) -> None:
+        targets = check_targets(targets)
+        dt = check_dt(dt)
+        super().__init__(_window_ticks(window, dt, "window"), dt, start, max_hold)
+        self.targets = targets
+        index = {name: k for k, name in enumerate(self.targets)}
+        self._expected = {p: mask_from_names(ts, index) for p, ts in expected.items()}
+        self._index = index
+        self.ignore_other = ignore_other
+
+    def code(self, targets: Iterable[str] | None) -> int:
+        """Focus code of a set of target names (``None`` = unknown)."""
+        return UNKNOWN if targets is None else mask_from_names(targets, self._index)
+
+    def count(self, sample: int | None, phase: str | None) -> tuple[float, float]:
+        """Algorithm 1 for one tick: ``sample`` its focus code (``None``: unknown)."""
+        f = UNKNOWN if sample is None else sample
+        e = self._expected.get(phase, 0) if phase is not None else 0
+        counted = e > 0 and f != UNKNOWN and not (self.ignore_other and f == OTHER)
+        with_me = counted and f > 0 and (f & e) != 0
+        return counted, with_me
+
+    def update(self, t: float, targets: Iterable[str] | int | None) -> OnlineUpdate:
+        """Add the focus at time ``t`` (names, a code, or ``None`` = unknown); W now."""
+        t = self._check_time(t)
+        code = targets if isinstance(targets, int) else self.code(targets)
+        # ticks strictly before t take the previous sample; then this sample takes over;
+        # ticks at or before t are final once this sample is in
+        last = int(np.floor((t - self.start) / self.dt + 1e-6))
+        self._take(t, int(code), int(tick_of(t, self.start, self.dt)), last + 1)
+        return self.current(t)
