@@ -57,6 +57,18 @@ def test_aperture_edge_40_degrees(azimuth: float) -> None:
     assert f is not None and f.targets == ("T0",)
 
 
+def test_the_half_angle_and_its_tangent_bound_the_cone() -> None:
+    field = AttentionField(40.0)
+    assert field.half_angle == pytest.approx(math.radians(20.0))
+    assert field.tan_half == pytest.approx(math.tan(math.radians(20.0)))
+    # just inside and just outside the edge, by the documented test hypot(y, z) < tan_half x
+    for deg, inside in ((19.9, True), (20.1, False)):
+        x, y, z = at_angle(deg, 1.3, 45.0)
+        assert (math.hypot(y, z) < field.tan_half * x) is inside
+        got = field.focus(HEAD, view_of([[x, y, z]]))
+        assert got is not None and (got.targets == ("T0",)) is inside
+
+
 def test_other_fovs_reproduce_original_code() -> None:
     pts = [at_angle(9.9), at_angle(10.1), at_angle(14.9), at_angle(15.1)]
     f20 = focus_of(HEAD, view_of(pts), fov=20)

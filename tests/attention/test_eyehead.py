@@ -166,6 +166,16 @@ def test_other_bad_settings_are_collected() -> None:
         AttentionSettings("cone", head_share=(0.0, 1.0), dwell=0.0)
 
 
+def test_a_person_model_shows_its_eye_head_model_with_its_settings() -> None:
+    s = AttentionSettings("eyehead", head_share=(0.6, 0.4), reference_window=2.0,
+                          up=(0.0, 0.0, 1.0))
+    eyes = PersonAttention(s).eye_head
+    assert isinstance(eyes, EyeHeadModel)
+    assert eyes.head_share == (0.6, 0.4)
+    assert eyes.up.tolist() == [0.0, 0.0, 1.0]
+    assert PersonAttention(s).eye_head is not eyes  # one per person
+
+
 @pytest.mark.parametrize("share", [(0.69, 1.0), (0.6, 0.4), (1.0, 1.0)])
 def test_gaze_rows_equal_the_model_fed_one_by_one(share) -> None:
     from scipy.spatial.transform import Rotation

@@ -126,6 +126,20 @@ def test_trajectory_positions_only() -> None:
     assert s.transform("A", 0.5).rotation == pytest.approx(Transform.from_rpy(0, 0, 1.0).rotation)
 
 
+def test_a_scene_says_whether_it_moves_by_trajectory_or_by_pushed_poses() -> None:
+    tr = Trajectory(np.array([0.0, 1.0]), np.array([[0, 0, 0], [1, 2, 3]]))
+    moving = Scene([Frame("camera", "world", is_target=False), Frame("B", "world", Transform(), tr),
+                    Frame("A", "B", Transform(translation=[1, 0, 0]))])
+    assert moving.has_trajectories and not moving.has_pushed_poses and not moving.is_static
+    still = Scene([Frame("camera", "world", is_target=False),
+                   Frame("A", "world", Transform(translation=[1, 0, 0]))])
+    assert not still.has_trajectories and not still.has_pushed_poses and still.is_static
+    still.set_pose("A", Transform(translation=[2, 0, 0]))
+    assert still.has_pushed_poses and not still.has_trajectories and not still.is_static
+    still.set_pose("A", None)
+    assert not still.has_pushed_poses and still.is_static
+
+
 def test_pushed_pose_overrides() -> None:
     s = Scene([Frame("camera", "world", is_target=False),
                Frame("B", "world", Transform(translation=[1, 0, 0])),

@@ -267,6 +267,18 @@ class AttentionField:
         self._cache: tuple[SceneView, Any] | None = None
         self._shape_info: dict[int, tuple[Any, float, bool, list[float]]] = {}
 
+    @property
+    def half_angle(self) -> float:
+        """Half the aperture, radians: a point is in the cone when its angle to the face's x
+        axis is below it."""
+        return self._half
+
+    @property
+    def tan_half(self) -> float:
+        """``tan`` of :attr:`half_angle`: a point ``(x, y, z)`` of the face frame is in the
+        cone when ``hypot(y, z) < tan_half * x``."""
+        return self._tan
+
     def _box_outside(
         self,
         x: float,

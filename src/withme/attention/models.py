@@ -228,6 +228,12 @@ class PersonAttention:
         self._cache: dict[tuple[object, ...], _Geometry] = {}
         self._none = math.exp(-0.5 * self.settings.unfocused_at ** 2)
 
+    @property
+    def eye_head(self) -> EyeHeadModel:
+        """The person's eye-head model (:class:`~withme.attention.eyehead.EyeHeadModel`): the
+        gaze from the head pose and its moving reference, with this model's settings."""
+        return self._eyes
+
     def _geometry(self, view: SceneView, skip: int | None) -> _Geometry:
         """The targets of the view but ``skip``: names, labels, the rows kept (``None``: all),
         radius (m; a box's bounding sphere, 0 for a point), tolerance (degrees) and

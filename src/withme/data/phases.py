@@ -10,6 +10,7 @@ each frame at time ``t``, which changes are :meth:`~PhaseFeed.due`. No I/O here.
 from __future__ import annotations
 
 import bisect
+import math
 import queue
 import threading
 import warnings
@@ -61,6 +62,12 @@ class PhaseFeed:
     def push_error(self, error: WithmeError) -> None:
         """A malformed change from a live source: :meth:`due` warns and ignores it."""
         self._live.put(error)
+
+    @property
+    def next_time(self) -> float:
+        """The time (s) of the next timed change that :meth:`due` has not given yet
+        (``inf``: none); changes pushed live and not yet seen by :meth:`due` aside."""
+        return self._timed[self._k][0] if self._k < len(self._timed) else math.inf
 
     def due(self, t: float) -> list[tuple[float, str | None]]:
         """Changes at or before ``t`` (seconds), in time order. A live change without a time

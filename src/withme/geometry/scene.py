@@ -260,6 +260,18 @@ class Scene:
         :meth:`view` is then the same at every time."""
         return not self._moving and not self._pushed
 
+    @property
+    def has_trajectories(self) -> bool:
+        """Whether some frame moves along a trajectory (its own or a parent's): the file's
+        poses of :meth:`view` then depend on the time (poses pushed at run time aside, see
+        :attr:`has_pushed_poses`)."""
+        return bool(self._moving)
+
+    @property
+    def has_pushed_poses(self) -> bool:
+        """Whether a pose pushed at run time (:meth:`set_pose`) overrides a frame's pose."""
+        return bool(self._pushed)
+
     def _cycles(self) -> list[str]:
         problems = []
         for name in self.frames:

@@ -108,13 +108,13 @@ def _cone(
     ``face`` (n, m, 3) in the face frames, with radii (m,) (0 = a point)."""
     x, y, z = face[..., 0], face[..., 1], face[..., 2]
     radial = np.hypot(y, z)
-    inside = radial < field._tan * x
+    inside = radial < field.tan_half * x
     angle = np.arctan2(radial, x)
     sized = (radius > 0) & field.use_size
     d = np.sqrt(x * x + radial * radial)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.minimum(np.where(d > 0, radius / np.maximum(d, 1e-300), np.inf), 1.0)
-    meets = sized & ((d <= radius) | (angle < field._half + np.arcsin(ratio)))
+    meets = sized & ((d <= radius) | (angle < field.half_angle + np.arcsin(ratio)))
     return inside, meets, np.degrees(angle)
 
 
@@ -469,7 +469,7 @@ def _attend_models(
     unique_ids = not n or np.unique(fi * (int(pid.max()) - int(pid.min()) + 1)
                                     + (pid - pid.min())).size == n
     if (not n or not ordered or not unique_ids or settings.prior_weight != 1.0
-            or settings.eyes or scene._pushed or settings.model == "adaptive"
+            or settings.eyes or scene.has_pushed_poses or settings.model == "adaptive"
             or settings.people):
         # the core's own errors (time order), the phase prior, the eyes (the iris points of a
         # pose, which a pose table does not carry), the adaptive model (each sample
@@ -505,7 +505,7 @@ def _attend_models(
         plain = {p: person_name(p) for p in set(pid_list)}
         row_names = [plain[p] for p in pid_list]
     # -- the targets of every row: the scene's, then the heads of the frame's rows --------
-    static = not scene._moving
+    static = not scene.has_trajectories
     base = scene.view(None if static else frame_t[0])
     m = len(base)
     k_max = int(size.max())
@@ -541,7 +541,7 @@ def _attend_models(
     direction = np.empty((n, 3))
     person_rows = {p: np.flatnonzero(pid == p) for p in np.unique(pid).tolist()}
     for rows in person_rows.values():
-        origin[rows], direction[rows] = gaze_rows(model._eyes, row_t[rows], rot[rows],
+        origin[rows], direction[rows] = gaze_rows(model.eye_head, row_t[rows], rot[rows],
                                                   pos[rows])
     # -- the angles of every row to every target (as gazemodel.angles_rad) ----------------
     p_rel = centres - origin[:, None, :]
@@ -626,7 +626,7 @@ def _phase_changes(
     for t in frame_t:
         now: list[tuple[float, str | None]] = []
         # (feed.due(t) when a change is due: the feed holds timed changes only)
-        due = feed._timed[feed._k][0] <= t if feed._k < len(feed._timed) else False
+        due = feed.next_time <= t
         for when, new in feed.due(t) if due else ():
             if new is not None and new not in config.phases and new not in unknown:
                 unknown.add(new)
