@@ -8,7 +8,9 @@
   (``probabilistic``);
 * :mod:`~withme.attention.adaptive`: per-person target offsets learnt online (``adaptive``,
   the default);
-* :mod:`~withme.attention.models`: the interface every model follows, and their registry.
+* :mod:`~withme.attention.models`: the interface every model follows;
+* :mod:`~withme.attention.registry`: the models by name, and what each needs (a light module:
+  listing the models imports none).
 """
 
 from withme._moved import forward

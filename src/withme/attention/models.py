@@ -25,6 +25,10 @@ order; :func:`make_attention` builds it from :class:`AttentionSettings`):
     teaching the target nearest its gaze (:mod:`withme.attention.adaptive`); with no data yet it is
     ``probabilistic`` exactly.
 
+Other models can be registered (:func:`~withme.attention.registry.register_model`, here as
+:func:`register_model`): the pipeline asks a model's :class:`~withme.attention.registry.
+ModelSpec` (:attr:`AttentionSettings.spec`) what it needs, never its name.
+
 Eyes (``eyes=True``, ``--eyes``; ``eyehead`` and ``probabilistic``): where the face mesh
 gives iris points and they can be trusted, the gaze is blended toward the eyes' own
 direction (:mod:`withme.attention.eyes`: eye-in-head angles from the iris, weighted by the eye's
@@ -68,15 +72,15 @@ from withme.attention.probabilistic import (
     FocusFilter,
     check_positive,
 )
-from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_FOV
+from withme.attention.registry import ModelSpec, model_names, model_spec
+from withme.attention.registry import register_model as register_model
+from withme.attention.registry import unregister_model as unregister_model
+from withme.defaults import DEFAULT_ATTENTION, DEFAULT_FOV
 from withme.errors import WithmeError, collect
 from withme.geometry.scene import Box, SceneView, Sphere
 
 FloatArray = NDArray[np.float64]
 
-#: The models with a probability per state (the forward filter of
-#: :mod:`withme.attention.probabilistic`).
-FILTERED_MODELS: frozenset[str] = frozenset({"probabilistic", "adaptive"})
 #: Key of the *no target* probability in :attr:`FocusEstimate.probabilities`.
 NO_TARGET: str = "none"
 #: The head's share of gaze shifts of the default models (pan, tilt): Stiefelhagen & Zhu
@@ -129,14 +133,15 @@ class AttentionSettings:
                 problems.append(str(exc))
                 return None
 
-        if self.model not in ATTENTION_MODELS:
+        spec = model_spec(self.model)
+        if spec is None:
             problems.append(f"unknown attention model {self.model!r} "
-                            f"(models: {', '.join(ATTENTION_MODELS)})")
+                            f"(models: {', '.join(model_names())})")
         check(check_fov, self.fov)
-        if self.occlusion and self.model != "paper":
+        if self.occlusion and (spec is None or spec.gaze):
             problems.append(f"occlusion is only available with the 'paper' attention model, "
                             f"not {self.model!r} (--attention paper)")
-        if self.eyes and self.model == "paper":
+        if self.eyes and spec is not None and not spec.gaze:
             problems.append("the eyes are not used by the 'paper' attention model (its rule "
                             "is the head's cone): use --attention eyehead or probabilistic")
         if not isinstance(self.eye_settings, EyeSettings):
@@ -159,6 +164,16 @@ class AttentionSettings:
         check(check_positive, self.prior_weight, "prior_weight")
         if problems:
             raise collect(problems, "Invalid attention settings")
+
+    @property
+    def spec(self) -> ModelSpec:
+        """What the pipeline asks of the model (:class:`~withme.attention.registry.ModelSpec`:
+        gaze, filtered, learns, factory)."""
+        spec = model_spec(self.model)
+        if spec is None:  # unregistered since these settings were made
+            raise WithmeError(f"Unknown attention model {self.model!r}; expected one of "
+                              f"{', '.join(model_names())}.")
+        return spec
 
     def tolerance_of(self, name: str, label: str) -> float:
         """The tolerance (degrees) of a target, by its name, then its label, then the default."""
@@ -216,12 +231,13 @@ class PersonAttention:
         if fitted is not None and fitted.tolerance is not None and s.tolerance is None:
             s = replace(s, tolerance=fitted.tolerance)  # the person's fitted tolerance
         self.settings = s
+        spec = self._spec = s.spec
         self._field = AttentionField(s.fov, s.use_size, s.occlusion)
         self._eyes = EyeHeadModel(s.head_share, s.reference_window, s.up)
         self._iris = EyeGazeModel(s.eye_settings) if s.eyes else None
         #: The person's target offsets: learnt (``adaptive``), or fitted and kept.
-        self._offsets = (TargetOffsets(s.adapt, fitted, learn=s.model == "adaptive")
-                         if s.model == "adaptive" or (fitted is not None and s.model != "paper")
+        self._offsets = (TargetOffsets(s.adapt, fitted, learn=spec.learns)
+                         if spec.learns or (fitted is not None and spec.gaze)
                          else None)
         self._filter: FocusFilter | None = None
         self._names: tuple[str, ...] = ()
@@ -285,12 +301,12 @@ class PersonAttention:
         """The focus at time ``t`` (s) of a head pose (``HeadPose`` or ``T_camera_face``;
         ``None`` = not seen) over the targets of ``view`` but target ``skip`` (the person's
         own head); ``expected``: names of the targets the task phase expects (the prior)."""
-        s = self.settings
-        if s.model == "paper":
+        s, spec = self.settings, self._spec
+        if not spec.gaze:
             return FocusEstimate(self._field.focus(head, view, skip=skip))
         g = self._geometry(view, skip)
         filt = self._filter
-        if s.model in FILTERED_MODELS and (filt is None or g.names != self._names):
+        if spec.filtered and (filt is None or g.names != self._names):
             filt = self._reindex(g.names, t)
         if head is None:
             if filt is not None:
@@ -310,7 +326,7 @@ class PersonAttention:
         if not n:
             if filt is not None:
                 filt.update(t, np.ones(1))
-            probs = {NO_TARGET: 1.0} if s.model in FILTERED_MODELS else None
+            probs = {NO_TARGET: 1.0} if spec.filtered else None
             return FocusEstimate(Focus(), probs, gaze)
         positions = view.positions if g.keep is None else view.positions[g.keep]
         misses: dict[str, tuple[float, float]] | None = None
@@ -318,7 +334,7 @@ class PersonAttention:
         if self._offsets is not None:
             positions, misses = self._offset_positions(gaze, positions, g.names)
         centre, miss = angles_rad(gaze, positions, g.radii)
-        if s.model == "eyehead":
+        if not spec.filtered:  # a cone about the gaze (eyehead)
             hits = np.flatnonzero(miss < np.radians(g.tol))
             hits = hits[np.argsort(centre[hits], kind="stable")]
             focus = Focus(tuple(g.names[k] for k in hits), tuple(g.labels[k] for k in hits),
@@ -412,8 +428,12 @@ def gaze_json(gaze: Gaze | None) -> dict[str, object] | None:
 
 def make_attention(settings: AttentionSettings | None = None,
                    person: str | None = None) -> PersonAttention:
-    """A fresh attention model of the person named ``person``."""
-    return PersonAttention(settings, person)
+    """A fresh attention model of the person named ``person``, by the factory of the
+    settings' model (:attr:`AttentionSettings.spec`; the built-in models:
+    :class:`PersonAttention`)."""
+    s = settings or AttentionSettings()
+    made: PersonAttention = s.spec.load()(s, person)
+    return made
 
 
 def with_scene_gaze(settings: AttentionSettings, scene: object) -> AttentionSettings:

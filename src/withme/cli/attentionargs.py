@@ -69,9 +69,10 @@ def add_field_arguments(parser: argparse.ArgumentParser, defaults: bool = True) 
 def add_attention_arguments(parser: argparse.ArgumentParser, eyes: bool = False) -> None:
     """``--attention`` and the parameters of the models (see withme.attention.models);
     ``eyes``: also ``--eyes`` (for commands that run the face mesh on images)."""
-    from withme.defaults import ATTENTION_MODELS, DEFAULT_ATTENTION, DEFAULT_DWELL
+    from withme.attention.registry import model_names
+    from withme.defaults import DEFAULT_ATTENTION, DEFAULT_DWELL
 
-    parser.add_argument("--attention", choices=ATTENTION_MODELS, default=DEFAULT_ATTENTION,
+    parser.add_argument("--attention", choices=model_names(), default=DEFAULT_ATTENTION,
                         help="attention model: 'paper' = the paper's cone exactly; 'eyehead' "
                         "= a cone about the gaze of an eye-head model; 'probabilistic' = "
                         "probabilities per target over time; 'adaptive' = 'probabilistic' "

@@ -256,12 +256,13 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     camera = read_camera_info(s["camera_info"]) if s["camera_info"] else None
     max_people = int(s["max_people"])
     estimator = make_estimator(s["method"], camera, max_people)
-    from withme.attention.models import ATTENTION_MODELS, DEFAULT_ATTENTION
+    from withme.attention.registry import model_names, model_spec
+    from withme.defaults import DEFAULT_ATTENTION
 
     attention = s["attention"] or DEFAULT_ATTENTION
-    if attention not in ATTENTION_MODELS:
+    if model_spec(attention) is None:
         raise WithmeError(f"Unknown attention model {attention!r}; expected one of "
-                          f"{', '.join(ATTENTION_MODELS)}.")
+                          f"{', '.join(model_names())}.")
     core = OnlineCore(scene, config, estimator=estimator, max_people=max_people,
                       appearance=default_appearance(), cuts=ShotCutDetector(), fov=fov,
                       use_size=not s["points"], occlusion=bool(s["occlusion"]),

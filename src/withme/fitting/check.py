@@ -615,7 +615,7 @@ def check_pose_table(
         raise WithmeError(f"{table.source}: the focus rows do not line up with the pose "
                           "rows (internal error; please report it)")
     gaze = np.full((len(table), 3), np.nan)
-    if s.model != "paper":
+    if s.spec.gaze:
         model = EyeHeadModel(s.head_share, s.reference_window, s.up)
         for pid in np.unique(table.person):
             ix = np.flatnonzero(table.person == pid)
@@ -635,7 +635,7 @@ def check_pose_table(
             tg = set(focus[i] or ())
             in_focus = [nm for nm in scene.targets if set(stands.get(nm, ())) & tg]
             people.append((names[i], table.rotation[i], table.translation[i], in_focus,
-                           None if s.model == "paper" else gaze[i]))
+                           gaze[i] if s.spec.gaze else None))
         recorder.add(float(table.t[start]), view, people)
         start = end
     size = None if camera is None or camera.width <= 0 else (camera.width, camera.height)

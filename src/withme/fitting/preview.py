@@ -137,7 +137,7 @@ def _people(table: PoseTable | None, index: int, gaze: FloatArray | None) -> lis
 
 def _gaze(table: PoseTable | None, settings: AttentionSettings) -> FloatArray | None:
     """The gaze of every row from the eye-head model (``None`` for the paper's model)."""
-    if table is None or settings.model == "paper":
+    if table is None or not settings.spec.gaze:
         return None
     from withme.attention.eyehead import EyeHeadModel, gaze_rows
 

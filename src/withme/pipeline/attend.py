@@ -42,7 +42,6 @@ from numpy.typing import NDArray
 from withme.attention.cone import AttentionField
 from withme.attention.eyehead import gaze_rows
 from withme.attention.models import (
-    FILTERED_MODELS,
     NO_TARGET,
     AttentionSettings,
     PersonAttention,
@@ -145,7 +144,7 @@ def attend(
         last = float(np.nanmax(table.t))
         if math.isfinite(last):
             check_grid(math.floor(last / tick + 1e-6) + 1, tick, table.source)
-    if settings.model != "paper":
+    if settings.spec.gaze:
         return _attend_models(table, scene, config, phases, settings, window, max_hold)
     config = default_config(scene) if config is None else config
     targets_of = target_map(scene, config)
@@ -328,7 +327,7 @@ def _attend_online(
     return AttendResult(np.asarray(out_t, dtype=np.float64), np.asarray(out_p, dtype=np.int64),
                         names, targets, row_phases, np.asarray(w, dtype=np.float64), probs,
                         np.asarray(w_expected, dtype=np.float64)
-                        if settings.model in FILTERED_MODELS else None)
+                        if settings.spec.filtered else None)
 
 
 def _occluding(
@@ -469,15 +468,16 @@ def _attend_models(
     unique_ids = not n or np.unique(fi * (int(pid.max()) - int(pid.min()) + 1)
                                     + (pid - pid.min())).size == n
     if (not n or not ordered or not unique_ids or settings.prior_weight != 1.0
-            or settings.eyes or scene.has_pushed_poses or settings.model == "adaptive"
-            or settings.people):
+            or settings.eyes or scene.has_pushed_poses or settings.spec.learns
+            or not settings.spec.is_person_attention or settings.people):
         # the core's own errors (time order), the phase prior, the eyes (the iris points of a
-        # pose, which a pose table does not carry), the adaptive model (each sample
-        # changes the next one's gaze) and fitted lines per person: frame by frame
+        # pose, which a pose table does not carry), a model that learns (each sample
+        # changes the next one's gaze), a model of its own (arithmetic unknown here) and
+        # fitted lines per person: frame by frame
         return _attend_online(table, scene, config, phases, settings, window, max_hold)
     config = default_config(scene) if config is None else config
     targets_of = target_map(scene, config)
-    probabilistic = settings.model == "probabilistic"
+    probabilistic = settings.spec.filtered
     rot, pos = table.rotation, table.translation
     row_t = np.asarray(frame_t, dtype=np.float64)[fi]
     n_frames = starts.size

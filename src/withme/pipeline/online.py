@@ -41,10 +41,10 @@ from numpy.typing import NDArray
 from withme.attention.cone import AttentionField, Focus
 from withme.attention.eyehead import Gaze
 from withme.attention.models import (
-    FILTERED_MODELS,
     AttentionSettings,
     PersonAttention,
     gaze_json,
+    make_attention,
     with_scene_gaze,
 )
 from withme.data.cells import PERSON_PREFIX  # name prefix of a person without a role
@@ -343,7 +343,7 @@ class OnlineCore:
             if self._phase is not None:  # the current phase, from when it started
                 online.set_phase(self._phase_asked, self._phase)
             self._online[person] = online
-            if self.attention_settings.model in FILTERED_MODELS:
+            if self.attention_settings.spec.filtered:
                 expected = OnlineExpectedWithmeness(
                     self.config.targets, self.config.phases, window=self.window,
                     dt=self.config.tick, max_hold=self.max_hold)
@@ -479,11 +479,11 @@ class OnlineCore:
         """A person's focus, probabilities and gaze by the attention model; target ``skip``
         of the view (their own head) is not theirs."""
         settings = self.attention_settings
-        if settings.model == "paper":
+        if not settings.spec.gaze:  # the paper's cone of the head
             return self.attention.focus(pose, view, skip=skip), None, None
         model = self._models.get(pid)
         if model is None:
-            model = self._models[pid] = PersonAttention(
+            model = self._models[pid] = make_attention(
                 settings, person_name(pid, self._roles.get(pid)))
         expected: tuple[str, ...] = ()
         if settings.prior_weight != 1.0 and self._phase is not None:
