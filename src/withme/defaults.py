@@ -42,8 +42,9 @@ DEFAULT_MAX_PEOPLE: int = 4
 #: seconds (the logs keep times to 0.1 ms; ``withme evaluate-focus --time-tolerance``).
 DEFAULT_TIME_TOLERANCE: float = 0.0005
 
-#: The attention models, by name (``--attention``), and the one used unless one is asked
-#: for (:mod:`withme.attention.models`).
+#: The built-in attention models, by name, in the order :mod:`withme.attention.registry`
+#: registers them (``--attention`` offers every registered model), and the one used unless
+#: one is asked for (:mod:`withme.attention.models`).
 ATTENTION_MODELS: tuple[str, ...] = ("paper", "eyehead", "probabilistic", "adaptive")
 DEFAULT_ATTENTION: str = "adaptive"
 
