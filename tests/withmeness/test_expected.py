@@ -9,6 +9,7 @@ import pytest
 
 from withme.errors import WithmeError
 from withme.withmeness.expected import (
+    OnlineExpectedWithmeness,
     expected_withmeness,
     one_hot,
     soft_indicators,
@@ -110,3 +111,36 @@ def _online_vs_offline(ignore_other: bool):
 @pytest.mark.parametrize("ignore_other", [False, True])
 def test_online_expected_w_equals_the_offline_series(ignore_other: bool) -> None:
     _online_vs_offline(ignore_other)
+
+
+@pytest.mark.parametrize("ignore_other", [False, True])
+def test_plain_float_parts_give_the_numbers_of_the_vector_to_the_last_bit(
+    ignore_other: bool,
+) -> None:
+    rng = np.random.default_rng(3)
+    targets = ("A", "B", "C", "D")
+    phases = {"ab": ("A", "B"), "cd": ("C", "D"), "all": targets}
+    kw = {"window": 2.0, "dt": 0.1, "max_hold": 0.3, "ignore_other": ignore_other}
+    as_vector = OnlineExpectedWithmeness(targets, phases, **kw)
+    as_parts = OnlineExpectedWithmeness(targets, phases, **kw)
+    t = 0.0
+    seen = 0
+    for i in range(1500):
+        t = round(t + float(rng.uniform(0.01, 0.2)), 4)
+        if i % 97 == 0:
+            phase = ("ab", "cd", "all", None)[(i // 97) % 4]
+            as_vector.set_phase(t, phase)
+            as_parts.set_phase(t, phase)
+        if rng.uniform() < 0.1:
+            a, b = as_vector.update_vector(t, None), as_parts.update_parts(t, None)
+        else:
+            # several names per study target and "none" (as the core's targets stand for them)
+            values = rng.dirichlet(np.ones(7)).tolist()
+            dest = rng.integers(0, len(targets) + 1, 7)
+            vector = np.bincount(dest, weights=values, minlength=len(targets) + 1)
+            a = as_vector.update_vector(t, vector.astype(np.float64))
+            b = as_parts.update_parts(t, values, tuple(dest.tolist()))
+        assert (a.w == b.w or (math.isnan(a.w) and math.isnan(b.w))), i
+        assert (a.d_w, a.d_e, a.tick, a.phase) == (b.d_w, b.d_e, b.tick, b.phase), i
+        seen += not math.isnan(a.w)
+    assert seen > 500

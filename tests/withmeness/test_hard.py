@@ -13,6 +13,7 @@ from withme.data.timeline import UNKNOWN, FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError
 from withme.withmeness.hard import (
     OnlineWithmeness,
+    TickAccumulator,
     compute_withmeness,
     sliding_withmeness,
     tick_indicators,
@@ -162,6 +163,43 @@ def test_online_equals_offline_on_irregular_samples() -> None:
     got = np.array([reported[k] for k in ticks])
     np.testing.assert_allclose(got, offline[ticks], atol=1e-12, equal_nan=True)
     assert np.isfinite(got).sum() > 1000
+    # divided as the online W divides (durations), the offline series is the online one
+    # to the last bit
+    exact = trailing_withmeness(focus, phases.expected(mapping, TARGETS), 50, dt=0.1)
+    assert got.tobytes() == exact[ticks].tobytes()
+    assert not np.array_equal(offline[ticks], exact[ticks], equal_nan=True)  # rounding
+
+
+class _Votes(TickAccumulator):
+    """A tick counts when the phase is "on", and is with me when its sample is "yes"."""
+
+    def count(self, sample: str | None, phase: str | None) -> tuple[float, float]:
+        counted = phase == "on" and sample is not None
+        return counted, counted and sample == "yes"
+
+    def vote(self, t: float, sample: str | None) -> float:
+        t = self._check_time(t)
+        self._take(t, sample, math.ceil(t / self.dt - 1e-6), math.floor(t / self.dt + 1e-6) + 1)
+        return self.current(t).w
+
+
+def test_a_tick_accumulator_holds_samples_and_phases_for_its_own_count() -> None:
+    acc = _Votes(window_ticks=4, dt=1.0, max_hold=1.5)
+    assert acc.set_phase(0.0, "on") == 0.0
+    assert acc.vote(0.0, "yes") == 1.0  # tick 0
+    assert acc.vote(1.0, "no") == 0.5  # ticks 0, 1
+    # the window (1, 5]: tick 2 holds "no" (1 s old), 3 and 4 are unknown (over 1.5 s), 5 yes
+    assert acc.vote(5.0, "yes") == 0.5
+    assert acc.current().d_e == 2.0 and acc.current().tick == 5
+    acc.set_phase(5.5, "off")  # from tick 6 on nothing counts
+    assert acc.vote(7.0, "yes") == 1.0  # the window (3, 7]: only tick 5 counts
+    assert math.isnan(acc.vote(10.0, "yes"))  # (6, 10]: nothing
+    with pytest.raises(WithmeError, match="time order"):
+        acc.vote(9.5, "yes")
+    with pytest.raises(WithmeError, match="at least 1 tick"):
+        _Votes(window_ticks=0, dt=1.0)
+    with pytest.raises(NotImplementedError):
+        TickAccumulator(3, 1.0).count(None, None)
 
 
 def test_online_rejects_time_going_back_and_unknown_targets() -> None:

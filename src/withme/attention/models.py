@@ -26,8 +26,9 @@ order; :func:`make_attention` builds it from :class:`AttentionSettings`):
     ``probabilistic`` exactly.
 
 Other models can be registered (:func:`~withme.attention.registry.register_model`, here as
-:func:`register_model`): the pipeline asks a model's :class:`~withme.attention.registry.
-ModelSpec` (:attr:`AttentionSettings.spec`) what it needs, never its name.
+``register_model``): the pipeline asks a model's
+:class:`~withme.attention.registry.ModelSpec` (:attr:`AttentionSettings.spec`) what it
+needs, never its name.
 
 Eyes (``eyes=True``, ``--eyes``; ``eyehead`` and ``probabilistic``): where the face mesh
 gives iris points and they can be trusted, the gaze is blended toward the eyes' own

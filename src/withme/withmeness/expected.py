@@ -135,13 +135,14 @@ class OnlineExpectedWithmeness(OnlineWithmeness):
     """Expected W in the moment, from focus probabilities, one sample at a time.
 
     The tick grid, sample-and-hold, phases and trailing window of
-    :class:`~withme.withmeness.hard.OnlineWithmeness` (:class:`~withme.withmeness.hard.
-    TickAccumulator`); each tick counts as in :func:`soft_indicators` with the phase's
-    expected targets (binary). Feed probabilities over the study targets by name, and
-    ``"none"`` for no target, with :meth:`update_probabilities` (``None``: unknown), as an
-    array (:meth:`update_vector`) or as plain floats (:meth:`update_parts`). The running sums
-    are floats, so the result equals the offline series (:func:`hold_samples`,
-    :func:`soft_indicators`, trailing sums) to rounding.
+    :class:`~withme.withmeness.hard.OnlineWithmeness` (one
+    :class:`~withme.withmeness.hard.TickAccumulator`); each tick counts as in
+    :func:`soft_indicators` with the phase's expected targets (binary). Feed probabilities
+    over the study targets by name, and ``"none"`` for no target, with
+    :meth:`update_probabilities` (``None``: unknown), as an array (:meth:`update_vector`) or
+    as plain floats (:meth:`update_parts`). The running sums are floats, so the result
+    equals the offline series (:func:`hold_samples`, :func:`soft_indicators`, trailing sums)
+    to rounding.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:

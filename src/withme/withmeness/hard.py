@@ -11,7 +11,9 @@ The paper's Algorithm 1, per tick of the grid:
 ``W = d_w / d_e`` over any window; ``NaN`` when ``d_e`` is zero (nothing to judge).
 With the per-tick indicators, a window is two sums and a sliding series two cumulative
 sums, so every series below is O(n). :class:`OnlineWithmeness` gives the same numbers one
-sample at a time, in constant time per tick, for a robot controller.
+sample at a time, in constant time per tick, for a robot controller; its machinery (tick
+grid, sample-and-hold, phases, trailing sums), :class:`TickAccumulator`, is the one every
+online W uses (the expected W of :mod:`withme.withmeness.expected` too).
 """
 
 from __future__ import annotations
