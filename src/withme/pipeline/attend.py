@@ -32,7 +32,6 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
-from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -43,7 +42,6 @@ from numpy.typing import NDArray
 from withme.attention.cone import AttentionField
 from withme.attention.eyehead import gaze_rows
 from withme.attention.models import (
-    FILTERED_MODELS,
     NO_TARGET,
     AttentionSettings,
     PersonAttention,
@@ -69,8 +67,8 @@ from withme.withmeness.expected import OnlineExpectedWithmeness
 
 if TYPE_CHECKING:
     from withme.io.sessiontables import SessionTables
-from withme.data.timeline import FocusTimeline, PhaseTimeline, tick_of
-from withme.withmeness.hard import TrailingSums, tick_indicators
+from withme.data.timeline import FocusTimeline, PhaseTimeline
+from withme.withmeness.hard import trailing_withmeness
 
 FloatArray = NDArray[np.float64]
 
@@ -109,13 +107,13 @@ def _cone(
     ``face`` (n, m, 3) in the face frames, with radii (m,) (0 = a point)."""
     x, y, z = face[..., 0], face[..., 1], face[..., 2]
     radial = np.hypot(y, z)
-    inside = radial < field._tan * x
+    inside = radial < field.tan_half * x
     angle = np.arctan2(radial, x)
     sized = (radius > 0) & field.use_size
     d = np.sqrt(x * x + radial * radial)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.minimum(np.where(d > 0, radius / np.maximum(d, 1e-300), np.inf), 1.0)
-    meets = sized & ((d <= radius) | (angle < field._half + np.arcsin(ratio)))
+    meets = sized & ((d <= radius) | (angle < field.half_angle + np.arcsin(ratio)))
     return inside, meets, np.degrees(angle)
 
 
@@ -146,7 +144,7 @@ def attend(
         last = float(np.nanmax(table.t))
         if math.isfinite(last):
             check_grid(math.floor(last / tick + 1e-6) + 1, tick, table.source)
-    if settings.model != "paper":
+    if settings.spec.gaze:
         return _attend_models(table, scene, config, phases, settings, window, max_hold)
     config = default_config(scene) if config is None else config
     targets_of = target_map(scene, config)
@@ -329,7 +327,7 @@ def _attend_online(
     return AttendResult(np.asarray(out_t, dtype=np.float64), np.asarray(out_p, dtype=np.int64),
                         names, targets, row_phases, np.asarray(w, dtype=np.float64), probs,
                         np.asarray(w_expected, dtype=np.float64)
-                        if settings.model in FILTERED_MODELS else None)
+                        if settings.spec.filtered else None)
 
 
 def _occluding(
@@ -434,7 +432,7 @@ def _with_unknown_rows_and_w(
             rows = np.flatnonzero(persons == pid)
             focus = FocusTimeline.from_samples(times[rows], codes[rows], config.targets,
                                                n_ticks, dt, 0.0, max_hold)
-            series = _trailing_w(focus.codes, expected, window_ticks, dt)
+            series = trailing_withmeness(focus.codes, expected, window_ticks, dt=dt)
             w[rows] = series[tick_now[rows]]
         phase_codes = timeline.codes[np.clip(tick_now, 0, n_ticks - 1)]
         # the phase of a row: the phase of the tick at its time (as the online W reports)
@@ -470,15 +468,16 @@ def _attend_models(
     unique_ids = not n or np.unique(fi * (int(pid.max()) - int(pid.min()) + 1)
                                     + (pid - pid.min())).size == n
     if (not n or not ordered or not unique_ids or settings.prior_weight != 1.0
-            or settings.eyes or scene._pushed or settings.model == "adaptive"
-            or settings.people):
+            or settings.eyes or scene.has_pushed_poses or settings.spec.learns
+            or not settings.spec.is_person_attention or settings.people):
         # the core's own errors (time order), the phase prior, the eyes (the iris points of a
-        # pose, which a pose table does not carry), the adaptive model (each sample
-        # changes the next one's gaze) and fitted lines per person: frame by frame
+        # pose, which a pose table does not carry), a model that learns (each sample
+        # changes the next one's gaze), a model of its own (arithmetic unknown here) and
+        # fitted lines per person: frame by frame
         return _attend_online(table, scene, config, phases, settings, window, max_hold)
     config = default_config(scene) if config is None else config
     targets_of = target_map(scene, config)
-    probabilistic = settings.model == "probabilistic"
+    probabilistic = settings.spec.filtered
     rot, pos = table.rotation, table.translation
     row_t = np.asarray(frame_t, dtype=np.float64)[fi]
     n_frames = starts.size
@@ -506,7 +505,7 @@ def _attend_models(
         plain = {p: person_name(p) for p in set(pid_list)}
         row_names = [plain[p] for p in pid_list]
     # -- the targets of every row: the scene's, then the heads of the frame's rows --------
-    static = not scene._moving
+    static = not scene.has_trajectories
     base = scene.view(None if static else frame_t[0])
     m = len(base)
     k_max = int(size.max())
@@ -542,7 +541,7 @@ def _attend_models(
     direction = np.empty((n, 3))
     person_rows = {p: np.flatnonzero(pid == p) for p in np.unique(pid).tolist()}
     for rows in person_rows.values():
-        origin[rows], direction[rows] = gaze_rows(model._eyes, row_t[rows], rot[rows],
+        origin[rows], direction[rows] = gaze_rows(model.eye_head, row_t[rows], rot[rows],
                                                   pos[rows])
     # -- the angles of every row to every target (as gazemodel.angles_rad) ----------------
     p_rel = centres - origin[:, None, :]
@@ -589,24 +588,6 @@ def _attend_models(
                         result.w, probabilities, w_expected)
 
 
-def _trailing_w(
-    codes: NDArray[np.int64], expected: NDArray[np.int64], window_ticks: int, dt: float
-) -> FloatArray:
-    """W at every tick over the trailing window, as
-    :func:`~withme.withmeness.hard.trailing_withmeness` (the same tick counts) but divided as
-    :meth:`~withme.withmeness.hard.OnlineWithmeness.current` divides them, ``(d_w dt) / (d_e dt)``,
-    so that it equals the online W to the last bit."""
-    counted, with_me = tick_indicators(codes, expected)
-    c_e = np.concatenate(([0], np.cumsum(counted, dtype=np.int64)))
-    c_w = np.concatenate(([0], np.cumsum(with_me, dtype=np.int64)))
-    hi = np.arange(1, counted.size + 1)
-    lo = np.maximum(hi - window_ticks, 0)
-    d_e = c_e[hi] - c_e[lo]
-    d_w = c_w[hi] - c_w[lo]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(d_e > 0, (d_w * dt) / (d_e * dt), np.nan).astype(np.float64)
-
-
 def _layout(table: PoseTable) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """The output rows of :func:`_with_unknown_rows_and_w`, in its order: the table's row
     of each (-1: an unknown row) and its frame index (0 = the table's first frame)."""
@@ -645,7 +626,7 @@ def _phase_changes(
     for t in frame_t:
         now: list[tuple[float, str | None]] = []
         # (feed.due(t) when a change is due: the feed holds timed changes only)
-        due = feed._timed[feed._k][0] <= t if feed._k < len(feed._timed) else False
+        due = feed.next_time <= t
         for when, new in feed.due(t) if due else ():
             if new is not None and new not in config.phases and new not in unknown:
                 unknown.add(new)
@@ -686,7 +667,8 @@ def _filter_rows(
     targets (the scene's, then the frame's heads in frame order; ``valid`` marks the row's
     own). Per row: the logged targets, the probabilities, and the expected-W vector over the
     study targets and *no target* (as ``OnlineCore._expected_w``), as its values and the
-    study target of each (``np.bincount(dest, weights=values)``, see :class:`_ExpectedW`)."""
+    study target of each (``np.bincount(dest, weights=values)``, see
+    :meth:`~withme.withmeness.expected.OnlineExpectedWithmeness.update_parts`)."""
     n = lik.shape[0]
     dwell = settings.dwell
     none = math.exp(-0.5 * settings.unfocused_at ** 2)
@@ -800,66 +782,6 @@ def _filter_rows(
 _Vector = tuple[list[float], tuple[int, ...]]
 
 
-class _ExpectedW:
-    """:class:`~withme.withmeness.expected.OnlineExpectedWithmeness` of one person in plain
-    floats (the same ticks, holds, phases and running sums; probabilities as lists), for
-    :func:`_expected_w`. ``template``: an accumulator with the settings to copy."""
-
-    __slots__ = ("changes", "dt", "hold", "idx", "ignore", "last_t", "n_study", "next_tick",
-                 "phase", "sample_p", "sample_t", "start", "sums")
-
-    def __init__(self, template: OnlineExpectedWithmeness) -> None:
-        self.dt, self.start = template.dt, template.start
-        self.sums = TrailingSums(template.window_ticks)
-        self.hold = template.max_hold
-        self.ignore = template.ignore_other
-        self.idx = {p: idx.tolist() for p, idx in template._expected_idx.items()}
-        self.next_tick = 0
-        self.last_t = -math.inf
-        self.sample_t = -math.inf
-        self.sample_p: _Vector | None = None
-        self.n_study = len(template.targets) + 1
-        self.changes: deque[tuple[int, str | None]] = deque()
-        self.phase: str | None = None
-
-    def set_phase(self, t: float, phase: str | None) -> None:
-        self.last_t = t = float(t)
-        tick = max(int(tick_of(t, self.start, self.dt)), self.next_tick)
-        self.changes.append((tick, phase))
-
-    def _advance(self, until: int) -> None:
-        for i in range(self.next_tick, until):
-            while self.changes and self.changes[0][0] <= i:
-                self.phase = self.changes.popleft()[1]
-            t_i = self.start + i * self.dt
-            held = self.sample_t <= t_i + 1e-9 and t_i - self.sample_t <= self.hold + 1e-9
-            p = self.sample_p if held else None
-            idx = self.idx.get(self.phase) if self.phase is not None else None
-            counted = with_me = 0.0
-            if p is not None and idx:
-                vector = [0.0] * self.n_study  # np.bincount(dest, weights=values)
-                for d, v in zip(p[1], p[0], strict=True):
-                    vector[d] += v
-                counted = 1.0 - vector[-1] if self.ignore else 1.0
-                with_me = float_sum([vector[k] for k in idx])
-            self.sums.push(counted, with_me)
-        self.next_tick = max(self.next_tick, until)
-
-    def update(self, t: float, p: _Vector | None) -> float:
-        self.last_t = t
-        x = (t - self.start) / self.dt
-        until = math.ceil(x - 1e-6)
-        if until > self.next_tick:
-            self._advance(until)
-        self.sample_t, self.sample_p = t, p
-        until = math.floor(x + 1e-6) + 1
-        if until > self.next_tick:
-            self._advance(until)
-        sums = self.sums
-        return ((sums.with_me * self.dt) / (sums.counted * self.dt) if sums.counted > 1e-12
-                else math.nan)
-
-
 def _expected_w(
     rows: NDArray[np.int64],
     frames: NDArray[np.int64],
@@ -873,13 +795,11 @@ def _expected_w(
     max_hold: float,
 ) -> FloatArray:
     """The expected W of every output row: per person, the online accumulator
-    (:class:`~withme.withmeness.expected.OnlineExpectedWithmeness`, in plain floats) fed and told
-    the phases exactly as the online core does."""
+    (:class:`~withme.withmeness.expected.OnlineExpectedWithmeness`, fed plain floats by
+    :meth:`~withme.withmeness.expected.OnlineExpectedWithmeness.update_parts`) told the
+    phases exactly as the online core tells them."""
     out = [math.nan] * rows.size
-    template = OnlineExpectedWithmeness(
-        config.targets, config.phases, window=config.window if window is None else window,
-        dt=config.tick, max_hold=max_hold)
-    online: dict[int, _ExpectedW] = {}
+    online: dict[int, OnlineExpectedWithmeness] = {}
     last_frame = -1
     for k, (r, f, p) in enumerate(zip(rows.tolist(), frames.tolist(), persons.tolist(),
                                       strict=True)):
@@ -890,9 +810,14 @@ def _expected_w(
             last_frame = f
         tracker = online.get(p)
         if tracker is None:
-            tracker = online[p] = _ExpectedW(template)
+            tracker = online[p] = OnlineExpectedWithmeness(
+                config.targets, config.phases,
+                window=config.window if window is None else window, dt=config.tick,
+                max_hold=max_hold)
             start_phase, asked = after[f]
             if start_phase is not None:
                 tracker.set_phase(asked, start_phase)
-        out[k] = tracker.update(frame_t[f], vectors[r] if r >= 0 else None)
+        vector = vectors[r] if r >= 0 else None
+        out[k] = (tracker.update_parts(frame_t[f], None) if vector is None
+                  else tracker.update_parts(frame_t[f], *vector)).w
     return np.array(out, dtype=np.float64)
