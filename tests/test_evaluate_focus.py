@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from withme.cli import main
-from withme.evaluation.frames import compare_codes, kappa_of, match_times
+from withme.evaluation.frames import compare_codes, match_times
+from withme.evaluation.statistics import kappa_from_confusion
 from withme.io.focustable import format_probabilities, parse_probabilities
 
 CONFIG = """name = "two"
@@ -60,7 +61,7 @@ def test_agreement_kappa_and_confusion_per_person(tmp_path: Path, capsys) -> Non
     assert "person person_1: 10 frames compared (0 not: unknown), agreement 0.800" in out
     assert "person person_2: 10 frames compared (0 not: unknown), agreement 1.000" in out
     m = np.array([[3, 0, 1], [1, 4, 0], [0, 0, 1]])  # rows Robot, Other person, other
-    kappa = kappa_of(m)
+    kappa = kappa_from_confusion(m)
     assert f"Cohen's kappa {kappa:.3f}" in out
     sklearn = pytest.importorskip("sklearn.metrics")
     ref = [0] * 3 + [1] * 5 + [2, 0]

@@ -14,6 +14,8 @@ from withme.evaluation.statistics import (
     block_bootstrap_sums,
     cohen_kappa_labels,
     effective_n,
+    kappa_from_confusion,
+    kappa_from_counts,
     krippendorff_alpha_nominal,
     pearson_p,
     politis_white_block,
@@ -81,6 +83,32 @@ def test_kappa_and_alpha_by_hand() -> None:
     assert krippendorff_alpha_nominal(a, b) == pytest.approx(1 - 0.2 / (200 / 380))
     assert cohen_kappa_labels(a, a) == 1.0 and krippendorff_alpha_nominal(a, a) == 1.0
     assert math.isnan(cohen_kappa_labels([], []))
+
+
+def test_kappa_from_counts_is_the_kappa_of_each_confusion_matrix() -> None:
+    # resamples of a bootstrap: one kappa per row of counts, each equal to the matrix's
+    rng = np.random.default_rng(3)
+    matrices = [rng.integers(0, 9, (3, 3)) for _ in range(50)]
+    matrices += [np.array([[7, 0], [0, 0]]), np.zeros((2, 2), np.int64), np.eye(2) * 4]
+    agreed = [np.trace(m) for m in matrices]
+    total = [m.sum() for m in matrices]
+    rows = [np.pad(m.sum(axis=1), (0, 3 - len(m))) for m in matrices]
+    cols = [np.pad(m.sum(axis=0), (0, 3 - len(m))) for m in matrices]
+    got = kappa_from_counts(agreed, total, rows, cols)
+    want = [kappa_from_confusion(m) for m in matrices]
+    np.testing.assert_array_equal(got, want)  # bit for bit, NaN where empty
+    assert got[-3] == 1.0 and math.isnan(got[-2]) and got[-1] == 1.0
+    assert kappa_from_confusion([[3, 1], [1, 5]]) == pytest.approx(
+        (0.8 - (4 * 4 + 6 * 6) / 100) / (1 - (4 * 4 + 6 * 6) / 100))
+
+
+def test_kappa_of_of_withme_0_1_is_kappa_from_confusion() -> None:
+    import withme.evaluation.frames as frames
+
+    with pytest.warns(DeprecationWarning, match="kappa_from_confusion"):
+        assert frames.kappa_of is kappa_from_confusion
+    with pytest.raises(AttributeError):
+        frames.no_such_name  # noqa: B018
 
 
 def test_block_length_matches_arch() -> None:

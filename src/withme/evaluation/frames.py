@@ -3,18 +3,20 @@
 Both sides are focus codes over the targets of a study configuration (see
 :mod:`withme.data.timeline`: ``-1`` unknown, ``0`` other, else a bitmask of targets). A frame is
 compared when both are known; two frames agree when they hold the same set of targets.
-Cohen's kappa is computed from the confusion matrix, ``(p_o - p_e) / (1 - p_e)`` (1 when
-only one category occurs and always agrees). Names resolve through the configuration's
-labels; a label with ``*``, ``?`` or ``[`` is a pattern (:mod:`fnmatch`), so that e.g.
-``"person_*"`` stands for every person target of a focus table. Only numpy.
+Cohen's kappa is that of the confusion matrix,
+:func:`~withme.evaluation.statistics.kappa_from_confusion`. Names resolve through the
+configuration's labels; a label with ``*``, ``?`` or ``[`` is a pattern (:mod:`fnmatch`), so
+that e.g. ``"person_*"`` stands for every person target of a focus table. Only numpy.
 """
 
 from __future__ import annotations
 
 import fnmatch
 import math
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,9 +24,9 @@ from numpy.typing import ArrayLike, NDArray
 from withme.data.config import StudyConfig
 from withme.data.timeline import OTHER, UNKNOWN, mask_from_names
 from withme.errors import WithmeError
+from withme.evaluation.statistics import kappa_from_confusion
 
 IntArray = NDArray[np.int64]
-
 
 
 def resolve(config: StudyConfig, name: str) -> tuple[str, ...] | None:
@@ -78,12 +80,15 @@ def category_name(code: int, targets: Sequence[str]) -> str:
     return "|".join(t for k, t in enumerate(targets) if code >> k & 1)
 
 
-def kappa_of(confusion: ArrayLike) -> float:
-    """Cohen's kappa of a square confusion matrix (NaN when empty): the one kappa of
-    :func:`withme.evaluation.statistics.kappa_from_confusion`."""
-    from withme.evaluation.statistics import kappa_from_confusion
-
-    return kappa_from_confusion(confusion)
+def __getattr__(name: str) -> Any:
+    # withme 0.1's ``withme.focuseval.kappa_of``: the one kappa of a confusion matrix is
+    # withme.evaluation.statistics.kappa_from_confusion
+    if name == "kappa_of":
+        warnings.warn("withme.focuseval.kappa_of moved to "
+                      "withme.evaluation.statistics.kappa_from_confusion in withme 0.2; import "
+                      "it from there", DeprecationWarning, stacklevel=2)
+        return kappa_from_confusion
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -107,7 +112,7 @@ class FocusComparison:
 
     @property
     def kappa(self) -> float:
-        return kappa_of(self.confusion)
+        return kappa_from_confusion(self.confusion)
 
 
 def compare_codes(

@@ -4,7 +4,8 @@ correlation test for autocorrelated series. NumPy only (imports in milliseconds)
 * :func:`t_sf2` is the two-sided p-value of Student's t, from the regularised incomplete
   beta function (continued fraction, Numerical Recipes 6.4); it matches SciPy to 1e-12.
 * :func:`cohen_kappa_labels` and :func:`krippendorff_alpha_nominal` are the agreement
-  coefficients of two coders over one set of items (nominal categories).
+  coefficients of two coders over one set of items (nominal categories); every kappa of
+  withme is :func:`kappa_from_counts` (:func:`kappa_from_confusion` of a confusion matrix).
 * :func:`politis_white_block` is the automatic block length of Politis & White (2004) with
   the correction of Patton, Politis & White (2009), for the circular block bootstrap.
 * :func:`block_bootstrap_sums` draws circular block bootstrap resamples (Politis & Romano
@@ -112,16 +113,37 @@ def cohen_kappa_labels(a: ArrayLike, b: ArrayLike) -> float:
 
 def kappa_from_confusion(matrix: ArrayLike) -> float:
     """Cohen's kappa of a square confusion matrix of counts (NaN when it is empty; 1 when
-    both codings use one and the same category throughout)."""
+    both codings use one and the same category throughout): :func:`kappa_from_counts` of
+    its trace and its row and column sums."""
     m = np.asarray(matrix, dtype=np.float64)
     n = m.sum()
     if n == 0:
         return math.nan
-    p_o = np.trace(m) / n
-    p_e = float(m.sum(axis=1) @ m.sum(axis=0)) / (n * n)
-    if p_e >= 1.0:
-        return 1.0 if p_o >= 1.0 else math.nan
-    return float((p_o - p_e) / (1.0 - p_e))
+    return float(kappa_from_counts(np.trace(m), n, m.sum(axis=1), m.sum(axis=0)))
+
+
+def kappa_from_counts(
+    agreed: ArrayLike, total: ArrayLike, counts_a: ArrayLike, counts_b: ArrayLike
+) -> FloatArray:
+    """Cohen's kappa from counts, element-wise over any leading axes (e.g. bootstrap
+    resamples): the one home of the formula.
+
+    ``agreed`` items of ``total`` are coded alike; ``counts_a`` and ``counts_b`` (last axis:
+    the categories) count each coder's items per category. ``kappa = (p_o - p_e) / (1 -
+    p_e)`` with ``p_o = agreed / total`` and ``p_e = sum(counts_a * counts_b) / total^2``;
+    NaN where ``total`` is 0; 1 where ``p_e`` is 1 and ``p_o`` too (both coders use one
+    and the same category throughout), NaN where ``p_e`` is 1 and ``p_o`` is not.
+    """
+    a = np.asarray(agreed, dtype=np.float64)
+    n = np.asarray(total, dtype=np.float64)
+    ca = np.asarray(counts_a, dtype=np.float64)
+    cb = np.asarray(counts_b, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p_o = a / n
+        p_e = np.sum(ca * cb, axis=-1) / (n * n)
+        kappa = np.where(p_e < 1.0, (p_o - p_e) / (1.0 - p_e),
+                         np.where(p_o >= 1.0, 1.0, math.nan))
+    return np.asarray(np.where(n == 0, math.nan, kappa), dtype=np.float64)
 
 
 def krippendorff_alpha_nominal(a: ArrayLike, b: ArrayLike) -> float:

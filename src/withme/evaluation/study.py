@@ -202,6 +202,7 @@ def _bootstrap(
     """
     from withme.evaluation.statistics import (
         block_bootstrap_sums,
+        kappa_from_counts,
         percentile_interval,
         politis_white_block,
     )
@@ -238,15 +239,12 @@ def _bootstrap(
     for key, width in zip(names, widths, strict=True):
         part = sums[:, offset : offset + width]
         offset += width
-        with np.errstate(invalid="ignore", divide="ignore"):
-            if key == "kappa":
-                n = part[:, 1]
-                p_o = part[:, 0] / n
-                k = cats.size
-                p_e = np.sum(part[:, 2 : 2 + k] * part[:, 2 + k :], axis=1) / (n * n)
-                values = np.where(p_e < 1, (p_o - p_e) / (1 - p_e), 1.0)
-                values[n == 0] = np.nan
-            else:
+        if key == "kappa":
+            k = cats.size
+            values = kappa_from_counts(part[:, 0], part[:, 1], part[:, 2 : 2 + k],
+                                       part[:, 2 + k :])
+        else:
+            with np.errstate(invalid="ignore", divide="ignore"):
                 values = np.where(part[:, 1] > 0, part[:, 0] / part[:, 1], np.nan)
         if not math.isfinite(point.get(key, math.nan)):
             out[key] = Interval(math.nan, math.nan)
