@@ -38,8 +38,9 @@ import numpy as np
 
 T_IMPORT = time.process_time()
 from withme.data.config import load_preset  # noqa: E402
+from withme.data.session import SessionData  # noqa: E402
 from withme.data.timeline import UNKNOWN, FocusTimeline, filter_gaze_shifts  # noqa: E402
-from withme.evaluation.study import SessionData, analyze_session  # noqa: E402
+from withme.evaluation.study import analyze_session  # noqa: E402
 from withme.io.session import load_session  # noqa: E402
 from withme.withmeness.hard import sliding_withmeness  # noqa: E402
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from withme.data.config import StudyConfig
+from withme.data.session import SessionData
 from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.evaluation.statistics import (
     block_bootstrap_sums,
@@ -21,7 +22,7 @@ from withme.evaluation.statistics import (
     politis_white_block,
     t_sf2,
 )
-from withme.evaluation.study import SessionData, analyze_session
+from withme.evaluation.study import analyze_session
 
 CFG = StudyConfig(name="g", targets=("Robot", "Tablet"), phases={"task": ("Robot",)})
 MEAN_IN, MEAN_OUT = 30, 15  # mean run lengths (ticks) on / off the expected target

@@ -12,9 +12,10 @@ from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
 from withme.data.config import StudyConfig
+from withme.data.session import SessionData
 from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.evaluation.agreement import tick_agreement
-from withme.evaluation.study import SessionData, SessionResult, analyze_session
+from withme.evaluation.study import SessionResult, analyze_session
 from withme.report.plots import (
     AGREE_COLOR,
     DISAGREE_COLOR,

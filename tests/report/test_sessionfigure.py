@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from test_plots import CONFIG, make_result
 
+from withme.data.session import SessionData
 from withme.data.timeline import FocusTimeline, PhaseTimeline
-from withme.evaluation.study import SessionData, analyze_session
+from withme.evaluation.study import analyze_session
 from withme.report.sessionfigure import (
     AGREE_COLOR,
     CODING_COLOR,

@@ -1,7 +1,8 @@
 """The paper's measures for one session and across sessions (no I/O).
 
-For a session: the robot's estimate (gaze-shift filtered), the manual coding (optional),
-and the expected targets per tick, all on one grid. See :func:`analyze_session`.
+For a session (:class:`~withme.data.session.SessionData`, one person): the robot's estimate
+(gaze-shift filtered), the manual coding (optional), and the expected targets per tick, all
+on one grid. See :func:`analyze_session`.
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from withme._moved import forward
 from withme.data.config import StudyConfig
+from withme.data.session import ONE_PERSON, SessionData
 from withme.data.timeline import FocusTimeline, IntArray, PhaseTimeline, filter_gaze_shifts
 from withme.evaluation.agreement import (
     Correlation,
@@ -36,55 +39,9 @@ from withme.withmeness.hard import (
 if TYPE_CHECKING:
     import pandas as pd
 
-
-#: The person of a one-person log when the configuration names no single role.
-ONE_PERSON = "person"
-
-
-@dataclass(frozen=True)
-class SessionData:
-    """One person of one session on one grid: robot estimate, manual coding (or None),
-    phases. ``notes`` say what the session's files leave out (see
-    :func:`withme.io.session.coverage`)."""
-
-    name: str
-    robot: FocusTimeline
-    phases: PhaseTimeline
-    coding: FocusTimeline | None = None
-    person: str = ONE_PERSON
-    notes: tuple[str, ...] = ()
-
-    def expected(self, config: StudyConfig) -> IntArray:
-        """Expected-target mask per tick; a person is never their own expected target."""
-        mask = self.phases.expected(config.phases, self.robot.targets)
-        if self.person in self.robot.targets:
-            mask = mask & ~(1 << self.robot.targets.index(self.person))
-        return np.asarray(mask, dtype=np.int64)
-
-
-@dataclass(frozen=True)
-class Session:
-    """A session with a person axis: each person's robot focus (and coding), one phase
-    timeline, one grid. ``robot`` maps person -> focus, in the order of the log."""
-
-    name: str
-    robot: Mapping[str, FocusTimeline]
-    phases: PhaseTimeline
-    coding: Mapping[str, FocusTimeline] = field(default_factory=dict)
-    notes: tuple[str, ...] = ()
-
-    @property
-    def persons(self) -> tuple[str, ...]:
-        return tuple(self.robot)
-
-    def person(self, person: str) -> SessionData:
-        """One person's data, for :func:`analyze_session`."""
-        return SessionData(self.name, self.robot[person], self.phases,
-                           self.coding.get(person), person, self.notes)
-
-    def people(self) -> list[SessionData]:
-        return [self.person(p) for p in self.robot]
-
+# withme 0.1's ``withme.analysis`` held the session data model too (``Session``): its names
+# are handed on from withme.data.session
+__getattr__ = forward(__name__, "withme.analysis", "withme.data.session")
 
 @dataclass(frozen=True)
 class Interval:

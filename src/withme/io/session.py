@@ -24,9 +24,9 @@ import warnings
 from pathlib import Path
 
 from withme.data.config import StudyConfig
+from withme.data.session import ONE_PERSON, Session, SessionData
 from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError, WithmeWarning
-from withme.evaluation.study import ONE_PERSON, Session, SessionData
 from withme.io.elan import Annotation, read_elan
 from withme.io.focuslog import read_person_focus_span
 from withme.io.phases import read_phase_rows
