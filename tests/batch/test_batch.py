@@ -85,8 +85,8 @@ def _analyze_error(folder: Path) -> str | None:
     else its error (the batch's analysis stage must agree, session by session)."""
     import tempfile
 
-    from withme.cli.analyze import analyze_folders
     from withme.data.config import load_preset
+    from withme.pipeline.analyze import analyze_folders
 
     with tempfile.TemporaryDirectory() as scratch:
         try:

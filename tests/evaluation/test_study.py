@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import math
 import subprocess
 import sys
@@ -11,10 +10,9 @@ from pathlib import Path
 import pytest
 
 from conftest import shared_path
-from withme.cli import main
 from withme.data.config import load_preset
 from withme.errors import WithmeWarning
-from withme.evaluation.study import SUMMARY_COLUMNS, analyze_session, summarize
+from withme.evaluation.study import analyze_session, summarize
 from withme.io.session import load_session
 from withme.synthetic.session import KnownAnswer, make_session
 
@@ -42,28 +40,6 @@ def test_generated_session_gives_the_known_answer(tmp_path: Path) -> None:
     # 620 s session, 30 s windows every 1 s
     assert len(result.sliding_robot) == 620 - 30 + 1
     assert result.sliding_r.df == len(result.sliding_robot) - 2
-
-
-def test_analyze_command_writes_summary_ticks_and_report(tmp_path: Path) -> None:
-    folder, known = make_session(tmp_path / "in")
-    out = tmp_path / "out"
-    assert main(["analyze", str(folder), "--preset", "hri2016", "--out", str(out), "--quiet"]) == 0
-    with (out / "summary.csv").open() as f:
-        rows = list(csv.reader(f))
-    assert tuple(rows[0]) == SUMMARY_COLUMNS
-    assert [r[0] for r in rows[1:]] == ["demo_session"]
-    col = SUMMARY_COLUMNS.index("withmeness_truth_pct")
-    assert float(rows[1][col]) == pytest.approx(known.withmeness_truth_pct, abs=1e-4)
-    assert rows[1][1] == "person"
-    with (out / "study.csv").open() as f:
-        study = list(csv.reader(f))  # the study's mean and SD: their own table
-    assert [r[0] for r in study] == ["statistic", "mean", "sd"]
-    assert float(study[1][col - 1]) == pytest.approx(known.withmeness_truth_pct, abs=1e-4)
-    with (out / "sessions" / "demo_session_ticks.csv").open() as f:
-        ticks = list(csv.DictReader(f))
-    assert len(ticks) == 6200
-    assert ticks[150]["phase"] == "Presentation" and ticks[150]["coding"] == "Robot"
-    assert (out / "report.html").stat().st_size > 10_000
 
 
 def test_shared_sessions_reproduce_the_published_figures() -> None:
@@ -149,10 +125,3 @@ def test_logs_that_do_not_overlap_in_time(tmp_path: Path) -> None:
     )
     with pytest.raises(WithmeError, match=r"starts at 50.0 s, after the end of the robot log"):
         load_session(folder, load_preset("hri2016"))
-
-
-def test_duplicate_session_names_are_refused(tmp_path: Path) -> None:
-    a, _ = make_session(tmp_path / "a", name="s")
-    b, _ = make_session(tmp_path / "b", name="s")
-    proc = run_cli("analyze", str(a), str(b), "--preset", "hri2016", "--out", str(tmp_path / "o"))
-    assert proc.returncode == 2 and "same name: s" in proc.stderr

@@ -153,7 +153,7 @@ def check_session(spec: SessionSpec, folder: Path, strict: bool = False) -> Sess
     left for the end."""
     import tempfile
 
-    from withme.cli.analyze import analyze_folders
+    from withme.pipeline.analyze import analyze_folders
 
     try:
         with warnings.catch_warnings(record=True) as caught:
@@ -189,7 +189,7 @@ def analyze_study(
     ``failures`` (stage ``analysis``) and left out instead of stopping the study; the
     warnings of each are then given in manifest order. Returns the files written.
     """
-    from withme.cli.analyze import analyze_folders
+    from withme.pipeline.analyze import analyze_folders
 
     checked = checked or {}
     groups: dict[str, tuple[Any, list[Path]]] = {}

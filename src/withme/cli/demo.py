@@ -38,8 +38,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.cli.analyze import analyze_folders, format_table
+    from withme.cli.analyze import format_table
     from withme.data.config import load_preset
+    from withme.pipeline.analyze import analyze_folders
     from withme.synthetic.session import make_session
 
     out: Path = args.out

@@ -5,5 +5,7 @@
 * :mod:`~withme.pipeline.attend`: the core over a table of head poses (``withme attend``);
 * :mod:`~withme.pipeline.outputs`: what consumes the core's frames (the session folder,
   JSON lines, the annotated video, a window);
-* :mod:`~withme.pipeline.draw`: the annotated frame.
+* :mod:`~withme.pipeline.draw`: the annotated frame;
+* :mod:`~withme.pipeline.analyze`: the study analysis, session folders -> tables and report
+  (``withme analyze``).
 """
