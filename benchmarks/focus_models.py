@@ -25,11 +25,11 @@ import numpy as np
 
 from withme.attention.models import AttentionSettings, PersonAttention
 from withme.attention.probabilistic import forward_backward
-from withme.cli.evaluate_focus import evaluate
 from withme.data.config import read_config
 from withme.geometry.scene import SceneView, Sphere
 from withme.geometry.transforms import Transform, rotation_from_aflw_angles
 from withme.io.focustable import format_probabilities
+from withme.pipeline.evaluate_focus import evaluate
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOT_RADIUS, HEAD_RADIUS = 0.12, 0.10

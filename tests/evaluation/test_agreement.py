@@ -8,9 +8,18 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline
+from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError
-from withme.evaluation.agreement import agreement, cohen_kappa, mean_sd, pearson, tracking_rate
+from withme.evaluation.agreement import (
+    AgreementRow,
+    agreement,
+    cohen_kappa,
+    compare_codings,
+    mean_sd,
+    pearson,
+    tracking_rate,
+)
+from withme.evaluation.statistics import cohen_kappa_labels, krippendorff_alpha_nominal
 
 TARGETS = ("A", "B", "C")
 A, B, C = 1, 2, 4
@@ -35,6 +44,31 @@ def test_kappa_hand_computed() -> None:
     p_e = (7 / 10) * (5 / 10) + (3 / 10) * (5 / 10)
     assert agreement(est, ref) == pytest.approx(p_o)
     assert cohen_kappa(est, ref) == pytest.approx((p_o - p_e) / (1 - p_e))
+
+
+def test_two_codings_overall_per_target_and_per_phase() -> None:
+    # 8 ticks; tick 7 unknown for b: 7 compared. Phases: p on 0-3, q on 4-6, r on 7 only.
+    a = tl([A, A, B, B, OTHER, C, A | B, A])
+    b = tl([A, B, B, B, OTHER, A, A | B, UNKNOWN])
+    phases = PhaseTimeline(("p", "q", "r"), np.array([0, 0, 0, 0, 1, 1, 1, 2]), 0.1)
+    rows = compare_codings(a, b, phases)
+    assert [(r.scope, r.name, r.ticks) for r in rows] == [
+        ("all", "all", 7), ("target", "A", 7), ("target", "B", 7), ("target", "C", 7),
+        ("phase", "p", 4), ("phase", "q", 3)]  # r: nothing compared, no row
+    x, y = a.codes[:7], b.codes[:7]
+    assert rows[0] == AgreementRow("all", "all", 7, 5 / 7, cohen_kappa_labels(x, y),
+                                   krippendorff_alpha_nominal(x, y))
+    assert rows[0].kappa == cohen_kappa(a, b)
+    # A in focus: a 1 1 0 0 0 0 1, b 1 0 0 0 0 1 1: agree on 5 of 7
+    in_a = [True, True, False, False, False, False, True]
+    in_b = [True, False, False, False, False, True, True]
+    assert rows[1].agreement == pytest.approx(5 / 7)
+    assert rows[1].kappa == cohen_kappa_labels(in_a, in_b)
+    assert rows[3].agreement == pytest.approx(6 / 7)  # C: only tick 5 differs
+    assert rows[4].agreement == pytest.approx(3 / 4) and rows[5].agreement == pytest.approx(2 / 3)
+    assert [r.scope for r in compare_codings(a, b, None)] == ["all", "target", "target", "target"]
+    none = compare_codings(tl([UNKNOWN, A]), tl([B, UNKNOWN]), None)[0]
+    assert none.ticks == 0 and math.isnan(none.agreement) and math.isnan(none.kappa)
 
 
 def test_unknown_ticks_are_not_compared() -> None:

@@ -180,8 +180,8 @@ def test_formats_and_encodings_give_the_same_numbers(tmp_path: Path) -> None:
 
 
 def _agree_and_export(root: Path, rng: random.Random) -> str:
-    from withme.cli.agree import agree
     from withme.cli.export_elan import export_elan
+    from withme.pipeline.agree import agree
 
     coding, phases, log = random_session(rng)
     folders = _write_variants(root, rng, coding, phases, log)
@@ -211,7 +211,7 @@ def test_agree_and_export_elan_round_trip(tmp_path: Path) -> None:
 
 
 def _evaluate_focus(root: Path, rng: random.Random) -> str:
-    from withme.cli.evaluate_focus import evaluate
+    from withme.pipeline.evaluate_focus import evaluate
 
     root.mkdir(parents=True)
     config = _config()

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from withme.data.timeline import FocusTimeline
+from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError
 
 
@@ -72,6 +72,47 @@ def cohen_kappa(estimate: FocusTimeline, reference: FocusTimeline) -> float:
 
     both = compared_ticks(estimate, reference)
     return cohen_kappa_labels(estimate.codes[both], reference.codes[both])
+
+
+@dataclass(frozen=True)
+class AgreementRow:
+    """Two codings over one scope (``all``, a ``target``, or a ``phase``) named ``name``:
+    compared ticks, raw agreement (fraction), Cohen's kappa, Krippendorff's alpha (nominal);
+    NaN where no tick is compared. See :func:`compare_codings`."""
+
+    scope: str
+    name: str
+    ticks: int
+    agreement: float
+    kappa: float
+    alpha: float
+
+
+def compare_codings(
+    a: FocusTimeline, b: FocusTimeline, phases: PhaseTimeline | None
+) -> list[AgreementRow]:
+    """Agreement of two codings of one grid (e.g. two coders), per tick where both are
+    known: overall (``all``), per target (in focus or not) and per phase of ``phases``
+    (a phase without a compared tick has no row)."""
+    from withme.evaluation.statistics import cohen_kappa_labels, krippendorff_alpha_nominal
+
+    both = compared_ticks(a, b)
+
+    def row(scope: str, name: str, x: np.ndarray, y: np.ndarray) -> AgreementRow:
+        n = int(x.size)
+        agree = float(np.mean(x == y)) if n else math.nan
+        return AgreementRow(scope, name, n, agree, cohen_kappa_labels(x, y),
+                            krippendorff_alpha_nominal(x, y))
+
+    rows = [row("all", "all", a.codes[both], b.codes[both])]
+    for target in a.targets:
+        rows.append(row("target", target, a.in_focus(target)[both], b.in_focus(target)[both]))
+    if phases is not None:
+        for k, phase in enumerate(phases.phases):
+            m = both & (phases.codes == k)
+            if m.any():
+                rows.append(row("phase", phase, a.codes[m], b.codes[m]))
+    return rows
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ scene's and the other people's heads, as the online core sees them:
   means of Ba & Odobez (2009, IEEE TSMC-B 39(1)).
 
 :func:`focus_codes` runs an attention model with fitted offsets over the same samples, for
-the fit report's before / after agreement. No file formats here (see ``withme.cli.scene``).
+the fit report's before / after agreement. No file formats here (see ``withme scene fit``).
 """
 
 from __future__ import annotations

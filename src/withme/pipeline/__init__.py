@@ -7,5 +7,9 @@
   JSON lines, the annotated video, a window);
 * :mod:`~withme.pipeline.draw`: the annotated frame;
 * :mod:`~withme.pipeline.analyze`: the study analysis, session folders -> tables and report
-  (``withme analyze``).
+  (``withme analyze``);
+* :mod:`~withme.pipeline.agree`: two manual codings compared from their files
+  (``withme agree``);
+* :mod:`~withme.pipeline.evaluate_focus`: a focus table against a manual coding, from
+  their files (``withme evaluate-focus``).
 """

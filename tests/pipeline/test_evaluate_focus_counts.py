@@ -7,8 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from test_evaluate_focus import write_tables
+
 from withme.cli import main
 
 

@@ -1,4 +1,5 @@
-"""``withme evaluate-focus``: known answers on generated tables, and clear errors."""
+"""A focus table against a coding (``withme evaluate-focus``): known answers on generated
+tables, and clear errors."""
 
 from __future__ import annotations
 
@@ -8,9 +9,10 @@ import numpy as np
 import pytest
 
 from withme.cli import main
-from withme.evaluation.frames import compare_codes, match_times
+from withme.data.config import read_config
 from withme.evaluation.statistics import kappa_from_confusion
 from withme.io.focustable import format_probabilities, parse_probabilities
+from withme.pipeline.evaluate_focus import evaluate
 
 CONFIG = """name = "two"
 [labels]
@@ -74,17 +76,15 @@ def test_agreement_kappa_and_confusion_per_person(tmp_path: Path, capsys) -> Non
     assert lines[5].split() == ["other", "0", "0", "1"]
 
 
-def test_compare_codes_orders_targets_then_other() -> None:
-    c = compare_codes("p", [1, 2, 0, -1, 1], [1, 0, 0, 2, 2], ("A", "B"))
-    assert c.categories == ("A", "B", "other")
-    np.testing.assert_array_equal(c.confusion, [[1, 1, 0], [0, 0, 1], [0, 0, 1]])
-    assert c.unknown == 1 and c.compared == 4 and c.agreement == pytest.approx(0.5)
-
-
-def test_match_times() -> None:
-    np.testing.assert_array_equal(
-        match_times([0.0, 0.1, 0.1502, 0.3], [0.0, 0.1, 0.15, 0.2], 0.0005), [0, 1, 2, -1])
-    np.testing.assert_array_equal(match_times([1.0], [1.0], 0.0), [0])
+def test_evaluate_returns_one_comparison_per_coded_person(tmp_path: Path) -> None:
+    focus, coding, config_file = write_tables(tmp_path)
+    config = read_config(config_file)
+    one, two = evaluate(focus, coding, config, 0.001)
+    assert (one.person, two.person) == ("person_1", "person_2")
+    assert one.categories == ("Robot", "Other person", "other")
+    np.testing.assert_array_equal(one.confusion, [[3, 0, 1], [1, 4, 0], [0, 0, 1]])
+    assert one.agreement == pytest.approx(0.8) and two.agreement == 1.0
+    assert one.kappa == kappa_from_confusion(one.confusion)
 
 
 def test_probabilities_cell_round_trip() -> None:
@@ -185,7 +185,7 @@ def test_vfoa_idiap_person_1_default_beats_the_paper_cone(tmp_path: Path, capsys
     from conftest import shared_path
 
     data = shared_path("vfoa_idiap")
-    config = Path(__file__).resolve().parents[1] / "examples" / "vfoa_idiap.toml"
+    config = Path(__file__).resolve().parents[2] / "examples" / "vfoa_idiap.toml"
     agreement = {}
     for model in ("paper", "probabilistic"):
         table = _vfoa_focus_table(data, model, tmp_path)
