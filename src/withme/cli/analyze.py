@@ -39,12 +39,11 @@ def run(args: argparse.Namespace) -> int:
     from withme.cli.common import progress_choice
     from withme.data.config import check_config
     from withme.io.files import refuse_overwriting_inputs
+    from withme.pipeline.analyze import analyze_folders
 
     config = check_config(args.preset if args.preset else args.config)
     said: list[Any] = []
     refuse_overwriting_inputs([*args.sessions, args.config], [(args.out, "output folder")])
-    from withme.pipeline.analyze import analyze_folders
-
     summary, written = analyze_folders(
         [Path(s) for s in args.sessions],
         config,
