@@ -4,8 +4,9 @@ report, its figures and the analysis tables."""
 from __future__ import annotations
 
 from withme.data.config import StudyConfig
+from withme.data.session import SessionData
 from withme.data.timeline import FocusTimeline, PhaseTimeline
-from withme.evaluation.study import SessionData, SessionResult, analyze_session
+from withme.evaluation.study import SessionResult, analyze_session
 
 N = 100  # 10 s of 0.1 s ticks
 CONFIG = StudyConfig(name="t", targets=("A", "B"), phases={"p": ("A",), "q": ("B",)},
