@@ -5,6 +5,8 @@ what this version draws): written into ``docs/_generated/`` before the pages are
   the agreement strip; expected targets and the sliding with-me-ness) for the demo session
   of ``withme demo`` (:func:`withme.synthetic.session.make_session`), analysed with the ``hri2016``
   preset;
+* ``layers.svg``: the layers of the package, for the architecture page
+  (``_ext/withme_layers.py``);
 * ``two-person.png``: a frame of the generated two-person video of ``withme demo``
   (:func:`withme.synthetic.session.two_person_video`), the two people looking at each other.
 
@@ -50,7 +52,10 @@ def _two_person_frame(path: Path) -> Path:
 
 
 def _generate(app: Any) -> None:
+    from withme_layers import draw
+
     draw_figures(Path(app.srcdir) / "_generated")
+    draw(Path(app.srcdir) / "_generated" / "layers.svg")
 
 
 def setup(app: Any) -> dict[str, Any]:
