@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import warnings
@@ -122,6 +123,41 @@ def test_report_escapes_user_strings(report: tuple[Path, list[SessionResult]]) -
     assert 'aria-label="&lt;b&gt;&amp;: focus and with-me-ness"' in html
     assert "&lt;b&gt;&amp;: robot vs coding" in html  # the figure's title, escaped too
     assert "<i>" not in html.split("<body>")[0]  # title escaped in <head>
+
+
+def test_script_in_session_target_phase_and_person_names_comes_out_escaped(
+    tmp_path: Path,
+) -> None:
+    """A ``<script>`` in any name the data carries is text in the report, never markup: in
+    the tables, the contents, the figure's label and text, the settings and the phases."""
+    from withme.data.timeline import FocusTimeline, PhaseTimeline
+    from withme.evaluation.study import SessionData, analyze_session
+
+    bad = "<script>alert('x')</script>"
+    shown = "&lt;script&gt;alert(&#x27;x&#x27;)&lt;/script&gt;"
+    targets = (bad, "B")
+    config = dataclasses.replace(CONFIG, targets=targets,
+                                 phases={bad: (bad,), "q": ("B",)})
+    robot = FocusTimeline.from_intervals([(0, 6, [bad]), (6, 10, ["B"])], targets, 100)
+    coding = FocusTimeline.from_intervals([(0, 5, [bad]), (5, 10, ["B"])], targets, 100)
+    phases = PhaseTimeline.from_intervals([(0, 6, bad), (6, 10, "q")], 100)
+    results = [dataclasses.replace(analyze_session(SessionData(bad, robot, phases, coding),
+                                                   config), person=person)
+               for person in ("p1", bad)]
+    path = write_report(results, summarize(results), tmp_path, title=bad, config_name=bad,
+                        config=config)
+    html = path.read_text(encoding="utf-8")
+    assert "<script" not in html and "</script" not in html
+    assert f"<title>{shown}</title>" in html and f"<h1>{shown}</h1>" in html
+    assert f"<summary>{shown} — {shown}</summary>" in html  # session and person
+    assert f'aria-label="{shown} — p1: focus and with-me-ness"' in html
+    assert f"<tr><td>{shown}</td><td>p1</td>" in html  # summary and share tables
+    assert f"<th>{shown}</th>" in html  # a target's column of the time shares
+    assert f"<tr><td>{shown}</td><td>{shown}</td></tr>" in html  # phase expecting it
+    assert f"<tr><th>{shown} (" in html  # a row of the confusion table
+    assert f"configuration <code>{shown}</code>" in html
+    # the figure's own text (SVG, quotes left as they are outside attributes)
+    assert "&lt;script&gt;alert('x')&lt;/script&gt;</text>" in html
 
 
 def test_figure_stems_are_safe_and_unique() -> None:

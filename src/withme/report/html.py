@@ -2,18 +2,29 @@
 
 :func:`write_report` writes ``out_dir/report.html`` (figures embedded as inline SVG, no
 external file, style or script) and every figure as PNG and SVG under
-``out_dir/figures/`` (drawn by :mod:`withme.report.sessionfigure`, without matplotlib). All text
-from the data (session, target and phase names) is HTML-escaped.
+``out_dir/figures/`` (drawn by :mod:`withme.report.sessionfigure`, without matplotlib).
+
+The markup is in Jinja templates, package data under ``withme/report/templates/``
+(``report.html`` the page, ``session.html`` a session's section, ``how.html`` the
+conventions, ``provenance.html``, ``macros.html``, ``report.css``); this module computes what
+they show. The templates are autoescaped: all text from the data (session, person, target and
+phase names, paths, settings) is HTML-escaped; the one value written as markup is each
+session's inline SVG figure, marked safe where it is made (``_session``).
 """
 
 from __future__ import annotations
 
+import functools
 import html
 import math
 import re
 from collections.abc import Callable, Sequence
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any, NamedTuple
+
+from jinja2 import Environment, PackageLoader, StrictUndefined
+from markupsafe import Markup
 
 from withme import __version__
 from withme.data.config import StudyConfig
@@ -31,35 +42,6 @@ COLUMN_TITLES: dict[str, str] = {
     "withmeness_robot_no_other_pct": "W robot, ignoring Other (%)",
     "sliding_r": "sliding r",
 }
-
-_STYLE = """
-body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto;
-       max-width: 1250px; color: #222; line-height: 1.45; padding: 0 1em; }
-h1 { font-size: 1.6em; } h2 { margin-top: 2em; border-bottom: 1px solid #ddd; }
-table { border-collapse: collapse; margin: 0.8em 0; }
-th, td { padding: 0.25em 0.7em; border-bottom: 1px solid #e4e4e4; }
-th { background: #f4f4f4; text-align: left; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; }
-span.ci { color: #777; font-size: 0.85em; white-space: nowrap; }
-table.provenance td { font-size: 0.85em; } code { font-size: 0.95em; }
-tr.stat td { font-style: italic; background: #fafafa; }
-figure { margin: 1em 0 2em 0; } figure svg { max-width: 100%; height: auto; }
-figcaption { color: #555; font-size: 0.9em; }
-.meta { color: #666; font-size: 0.9em; }
-nav.toc ul { columns: 2; margin: 0.3em 0; } nav.toc li { break-inside: avoid; }
-details.session { border: 1px solid #e4e4e4; border-radius: 4px; margin: 0.5em 0;
-                  padding: 0.3em 0.8em; }
-details.session > summary { cursor: pointer; font-weight: 600; font-size: 1.1em; }
-td.share { min-width: 6.5em; }
-span.bar { display: inline-block; height: 0.7em; vertical-align: middle;
-           margin-right: 0.3em; border-radius: 1px; }
-"""
-
-
-def esc(text: object) -> str:
-    """HTML-escape any value's text (quotes included)."""
-    return html.escape(str(text), quote=True)
-
 
 def format_value(column: str, value: float) -> str:
     """A summary number as shown: percent with 1 decimal, kappa and r with 2; NaN as n/a."""
@@ -98,12 +80,20 @@ def figure_stem(name: str, used: set[str] | None = None) -> str:
     return stem
 
 
-def _ci_text(column: str, row: dict[str, float]) -> str:
+class Shown(NamedTuple):
+    """A number as the report shows it, with its 95 % interval (``lo``, ``hi``) or None."""
+
+    value: str
+    ci: tuple[str, str] | None = None
+
+
+def _shown(column: str, row: dict[str, float], interval: bool = True) -> Shown:
+    """``row[column]`` formatted, with its bootstrap interval when both ends are defined."""
+    value = format_value(column, row.get(column, math.nan))
     lo, hi = row.get(f"{column}_lo", math.nan), row.get(f"{column}_hi", math.nan)
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        return ""
-    return (f' <span class="ci">[{esc(format_value(column, lo))}, '
-            f"{esc(format_value(column, hi))}]</span>")
+    if not (interval and math.isfinite(lo) and math.isfinite(hi)):
+        return Shown(value)
+    return Shown(value, (format_value(column, lo), format_value(column, hi)))
 
 
 def _shown_columns(results: Sequence[SessionResult]) -> list[str]:
@@ -115,29 +105,19 @@ def _shown_columns(results: Sequence[SessionResult]) -> list[str]:
             and any(math.isfinite(row[c]) for row in rows)]
 
 
-def _summary_table(results: Sequence[SessionResult], summary: StudySummary) -> str:
+def _summary(results: Sequence[SessionResult], summary: StudySummary) -> dict[str, Any]:
+    """The summary table: a row per session (and person), then the mean and SD rows."""
     cols = _shown_columns(results)
     several = any(p[1] != results[0].person for p in summary.people.values()) if results \
         else False
-    head = "<th>session</th>" + ("<th>person</th>" if several else "")
-    head += "".join(f"<th>{esc(COLUMN_TITLES.get(c, c))}</th>" for c in cols)
-    lines = [f"<table class=\"summary\"><thead><tr>{head}</tr></thead><tbody>"]
-    rows: list[tuple[str, str, dict[str, float], str]] = [
-        (summary.people[k][0], summary.people[k][1], row, "") for k, row in summary.rows.items()
-    ]
+    rows = [{"name": summary.people[k][0], "person": summary.people[k][1], "stat": False,
+             "cells": [_shown(c, row) for c in cols]} for k, row in summary.rows.items()]
     if len(rows) > 1:
-        rows += [("mean", "", summary.mean, "stat"), ("SD", "", summary.sd, "stat")]
-    for name, person, row, cls in rows:
-        cells = [f"<td>{esc(name)}</td>"] + ([f"<td>{esc(person)}</td>"] if several else [])
-        cells += [
-            f"<td class=\"num\">{esc(format_value(c, row.get(c, math.nan)))}"
-            f"{_ci_text(c, row) if not cls else ''}</td>"
-            for c in cols
-        ]
-        attr = f' class="{cls}"' if cls else ""
-        lines.append(f"<tr{attr}>{''.join(cells)}</tr>")
-    lines.append("</tbody></table>")
-    return "\n".join(lines)
+        rows += [{"name": name, "person": "", "stat": True,
+                  "cells": [_shown(c, row, interval=False) for c in cols]}
+                 for name, row in (("mean", summary.mean), ("SD", summary.sd))]
+    return {"several_people": several, "summary_rows": rows,
+            "summary_columns": [COLUMN_TITLES.get(c, c) for c in cols]}
 
 
 def time_shares(r: SessionResult) -> dict[str, float]:
@@ -155,240 +135,101 @@ def time_shares(r: SessionResult) -> dict[str, float]:
     return out
 
 
-def _share_table(results: Sequence[SessionResult]) -> str:
-    """The time share per target, session and person, with a bar per cell (Okabe-Ito)."""
+def _share_colours(names: Sequence[str]) -> dict[str, str]:
+    """The bar colour of each column of the time-share table (Okabe-Ito; other and unknown
+    grey)."""
     from withme.report.sessionfigure import OKABE_ITO
 
-    if not results:
-        return ""
-    names = list(time_shares(results[0]))
     palette = [c for k, c in OKABE_ITO.items() if k != "black"]
     colour = {n: palette[k % len(palette)] for k, n in enumerate(names[:-2])}
     colour.update({"other": "#999999", "unknown": "#dddddd"})
-    head = "<th>session</th><th>person</th>" + "".join(
-        f"<th>{esc(n)}</th>" for n in names)
-    lines = [f'<table class="shares"><thead><tr>{head}</tr></thead><tbody>']
-    for r in results:
-        shares = time_shares(r)
-        cells = "".join(
-            f'<td class="num share"><span class="bar" style="width:{shares[n] * 0.9:.1f}px;'
-            f'background:{colour[n]}"></span>{shares[n]:.1f}</td>' for n in names)
-        lines.append(f"<tr><td>{esc(r.name)}</td><td>{esc(r.person)}</td>{cells}</tr>")
-    lines.append("</tbody></table>")
-    return "\n".join(lines)
+    return colour
 
 
-def _session_table(results: Sequence[SessionResult]) -> str:
-    """Duration and tracking per session and person; the coding columns (coded or not, the
-    sliding-W correlation with its overlap-aware test) only when a session is coded."""
-    coded_any = any(r.coding is not None for r in results)
-    head = "<th>session</th><th>duration (min:s)</th><th>tracking (%)</th>"
-    if coded_any:
-        head += ("<th>coding</th><th>sliding W, coding vs robot (Pearson)</th>"
-                 "<th>respecting the windows' overlap</th>")
-    lines = [f'<table class="sessions"><thead><tr>{head}</tr></thead><tbody>']
-    for r in results:
-        total = round(r.duration)
-        tracking = "n/a" if math.isnan(r.tracking) else f"{100 * r.tracking:.1f}"
-        cells = (f"<td>{esc(r.name)}{' — ' + esc(r.person) if _several(results, r) else ''}"
-                 f"</td><td class=\"num\">{total // 60}:{total % 60:02d}</td>"
-                 f"<td class=\"num\">{tracking}</td>")
-        if coded_any:
-            coded = r.coding is not None
-            sliding = format_correlation(r.sliding_r) if coded else "no coding"
-            test = str(r.sliding_test) if coded else ""
-            cells += (f"<td>{'yes' if coded else 'no'}</td><td>{esc(sliding)}</td>"
-                      f"<td>{esc(test)}</td>")
-        lines.append(f"<tr>{cells}</tr>")
-    lines.append("</tbody></table>")
-    return "\n".join(lines)
+def _shares(r: SessionResult, colour: dict[str, str]) -> list[tuple[str, str, str]]:
+    """The time-share cells of a session, one per column of ``colour``: bar width (px, 0.9
+    per percent), colour, share (%)."""
+    shares = time_shares(r)
+    return [(f"{shares[n] * 0.9:.1f}", c, f"{shares[n]:.1f}") for n, c in colour.items()]
 
 
-def _several(results: Sequence[SessionResult], r: SessionResult) -> bool:
-    return sum(1 for x in results if x.name == r.name) > 1
-
-
-def _gaze_shift_text(config: StudyConfig | None, dt: float) -> str:
+def _gaze_shift(config: StudyConfig | None, dt: float) -> dict[str, Any] | None:
+    """The gaze-shift rule as the report states it: threshold (s), rule and the longest run
+    it fills (ticks of ``dt`` s); None without a configuration (the default is stated)."""
     if config is None:
-        return (
-            "Gaze-shift filter, on the robot's estimate only: a run of <i>Other</i> shorter "
-            "than the configured threshold (0.5 s by default, as in the paper) whose "
-            "neighbours on both sides are targets takes the target before it."
-        )
+        return None
     thr = config.gaze_shift_threshold
-    longest = math.ceil(thr / dt - 1e-6) - 1
-    what = "of <i>Other</i>" if config.gaze_shift_rule == "other" else (
-        "(of <i>Other</i> or of another target, never Unknown)")
-    ticks = f" (runs of 1 to {longest} ticks)" if longest >= 1 else " (no run is short enough)"
-    return (
-        f"Gaze-shift filter, on the robot's estimate only: a run {what} shorter than "
-        f"{thr:g} s{ticks} whose neighbours on both sides are targets takes the target "
-        "before it."
-    )
-
-
-def _phase_table(config: StudyConfig | None) -> str:
-    if config is None or not config.phases:
-        return ""
-    rows = "".join(
-        f"<tr><td>{esc(p)}</td><td>{esc(', '.join(ts)) if ts else '(nothing)'}</td></tr>"
-        for p, ts in config.phases.items()
-    )
-    return (
-        "<p>Expected targets per phase (phases not listed expect nothing):</p>"
-        f"<table class=\"phases\"><thead><tr><th>phase</th><th>expected targets</th></tr>"
-        f"</thead><tbody>{rows}</tbody></table>"
-    )
+    return {"threshold": thr, "rule": config.gaze_shift_rule,
+            "longest": math.ceil(thr / dt - 1e-6) - 1}
 
 
 def _how_computed(
     results: Sequence[SessionResult], config_name: str | None, config: StudyConfig | None
-) -> str:
+) -> dict[str, Any]:
+    """What "How it is computed" states: the tick (s), window and step (s), targets, the
+    gaze-shift rule and the phases' expected targets."""
     dt = results[0].robot.dt if results else DEFAULT_TICK
-    window = results[0].sliding_robot.window if results else DEFAULT_WINDOW
-    step = results[0].sliding_robot.step if results else DEFAULT_STEP
-    targets = results[0].robot.targets if results else ()
-    named = f" (configuration <code>{esc(config_name)}</code>)" if config_name else ""
-    items = [
-        f"Every stream{named} is sampled on one grid of {dt:g} s ticks; tick <i>i</i> "
-        "stands for the half-open interval [<i>t<sub>i</sub></i>, <i>t<sub>i</sub></i> + "
-        f"{dt:g} s). An annotation [a, b) covers the ticks with a ≤ t<sub>i</sub> &lt; b.",
-        "Per tick the focus is a set of targets"
-        + (f" ({esc(', '.join(targets))})" if targets else "")
-        + "; <i>Other</i> is an estimate with no target (the empty set) and <i>Unknown</i> "
-        "is no estimate at all (lost track, or not coded). Several targets may be in focus "
-        "at once.",
-        _gaze_shift_text(config, dt)
-        + " The robot rows and all robot measures use the filtered estimate.",
-        "With-me-ness (the paper's Algorithm 1): a tick counts in d<sub>e</sub> when the "
-        "active phase expects a non-empty set of targets and the focus is known (Unknown "
-        "ticks and ticks in phases that expect nothing are excluded); it counts in "
-        "d<sub>w</sub> when, in addition, a target in focus is one of the expected targets "
-        "(one is enough). W = d<sub>w</sub> / d<sub>e</sub>; n/a when d<sub>e</sub> = 0. "
-        "<i>Ignoring Other</i> also leaves ticks measured as Other out of d<sub>e</sub>.",
-        "Agreement and Cohen's κ compare robot and coding per tick, over the "
-        "ticks where both are known; two ticks agree when they hold exactly the same set of "
-        "targets. Tracking is the fraction of ticks where the robot has an estimate (before "
-        "the filter).",
-        "Intervals: 95 % circular block bootstrap over time (Politis &amp; Romano 1992), "
-        "1,000 resamples of blocks of consecutive ticks, the block length chosen per session "
-        "by the rule of Politis &amp; White (2004) on the autocorrelation of the measures' "
-        "per-tick series; percentile intervals.",
-        f"Sliding with-me-ness: W over windows [t, t + {window:g} s) every {step:g} s that "
-        "fit in the session; the figures plot each value at its window centre. Pearson r "
-        "between the coding-based and robot-based series uses the windows where both are "
-        "defined, df = n − 2, as if the windows were independent; overlapping windows are "
-        "not, so the report also gives the test with the effective number of independent "
-        "pairs N<sub>eff</sub> (Bartlett 1935; Pyper &amp; Peterman 1998: autocorrelations "
-        "of both series up to lag N/5), df = N<sub>eff</sub> − 2.",
-        "Across sessions: mean and sample SD (ddof = 1) of each column over the sessions "
-        "where it is defined; Pearson r between the coding-based and robot-based W, "
-        "df = sessions − 2.",
-    ]
-    listing = "<ul>\n" + "\n".join(f"<li>{item}</li>" for item in items) + "\n</ul>"
-    return listing + _phase_table(config)
+    phases = {} if config is None else {
+        p: ", ".join(ts) if ts else "(nothing)" for p, ts in config.phases.items()}
+    return {
+        "config_name": config_name, "dt": dt,
+        "window": results[0].sliding_robot.window if results else DEFAULT_WINDOW,
+        "step": results[0].sliding_robot.step if results else DEFAULT_STEP,
+        "targets": ", ".join(results[0].robot.targets) if results else "",
+        "gaze": _gaze_shift(config, dt), "phases": phases,
+    }
 
 
-def _session_numbers(r: SessionResult) -> str:
+def _session(r: SessionResult, several: bool, stem: str, svg: str,
+             shares: list[tuple[str, str, str]]) -> dict[str, Any]:
+    """One session's row in the tables and its section (``svg``: its figure, inline)."""
     row = summary_row(r)
-
-    def f(col: str) -> str:
-        return esc(format_value(col, row[col])) + _ci_text(col, row)
-
-    robot = (f"W robot {f('withmeness_robot_pct')} % (ignoring Other "
-             f"{f('withmeness_robot_no_other_pct')} %)")
-    if math.isnan(r.withmeness_robot):
-        robot = "W robot undefined (no phase expects a target)"
-    text = f"No manual coding; {robot}." if r.coding is None else (
-        f"Agreement {f('agreement_pct')} %, κ = {f('kappa')}; W coding "
-        f"{f('withmeness_truth_pct')} %, {robot}."
-    )
-    if len(r.sliding_robot) == 0:
-        text += (f" The session ({r.duration:.0f} s) is shorter than one "
-                 f"{r.sliding_robot.window:g} s window: no sliding with-me-ness.")
-    elif r.coding is not None:
-        text += (f" Sliding W, coding vs robot: {esc(format_correlation(r.sliding_r))} with the "
-                 f"windows taken as independent; respecting their overlap, "
-                 f"{esc(str(r.sliding_test))}.")
-    if r.resamples:
-        text += (f" Intervals: 95 % circular block bootstrap, {r.resamples} resamples of "
-                 f"{r.block_ticks}-tick ({r.block_ticks * r.robot.dt:g} s) blocks.")
-    for note in r.notes:
-        if note.startswith("warning: "):  # said while reading the session (load_people)
-            text += f"<br><b>Warning:</b> {esc(note.removeprefix('warning: '))}"
-        else:
-            text += f"<br><b>Partial coverage:</b> {esc(note)}."
-    return text
-
-
-def _phase_rows(r: SessionResult) -> str:
-    if not r.per_phase:
-        return ""
     coded = r.coding is not None
-    head = "<th>phase</th><th>duration (s)</th><th>W robot (%)</th>"
-    head += "<th>W coding (%)</th><th>agreement (%)</th>" if coded else ""
-    rows = []
+    total = round(r.duration)
+    label = f"{r.name} — {r.person}" if several else r.name
+    per_phase = []
     for p in r.per_phase:
-        cells = [esc(p.phase), f"{p.seconds:.1f}", format_value("x_pct", 100 * p.withmeness_robot)]
+        cells = [f"{p.seconds:.1f}", format_value("x_pct", 100 * p.withmeness_robot)]
         if coded:
             cells += [format_value("x_pct", 100 * p.withmeness_truth),
                       format_value("x_pct", 100 * p.agreement)]
-        rows.append("<tr>" + "".join(
-            f"<td{' class=num' if k else ''}>{c}</td>" for k, c in enumerate(cells)) + "</tr>")
-    return (f'<table class="per-phase"><thead><tr>{head}</tr></thead><tbody>'
-            + "".join(rows) + "</tbody></table>")
+        per_phase.append((p.phase, cells))
+    confusion = [] if not coded or not r.confusion_labels else [
+        (a, int(r.confusion[i].sum()), [int(r.confusion[i, j])
+                                        for j in range(len(r.confusion_labels))])
+        for i, a in enumerate(r.confusion_labels)]
+    if not svg.startswith("<svg "):
+        raise ValueError("a session figure's SVG must start with '<svg '")
+    return {
+        "name": r.name, "person": r.person, "several": several, "label": label, "stem": stem,
+        "coded": coded, "duration": f"{total // 60}:{total % 60:02d}",
+        "tracking": "n/a" if math.isnan(r.tracking) else f"{100 * r.tracking:.1f}",
+        "sliding_r": format_correlation(r.sliding_r) if coded else "no coding",
+        "sliding_test": str(r.sliding_test) if coded else "",
+        "n": {c: _shown(c, row) for c in COLUMN_TITLES if c in row},
+        "w_robot_defined": not math.isnan(r.withmeness_robot),
+        "too_short": len(r.sliding_robot) == 0, "seconds": f"{r.duration:.0f}",
+        "window": r.sliding_robot.window, "resamples": r.resamples,
+        "block_ticks": r.block_ticks, "block_seconds": r.block_ticks * r.robot.dt,
+        # said while reading the session (load_people): a warning; else partial coverage
+        "notes": [(True, n.removeprefix("warning: ")) if n.startswith("warning: ")
+                  else (False, n) for n in r.notes],
+        "per_phase": per_phase, "confusion_labels": r.confusion_labels,
+        "confusion": confusion, "shares": shares,
+        # the figure's own markup, after the "<svg " the template writes with its label
+        "svg": Markup(svg.removeprefix("<svg ")),
+    }
 
 
-def _confusion_table(r: SessionResult) -> str:
-    if r.coding is None or not r.confusion_labels:
-        return ""
-    labels = r.confusion_labels
-    head = "<th>robot \\ coding</th>" + "".join(f"<th>{esc(x)}</th>" for x in labels)
-    rows = []
-    for i, a in enumerate(labels):
-        total = int(r.confusion[i].sum())
-        cells = "".join(
-            f'<td class="num"{" style=font-weight:bold" if i == j else ""}>'
-            f"{int(r.confusion[i, j])}</td>" for j in range(len(labels)))
-        rows.append(f"<tr><th>{esc(a)} ({total})</th>{cells}</tr>")
-    return ("<p>Robot vs coding, ticks of each pair of focus labels over the compared ticks "
-            "(rows: robot, after the filter; the diagonal agrees):</p>"
-            f'<table class="confusion"><thead><tr>{head}</tr></thead><tbody>'
-            + "".join(rows) + "</tbody></table>")
-
-
-def _caption(r: SessionResult) -> str:
-    window = f"{r.sliding_robot.window:g} s"
-    rows = ("Top: the task phases. Then the focus of attention over time, one row per target "
-            "(then Other and Unknown), shaded where the target is expected: ")
-    if r.coding is None:
-        return (rows + "the robot's estimate after the gaze-shift filter. Bottom: "
-                f"with-me-ness from the robot over a sliding {window} window, plotted at the "
-                "window centre.")
-    return (rows + "robot estimate after the gaze-shift filter (blue, upper bar) and manual "
-            "coding (orange, lower bar) (the paper's Fig. 7); the strip below shows per tick "
-            "whether they agree (green), disagree (red) or are not compared (grey: either "
-            f"unknown). Bottom: with-me-ness over a sliding {window} window, plotted at the "
-            "window centre, from the coding (orange) and from the robot (blue) (Fig. 8). "
-            "All panels share one time axis.")
-
-
-def _provenance(inputs: Sequence[Path], config: StudyConfig | None) -> str:
-    """Inputs with their sizes and SHA-256, and the configuration's settings."""
+def _provenance(inputs: Sequence[Path], config: StudyConfig | None) -> dict[str, Any]:
+    """Inputs with their sizes (bytes) and SHA-256, and the configuration's settings."""
     import hashlib
 
     rows = []
     for path in inputs:
         data = path.read_bytes()
-        digest = hashlib.sha256(data).hexdigest()
-        rows.append(f"<tr><td><code>{esc(path)}</code></td><td class=\"num\">{len(data)}</td>"
-                    f"<td><code>{digest}</code></td></tr>")
-    parts = ["<details><summary>Provenance: withme "
-             f"{esc(__version__)}, {len(inputs)} input file(s), the configuration</summary>"]
-    if rows:
-        parts.append('<table class="provenance"><thead><tr><th>input</th><th>bytes</th>'
-                     "<th>SHA-256</th></tr></thead><tbody>" + "".join(rows)
-                     + "</tbody></table>")
+        rows.append((str(path), len(data), hashlib.sha256(data).hexdigest()))
+    settings: dict[str, object] = {}
     if config is not None:
         settings = {
             "source": config.source, "tick (s)": config.tick,
@@ -402,16 +243,27 @@ def _provenance(inputs: Sequence[Path], config: StudyConfig | None) -> str:
                         f"{str(config.allow_partial).lower()}",
             "targets": ", ".join(config.targets),
         }
-        parts.append('<table class="provenance"><tbody>' + "".join(
-            f"<tr><th>{esc(k)}</th><td>{esc(v)}</td></tr>" for k, v in settings.items())
-            + "</tbody></table>")
-    parts.append("</details>")
-    return "\n".join(parts)
+    return {"inputs": rows, "settings": settings}
 
 
-def _inline_svg(svg: str, label: str) -> str:
-    """An SVG document as an inline ``<svg>`` element labelled for screen readers."""
-    return svg.replace("<svg ", f'<svg role="img" aria-label="{esc(label)}" ', 1)
+def _escape(value: object) -> Markup:
+    """Autoescaping's escape (every value a template writes goes through it), spelled as
+    :func:`html.escape` spells quotes (``&quot;``, ``&#x27;``; MarkupSafe writes ``&#34;``,
+    ``&#39;``) so that reports stay byte for byte those of withme 0.1. Markup (``__html__``)
+    is written as it is."""
+    if hasattr(value, "__html__"):
+        return Markup(value.__html__())
+    return Markup(html.escape(str(value), quote=True))
+
+
+@functools.cache
+def _environment() -> Environment:
+    """The report's templates (package data ``withme/report/templates``), autoescaped."""
+    env = Environment(loader=PackageLoader("withme.report", "templates"), autoescape=True,
+                      trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True,
+                      undefined=StrictUndefined, finalize=_escape)
+    env.filters["g"] = lambda x: f"{x:g}"
+    return env
 
 
 def write_report(
@@ -441,76 +293,32 @@ def write_report(
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     used: set[str] = set()
-    sections: list[str] = []
-    toc: list[str] = []
+    sessions: list[dict[str, Any]] = []
     counts: dict[str, int] = {}
     for r in results:
         counts[r.name] = counts.get(r.name, 0) + 1
+    share_names = list(time_shares(results[0])) if results else []
+    colour = _share_colours(share_names)
     for r in results:
         several = counts[r.name] > 1
-        label = f"{r.name} — {r.person}" if several else r.name
         stem = figure_stem(f"{r.name}_{r.person}" if several else r.name, used)
         canvas, _files = write_session_figure(r, fig_dir / stem)
-        figure = _inline_svg(canvas.svg(standalone=False), f"{label}: focus and with-me-ness")
-        name = esc(label)
-        numbers = _session_numbers(r)
-        toc.append(f'<li><a href="#session-{esc(stem)}">{name}</a></li>')
-        sections.append(
-            f'<details class="session" id="session-{esc(stem)}">\n<summary>{name}</summary>\n'
-            f"<p>{numbers}</p>\n{_phase_rows(r)}\n{_confusion_table(r)}\n"
-            f"<figure>{figure}<figcaption>"
-            f"{_caption(r)}"
-            f" Files: <code>figures/{esc(stem)}.png</code>, <code>.svg</code>."
-            "</figcaption></figure>\n</details>"
-        )
+        sessions.append(_session(r, several, stem, canvas.svg(standalone=False),
+                                 _shares(r, colour)))
         if progress is not None:
             progress(r)
-    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    meta = f"{len(results)} session(s)"
-    if config_name:
-        meta += f" · configuration {esc(config_name)}"
-    meta += f" · generated {stamp} by withme {esc(__version__)}"
     coded = any(r.coding is not None for r in results)
     contents = [("summary", "Summary")] + ([("correlations", "Study correlations")]
                                            if coded else [])
     contents += [("shares", "Time share per target"), ("how", "How it is computed"),
                  ("sessions", "Sessions")]
-    links = "".join(f'<li><a href="#{a}">{esc(t)}</a></li>' for a, t in contents)
-    body = [
-        f"<h1>{esc(title)}</h1>",
-        f'<p class="meta">{meta}</p>',
-        _provenance(inputs or [], config),
-        f'<nav class="toc"><b>Contents</b><ul>{links}</ul>'
-        f'<b>Sessions</b> (each folded: click to open)<ul>{"".join(toc)}</ul></nav>',
-        '<h2 id="summary">Summary</h2>',
-        _summary_table(results, summary),
-        "<p>In brackets: 95 % circular block bootstrap intervals (see below).</p>",
-    ]
-    if coded:
-        body += [
-            '<h2 id="correlations">Study correlations</h2>',
-            "<p>With-me-ness from the coding vs from the robot, across sessions (Pearson): "
-            f"<b>{esc(format_correlation(summary.truth_vs_robot))}</b>.</p>",
-            "<p>Per session: tracking rate and the Pearson r between the sliding with-me-ness "
-            "series from the coding and from the robot.</p>",
-        ]
-    body += [
-        _session_table(results),
-        '<h2 id="shares">Time share per target</h2>',
-        "<p>The share (%) of each session's time with each target in the robot's focus "
-        "(after the gaze-shift filter), <i>other</i> (a face, no target) and <i>unknown</i> "
-        "(no estimate); a tick with several targets in focus counts for each.</p>",
-        _share_table(results),
-        '<h2 id="how">How it is computed</h2>',
-        _how_computed(results, config_name or (config.name if config else None), config),
-        '<h2 id="sessions">Sessions</h2>',
-        *sections,
-    ]
-    doc = (
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-        f"<title>{esc(title)}</title>\n<style>{_STYLE}</style>\n</head>\n<body>\n"
-        + "\n".join(body)
-        + "\n</body>\n</html>\n"
+    doc = _environment().get_template("report.html").render(
+        title=title, config_name=config_name, version=__version__,
+        stamp=datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        sessions=sessions, coded=coded, contents=contents, share_names=share_names,
+        truth_vs_robot=format_correlation(summary.truth_vs_robot),
+        how=_how_computed(results, config_name or (config.name if config else None), config),
+        **_summary(results, summary), **_provenance(inputs or [], config),
     )
     from withme.io.files import write_text_atomic
 
