@@ -18,7 +18,6 @@ bar is the robot's estimate (after the gaze-shift filter), the lower one the man
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -31,31 +30,61 @@ from matplotlib.path import Path as MplPath
 from matplotlib.ticker import FuncFormatter, MultipleLocator
 from numpy.typing import ArrayLike
 
-from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline, runs
-from withme.evaluation.agreement import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
+from withme.data.timeline import FocusTimeline, runs
+from withme.evaluation.agreement import tick_agreement
 from withme.evaluation.study import SessionResult
 from withme.report.sessionfigure import (
     AGREE_COLOR,
+    AGREEMENT_STATES,
     CODING_COLOR,
     DISAGREE_COLOR,
+    DPI,
     EXPECTED_COLOR,
+    MARGINS,
+    NO_PHASE,
     NOT_COMPARED_COLOR,
-    PHASE_COLORS,
+    OTHER_ROW,
+    PHASE_LEGEND_COLUMNS,
     ROBOT_COLOR,
+    TIME_LABEL,
+    UNKNOWN_ROW,
+    W_LIMITS,
+    W_TICKS,
+    WIDTH_IN,
+    expected_masks,
+    figure_height,
+    focus_legend,
+    focus_masks,
+    format_percent,
+    panel_ratios,
+    phase_bands,
+    session_title,
     time_step,
+    too_short_text,
+    true_runs,
+    w_curves,
+    w_label,
 )
 from withme.report.sessionfigure import format_time as _format_time
 
-#: Agreement strip states, per tick.
-_STRIP_COLORS = {AGREE: AGREE_COLOR, DISAGREE: DISAGREE_COLOR, NOT_COMPARED: NOT_COMPARED_COLOR}
-OTHER_ROW = "Other"
-UNKNOWN_ROW = "Unknown"
-FIGSIZE = (12.0, 5.0)
-DPI = 100
-#: Fixed margins (figure fractions) shared by every session figure, so that Fig. 7 and
-#: Fig. 8 of a session have plot areas of one width on one time axis (and no layout engine
-#: runs at save time: constrained layout cost most of the report's time).
-MARGINS = {"left": 0.11, "right": 0.83, "top": 0.86, "bottom": 0.11, "hspace": 0.35}
+__all__ = [
+    "AGREE_COLOR", "CODING_COLOR", "DISAGREE_COLOR", "DPI", "EXPECTED_COLOR", "FIGSIZE",
+    "MARGINS", "NOT_COMPARED_COLOR", "OTHER_ROW", "ROBOT_COLOR", "UNKNOWN_ROW",
+    "draw_agreement_strip", "draw_focus_rows", "draw_phase_strip", "focus_rows",
+    "plot_focus_comparison", "plot_session", "plot_withmeness_timeline", "save_figure",
+    "span_arrays", "spans", "time_step",
+]
+
+#: The default size (inches) of Fig. 7 and Fig. 8 drawn apart; :func:`plot_session` is as
+#: high as the report's figure (:func:`~withme.report.sessionfigure.figure_height`). The
+#: margins (:data:`~withme.report.sessionfigure.MARGINS`, figure fractions) are fixed and
+#: the same for every session figure, so that Fig. 7 and Fig. 8 of a session have plot areas
+#: of one width on one time axis (and no layout engine runs at save time: constrained layout
+#: cost most of the report's time).
+FIGSIZE = (WIDTH_IN, 5.0)
+#: Row name and per-tick mask of the focus panel (one home:
+#: :func:`withme.report.sessionfigure.focus_masks`).
+focus_rows = focus_masks
 
 
 # -- helpers ------------------------------------------------------------------------------
@@ -67,10 +96,8 @@ def spans(mask: ArrayLike, start: float, dt: float) -> list[tuple[float, float]]
 
 def span_arrays(mask: ArrayLike, start: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """:func:`spans` as two arrays: left edges and widths, seconds."""
-    m = np.asarray(mask, dtype=bool)
-    a, b, v = runs(m)
-    keep = v.astype(bool)
-    return start + a[keep] * dt, (b[keep] - a[keep]) * dt
+    a, b = true_runs(mask)
+    return start + a * dt, (b - a) * dt
 
 
 def _bars(ax: Axes, x: np.ndarray, width: np.ndarray, y: float, height: float, color: str,
@@ -91,14 +118,6 @@ def _bars(ax: Axes, x: np.ndarray, width: np.ndarray, y: float, height: float, c
                           label=label)
     ax.add_collection(coll, autolim=False)
     return coll
-
-
-def focus_rows(focus: FocusTimeline) -> list[tuple[str, np.ndarray]]:
-    """Row name and per-tick mask: each target, then Other and Unknown."""
-    rows = [(t, focus.in_focus(t)) for t in focus.targets]
-    rows.append((OTHER_ROW, np.asarray(focus.codes == OTHER)))
-    rows.append((UNKNOWN_ROW, np.asarray(focus.codes == UNKNOWN)))
-    return rows
 
 
 def _time_axis(ax: Axes, t0: float, t1: float, label: str = "time (min:s)") -> None:
@@ -148,9 +167,8 @@ def draw_focus_rows(
     coded = focus_rows(coding) if coding is not None else None
     start, dt = robot.start, robot.dt
     if expected is not None:
-        e = np.asarray(expected, dtype=np.int64)
-        for k, _target in enumerate(robot.targets):
-            x, w = span_arrays((e & (1 << k)) != 0, start, dt)
+        for k, mask in enumerate(expected_masks(expected, robot.targets)):
+            x, w = span_arrays(mask, start, dt)
             if x.size:
                 _bars(ax, x, w, k - 0.48, 0.96, EXPECTED_COLOR, "_expected", zorder=0)
     for k, (_name, mask) in enumerate(rows):
@@ -166,11 +184,8 @@ def draw_focus_rows(
     for k in range(len(names) - 1):
         ax.axhline(k + 0.5, color="#e0e0e0", linewidth=0.6, zorder=1)
     ax.tick_params(axis="y", length=0)
-    handles = [Patch(color=ROBOT_COLOR, label="robot (filtered)")]
-    if coded is not None:
-        handles.append(Patch(color=CODING_COLOR, label="coding"))
-    if expected is not None:
-        handles.append(Patch(color=EXPECTED_COLOR, label="expected"))
+    handles = [Patch(color=color, label=label) for color, label in
+               focus_legend(coded is not None, expected is not None)]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=9,
               frameon=False)
     return names
@@ -180,18 +195,14 @@ def draw_agreement_strip(ax: Axes, robot: FocusTimeline, coding: FocusTimeline) 
     """Per-tick agreement strip (green agree, red disagree, grey not compared)."""
     states = tick_agreement(robot, coding)
     a, b, v = runs(states)
-    for state, color in _STRIP_COLORS.items():
+    for state, color, _name in AGREEMENT_STATES:
         keep = v == state
         _bars(ax, robot.start + a[keep] * robot.dt, (b[keep] - a[keep]) * robot.dt, 0.0, 1.0,
               color, f"_state{state}")
     ax.set_ylim(0, 1)
     ax.set_yticks([0.5], ["agreement"])
     ax.tick_params(axis="y", length=0)
-    handles = [
-        Patch(color=AGREE_COLOR, label="agree"),
-        Patch(color=DISAGREE_COLOR, label="disagree"),
-        Patch(color=NOT_COMPARED_COLOR, label="not compared"),
-    ]
+    handles = [Patch(color=color, label=name) for _state, color, name in AGREEMENT_STATES]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.3), fontsize=8,
               frameon=False)
     return states
@@ -199,30 +210,22 @@ def draw_agreement_strip(ax: Axes, robot: FocusTimeline, coding: FocusTimeline) 
 
 def draw_phase_strip(ax: Axes, result: SessionResult) -> list[str]:
     """The task phases as a coloured strip (no phase left blank); returns phase names shown."""
-    cmap = PHASE_COLORS
     phases = result.phases
-    a, b, v = runs(phases.codes)
     shown: list[str] = []
     handles = []
-    for k, name in enumerate(phases.phases):
-        keep = v == k
-        if not keep.any():
-            continue
-        color = cmap[k % len(cmap)]
-        _bars(ax, phases.start + a[keep] * phases.dt, (b[keep] - a[keep]) * phases.dt, 0.0,
-              1.0, color, f"_phase{k}")
-        shown.append(name)
-        nothing = not np.any(result.expected[phases.codes == k])
-        label = f"{name} (nothing expected)" if nothing else name
-        handles.append(Patch(color=color, label=label))
+    for band in phase_bands(result):
+        _bars(ax, phases.start + band.first * phases.dt, (band.end - band.first) * phases.dt,
+              0.0, 1.0, band.color, f"_phase{band.index}")
+        shown.append(band.name)
+        handles.append(Patch(color=band.color, label=band.label))
     if not shown:
-        ax.text(0.5, 0.5, "no phase", transform=ax.transAxes, ha="center", va="center",
+        ax.text(0.5, 0.5, NO_PHASE, transform=ax.transAxes, ha="center", va="center",
                 fontsize=8, color="#666666")
     ax.set_ylim(0, 1)
     ax.set_yticks([0.5], ["phase"])
     ax.tick_params(axis="y", length=0)
     ax.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize=8,
-              ncol=min(len(handles), 4) or 1, frameon=False, borderaxespad=0.2)
+              ncol=min(len(handles), PHASE_LEGEND_COLUMNS) or 1, frameon=False, borderaxespad=0.2)
     return shown
 
 
@@ -230,10 +233,6 @@ def _hide_x(ax: Axes) -> None:
     """No x axis on a panel above another that has it (shared x): not drawn at all, which
     also skips laying out its ticks at save time."""
     ax.xaxis.set_visible(False)
-
-
-def _pct(value: float) -> str:
-    return "n/a" if math.isnan(value) else f"{100 * value:.1f} %"
 
 
 # -- figures ------------------------------------------------------------------------------
@@ -261,7 +260,7 @@ def plot_focus_comparison(
         _hide_x(axes[0])
         _time_axis(axes[1], t0, t1)
         title = (f"{result.name}: robot-estimated vs coded focus of attention "
-                 f"(agreement {_pct(result.agreement)}, κ = {result.kappa:.2f})")
+                 f"(agreement {format_percent(result.agreement)}, κ = {result.kappa:.2f})")
     fig.suptitle(title, fontsize=11)
     return fig, axes
 
@@ -287,7 +286,7 @@ def plot_withmeness_timeline(
     _draw_sliding(ax_w, result)
     _hide_x(ax_phase)
     _hide_x(ax_focus)
-    _time_axis(ax_w, robot.start, robot.end, label="time (min:s); W at the window centre")
+    _time_axis(ax_w, robot.start, robot.end, label=TIME_LABEL)
     if coding is None:
         title = f"{result.name}: with-me-ness from the robot (no coding)"
     else:
@@ -311,9 +310,8 @@ def plot_session(
     once for both figures is also what makes the report cheap to draw.
     """
     robot, coding = result.robot, result.coding
-    rows = len(robot.targets) + 2
-    ratios = [0.45, rows, 0.6, 3.0] if coding is not None else [0.45, rows, 3.0]
-    size = figsize or (FIGSIZE[0], 3.4 + 0.3 * rows + (0.4 if coding is not None else 0))
+    ratios = panel_ratios(result)
+    size = figsize or (FIGSIZE[0], figure_height(result))
     axes = _check_axes(axes, len(ratios), ratios, size)
     fig = _figure_of(axes)
     ax_phase, ax_focus, ax_w = axes[0], axes[1], axes[-1]
@@ -323,40 +321,30 @@ def plot_session(
         draw_agreement_strip(axes[2], robot, coding)
         # one legend for the focus rows and the strip (the strip is too low for its own)
         strip_legend = axes[2].get_legend()
-        focus_legend = ax_focus.get_legend()
-        if strip_legend is not None and focus_legend is not None:
-            handles = [*focus_legend.legend_handles, *strip_legend.legend_handles]
+        if strip_legend is not None:
             strip_legend.remove()
-            ax_focus.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0),
-                            fontsize=9, frameon=False)
+        handles = [Patch(color=color, label=label) for color, label in
+                   focus_legend(True, expected=True, agreement=True)]
+        ax_focus.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0),
+                        fontsize=9, frameon=False)
     _draw_sliding(ax_w, result)
     for ax in axes[:-1]:
         _hide_x(ax)
-    _time_axis(ax_w, robot.start, robot.end, label="time (min:s); W at the window centre")
-    if coding is None:
-        title = f"{result.name}: focus and with-me-ness estimated by the robot (no coding)"
-    else:
-        title = (f"{result.name}: robot vs coding, agreement {_pct(result.agreement)}, "
-                 f"κ = {result.kappa:.2f}; sliding W {result.sliding_r}")
-    fig.suptitle(title, fontsize=11)
+    _time_axis(ax_w, robot.start, robot.end, label=TIME_LABEL)
+    fig.suptitle(session_title(result), fontsize=11)
     return fig, axes
 
 
 def _draw_sliding(ax_w: Axes, result: SessionResult) -> None:
-    half = result.sliding_robot.window / 2
-    if result.sliding_truth is not None:
-        s = result.sliding_truth
-        ax_w.plot(s.t + half, 100 * s.w, color=CODING_COLOR, linewidth=1.3,
-                  label=f"coding (W = {_pct(result.withmeness_truth)})")
+    for color, label, t, w in w_curves(result):
+        ax_w.plot(t, w, color=color, linewidth=1.3, label=label)
     s = result.sliding_robot
-    ax_w.plot(s.t + half, 100 * s.w, color=ROBOT_COLOR, linewidth=1.3,
-              label=f"robot (W = {_pct(result.withmeness_robot)})")
     if len(s) == 0:
-        ax_w.text(0.5, 0.5, f"session shorter than one {s.window:g} s window",
-                  transform=ax_w.transAxes, ha="center", va="center", color="#666666")
-    ax_w.set_ylim(-3, 103)
-    ax_w.set_yticks([0, 25, 50, 75, 100])
-    ax_w.set_ylabel(f"W, {s.window:g} s window (%)", fontsize=9)
+        ax_w.text(0.5, 0.5, too_short_text(s.window), transform=ax_w.transAxes, ha="center",
+                  va="center", color="#666666")
+    ax_w.set_ylim(*W_LIMITS)
+    ax_w.set_yticks(list(W_TICKS))
+    ax_w.set_ylabel(w_label(s.window), fontsize=9)
     ax_w.grid(True, axis="y", color="#e8e8e8", linewidth=0.6)
     ax_w.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=9, frameon=False)
 

@@ -12,17 +12,27 @@ bar) and the coding (lower bar); the agreement strip (agree, disagree, not compa
 sliding W at the window centres, in percent. Time runs left to right, in seconds in the
 data, labelled ``min:s``. Drawing a session takes milliseconds, matplotlib took about
 0.2 s per session and 0.3 s to import.
+
+What the figure shows, apart from how it is drawn, has its one home here, and
+:mod:`withme.report.plots` draws from it too: the size and margins (:data:`MARGINS`), the
+panels' ratios (:func:`panel_ratios`, :func:`figure_height`), the title
+(:func:`session_title`), the phase bands (:func:`phase_bands`), the focus rows and the
+expected targets (:func:`focus_masks`, :func:`expected_masks`, :func:`true_runs`), the
+legends (:func:`focus_legend`, :data:`AGREEMENT_STATES`) and the sliding W curves
+(:func:`w_curves`, :data:`W_LIMITS`, :data:`W_TICKS`).
 """
 
 from __future__ import annotations
 
 import html
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from withme.data.timeline import OTHER, UNKNOWN, FocusTimeline, runs
 from withme.evaluation.agreement import AGREE, DISAGREE, NOT_COMPARED, tick_agreement
@@ -46,10 +56,15 @@ PHASE_COLORS = ("#f4d48c", "#b3ddf5", "#8cd3c0", "#8cc0dc", "#ecb78c", "#e8c3d7"
 TEXT_COLOR = "#222222"
 GREY_TEXT = "#666666"
 FONT_FAMILY = "DejaVu Sans, Verdana, Arial, sans-serif"
-#: Figure width and the margins (fractions of the figure) of :mod:`withme.report.plots`.
-WIDTH = 1200
+#: The figure's resolution (dots per inch) and width (inches, then pixels), and its margins
+#: (fractions of the figure): the same in :mod:`withme.report.plots`, whose GridSpec takes
+#: them as :data:`MARGINS`, so that both drawings have one layout.
+DPI = 100
+WIDTH_IN = 12.0
+WIDTH = round(WIDTH_IN * DPI)
 LEFT, RIGHT, TOP, BOTTOM, HSPACE = 0.11, 0.83, 0.86, 0.11, 0.35
-PT = 100 / 72  # pixels per point at 100 dpi
+MARGINS = {"left": LEFT, "right": RIGHT, "top": TOP, "bottom": BOTTOM, "hspace": HSPACE}
+PT = DPI / 72  # pixels per point
 
 
 @dataclass
@@ -212,7 +227,26 @@ def _dejavu() -> Path | None:
     return None
 
 
-# -- the session figure -------------------------------------------------------------------
+# -- what the session figure shows (both drawings: this one and withme.report.plots) -------
+OTHER_ROW = "Other"
+UNKNOWN_ROW = "Unknown"
+#: The sliding W panel: its y range and ticks (percent), and the time axis's label.
+W_LIMITS = (-3.0, 103.0)
+W_TICKS = (0, 25, 50, 75, 100)
+TIME_LABEL = "time (min:s); W at the window centre"
+#: The agreement strip's states, per tick: state, colour, name (in the legend too).
+AGREEMENT_STATES = ((AGREE, AGREE_COLOR, "agree"), (DISAGREE, DISAGREE_COLOR, "disagree"),
+                    (NOT_COMPARED, NOT_COMPARED_COLOR, "not compared"))
+#: Most columns of the phases' legend, and what the strip says when no phase occurs.
+PHASE_LEGEND_COLUMNS = 4
+NO_PHASE = "no phase"
+
+
+def format_percent(value: float) -> str:
+    """A fraction as a percentage with one decimal, e.g. ``37.5 %``; NaN as n/a."""
+    return "n/a" if math.isnan(value) else f"{100 * value:.1f} %"
+
+
 def format_time(x: float, _pos: object = None) -> str:
     """Seconds as ``min:s`` (rounded to the second)."""
     sign = "-" if x < 0 else ""
@@ -220,10 +254,127 @@ def format_time(x: float, _pos: object = None) -> str:
     return f"{sign}{total // 60}:{total % 60:02d}"
 
 
-def _pct(value: float) -> str:
-    return "n/a" if math.isnan(value) else f"{100 * value:.1f} %"
+def time_step(duration: float, max_ticks: int = 12) -> float:
+    """A round tick spacing (s): the smallest of 1 s ... 1 h giving at most ``max_ticks``."""
+    for step in (1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 900, 1200, 1800, 3600):
+        if duration / step <= max_ticks:
+            return float(step)
+    return float(3600 * math.ceil(duration / 3600 / max_ticks))
 
 
+def true_runs(mask: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """First and end (exclusive) tick of each run of True in a per-tick boolean mask."""
+    a, b, v = runs(np.asarray(mask, dtype=bool))
+    keep = v.astype(bool)
+    return a[keep], b[keep]
+
+
+def focus_masks(focus: FocusTimeline) -> list[tuple[str, np.ndarray]]:
+    """Row name and per-tick mask: each target, then Other and Unknown."""
+    rows = [(t, focus.in_focus(t)) for t in focus.targets]
+    rows.append((OTHER_ROW, np.asarray(focus.codes == OTHER)))
+    rows.append((UNKNOWN_ROW, np.asarray(focus.codes == UNKNOWN)))
+    return rows
+
+
+def expected_masks(expected: ArrayLike, targets: Sequence[str]) -> list[np.ndarray]:
+    """Per target (in order), the per-tick mask of its being expected (``expected``: the
+    bitmask of expected targets per tick)."""
+    e = np.asarray(expected, dtype=np.int64)
+    return [(e & (1 << k)) != 0 for k in range(len(targets))]
+
+
+def panel_ratios(result: SessionResult) -> list[float]:
+    """Height ratios of the panels: phase strip, focus rows (one per target, then Other and
+    Unknown), the agreement strip (only with a coding), sliding W."""
+    rows = len(result.robot.targets) + 2
+    return [0.45, rows, 0.6, 3.0] if result.coding is not None else [0.45, rows, 3.0]
+
+
+def figure_height(result: SessionResult) -> float:
+    """The figure's height (inches): 0.3 per focus row, 0.4 for the agreement strip."""
+    rows = len(result.robot.targets) + 2
+    return 3.4 + 0.3 * rows + (0.4 if result.coding is not None else 0)
+
+
+def session_title(result: SessionResult) -> str:
+    """The figure's title: the session's name, agreement, kappa and sliding-W correlation."""
+    if result.coding is None:
+        return f"{result.name}: focus and with-me-ness estimated by the robot (no coding)"
+    return (f"{result.name}: robot vs coding, agreement {format_percent(result.agreement)}, "
+            f"κ = {result.kappa:.2f}; sliding W {result.sliding_r}")
+
+
+@dataclass(frozen=True)
+class PhaseBand:
+    """One phase's runs in the phase strip: ticks ``[first, end)``, colour, legend label."""
+
+    index: int
+    name: str
+    color: str
+    label: str
+    first: np.ndarray
+    end: np.ndarray
+
+
+def phase_bands(result: SessionResult) -> list[PhaseBand]:
+    """The phases that occur, in the phase table's order, each with its colour (the phases'
+    tints) and its legend label (``(nothing expected)`` for a phase that expects nothing)."""
+    phases = result.phases
+    a, b, v = runs(phases.codes)
+    bands = []
+    for k, name in enumerate(phases.phases):
+        keep = v == k
+        if not keep.any():
+            continue
+        nothing = not np.any(result.expected[phases.codes == k])
+        bands.append(PhaseBand(k, name, PHASE_COLORS[k % len(PHASE_COLORS)],
+                               f"{name} (nothing expected)" if nothing else name,
+                               a[keep], b[keep]))
+    return bands
+
+
+def focus_legend(coded: bool, expected: bool = True,
+                 agreement: bool = False) -> list[tuple[str, str]]:
+    """``(colour, label)`` of the focus panel's legend: robot, coding (``coded``), expected
+    (``expected``), then the agreement strip's states (``agreement``)."""
+    entries = [(ROBOT_COLOR, "robot (filtered)")]
+    if coded:
+        entries.append((CODING_COLOR, "coding"))
+    if expected:
+        entries.append((EXPECTED_COLOR, "expected"))
+    if agreement:
+        entries += [(color, name) for _state, color, name in AGREEMENT_STATES]
+    return entries
+
+
+def w_curves(result: SessionResult) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
+    """The sliding W curves, the coding's (if any) then the robot's: ``(colour, label, t,
+    w)`` with ``t`` the window centres (s) and ``w`` in percent; the label holds the
+    session's overall W."""
+    half = result.sliding_robot.window / 2
+    curves = []
+    if result.sliding_truth is not None:
+        s = result.sliding_truth
+        curves.append((CODING_COLOR, f"coding (W = {format_percent(result.withmeness_truth)})",
+                       s.t + half, 100 * s.w))
+    s = result.sliding_robot
+    curves.append((ROBOT_COLOR, f"robot (W = {format_percent(result.withmeness_robot)})",
+                   s.t + half, 100 * s.w))
+    return curves
+
+
+def w_label(window: float) -> str:
+    """The sliding W panel's y label (``window`` in seconds)."""
+    return f"W, {window:g} s window (%)"
+
+
+def too_short_text(window: float) -> str:
+    """What the sliding W panel says for a session shorter than one window (s)."""
+    return f"session shorter than one {window:g} s window"
+
+
+# -- the session figure, drawn ----------------------------------------------------------
 def _panels(height: float, ratios: list[float]) -> list[tuple[float, float]]:
     """``(top, height)`` in pixels of each panel, as a matplotlib GridSpec lays them out."""
     n = len(ratios)
@@ -238,21 +389,12 @@ def _panels(height: float, ratios: list[float]) -> list[tuple[float, float]]:
     return out
 
 
-def focus_masks(focus: FocusTimeline) -> list[tuple[str, np.ndarray]]:
-    """Row name and per-tick mask: each target, then Other and Unknown."""
-    rows = [(t, focus.in_focus(t)) for t in focus.targets]
-    rows.append(("Other", np.asarray(focus.codes == OTHER)))
-    rows.append(("Unknown", np.asarray(focus.codes == UNKNOWN)))
-    return rows
-
-
 def session_canvas(result: SessionResult) -> Canvas:
     """The figure of one session (see the module docstring), in pixels."""
     robot, coding = result.robot, result.coding
     nrows = len(robot.targets) + 2
     coded = coding is not None
-    height = round(100 * (3.4 + 0.3 * nrows + (0.4 if coded else 0)))
-    ratios = [0.45, nrows, 0.6, 3.0] if coded else [0.45, nrows, 3.0]
+    height = round(DPI * figure_height(result))
     c = Canvas(WIDTH, height)
     x0, x1 = LEFT * WIDTH, RIGHT * WIDTH
     t0, t1 = robot.start, robot.end
@@ -267,12 +409,7 @@ def session_canvas(result: SessionResult) -> Canvas:
         a, b = tick_runs
         c.rects(color, px(t0 + a * robot.dt), y, (b - a) * robot.dt * scale, h, label)
 
-    def true_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a, b, v = runs(np.asarray(mask, dtype=bool))
-        keep = v.astype(bool)
-        return a[keep], b[keep]
-
-    panels = _panels(height, ratios)
+    panels = _panels(height, panel_ratios(result))
     small, tick, legend = 8 * PT, 10 * PT, 9 * PT
     legend_x = x1 + 0.01 * WIDTH
 
@@ -289,30 +426,17 @@ def session_canvas(result: SessionResult) -> Canvas:
                        np.array([yc, yc]))
             c.text(legend_x + 2.6 * size, yc, label, size, "lm")
 
-    # title
-    if coded:
-        title = (f"{result.name}: robot vs coding, agreement {_pct(result.agreement)}, "
-                 f"κ = {result.kappa:.2f}; sliding W {result.sliding_r}")
-    else:
-        title = f"{result.name}: focus and with-me-ness estimated by the robot (no coding)"
-    c.text(WIDTH / 2, 0.02 * height, title, 11 * PT, "mt")
+    c.text(WIDTH / 2, 0.02 * height, session_title(result), 11 * PT, "mt")
 
     # phase strip, its legend above it
     top, h = panels[0]
-    phases = result.phases
-    a, b, v = runs(phases.codes)
     entries = []
-    for k, name in enumerate(phases.phases):
-        keep = v == k
-        if not keep.any():
-            continue
-        color = PHASE_COLORS[k % len(PHASE_COLORS)]
-        bars((a[keep], b[keep]), top, h, color, f"phase:{name}")
-        nothing = not np.any(result.expected[phases.codes == k])
-        entries.append((color, f"{name} (nothing expected)" if nothing else name))
+    for band in phase_bands(result):
+        bars((band.first, band.end), top, h, band.color, f"phase:{band.name}")
+        entries.append((band.color, band.label))
     if not entries:
-        c.text((x0 + x1) / 2, top + h / 2, "no phase", small, "mm", GREY_TEXT)
-    ncol = min(len(entries), 4) or 1
+        c.text((x0 + x1) / 2, top + h / 2, NO_PHASE, small, "mm", GREY_TEXT)
+    ncol = min(len(entries), PHASE_LEGEND_COLUMNS) or 1
     col_w = (x1 - x0) / ncol
     lines = math.ceil(len(entries) / ncol)
     for k, (color, label) in enumerate(entries):
@@ -328,10 +452,9 @@ def session_canvas(result: SessionResult) -> Canvas:
     # focus rows
     top, h = panels[1]
     row_h = h / nrows
-    e = np.asarray(result.expected, dtype=np.int64)
-    for k in range(len(robot.targets)):
-        bars(true_runs((e & (1 << k)) != 0), top + row_h * (k + 0.02), row_h * 0.96,
-             EXPECTED_COLOR, f"expected:{robot.targets[k]}")
+    for k, mask in enumerate(expected_masks(result.expected, robot.targets)):
+        bars(true_runs(mask), top + row_h * (k + 0.02), row_h * 0.96, EXPECTED_COLOR,
+             f"expected:{robot.targets[k]}")
     for k in range(nrows - 1):
         yk = top + row_h * (k + 1)
         c.line("#e0e0e0", 0.6 * PT, np.array([x0, x1]), np.array([yk, yk]))
@@ -347,23 +470,15 @@ def session_canvas(result: SessionResult) -> Canvas:
                  f"coding:{name}")
         c.text(x0 - 5, yk + row_h / 2, name, tick, "rm")
     c.frame(x0, top, x1 - x0, h)
-    focus_legend = [("patch", ROBOT_COLOR, "robot (filtered)")]
-    if coded:
-        focus_legend.append(("patch", CODING_COLOR, "coding"))
-    focus_legend.append(("patch", EXPECTED_COLOR, "expected"))
-    if coded:
-        focus_legend += [("patch", AGREE_COLOR, "agree"), ("patch", DISAGREE_COLOR, "disagree"),
-                         ("patch", NOT_COMPARED_COLOR, "not compared")]
-    legend_rows(focus_legend, top, legend)
+    legend_rows([("patch", color, label) for color, label in
+                 focus_legend(coded, expected=True, agreement=coded)], top, legend)
 
     # agreement strip
     if coding is not None:
         top, h = panels[2]
         states = tick_agreement(robot, coding)
         a, b, v = runs(states)
-        for state, color, name in ((AGREE, AGREE_COLOR, "agree"),
-                                   (DISAGREE, DISAGREE_COLOR, "disagree"),
-                                   (NOT_COMPARED, NOT_COMPARED_COLOR, "not compared")):
+        for state, color, name in AGREEMENT_STATES:
             keep = v == state
             bars((a[keep], b[keep]), top, h, color, f"strip:{name}")
         c.frame(x0, top, x1 - x0, h)
@@ -371,33 +486,26 @@ def session_canvas(result: SessionResult) -> Canvas:
 
     # sliding W
     top, h = panels[-1]
-    lo, hi = -3.0, 103.0
+    lo, hi = W_LIMITS
 
     def py(w: np.ndarray | float) -> np.ndarray:
         return top + (hi - np.asarray(w, dtype=float)) / (hi - lo) * h
 
-    for w in (0, 25, 50, 75, 100):
+    for w in W_TICKS:
         yw = float(py(w))
         c.line("#e8e8e8", 0.6 * PT, np.array([x0, x1]), np.array([yw, yw]))
         c.line("#000000", 0.8 * PT, np.array([x0 - 3.5 * PT, x0]), np.array([yw, yw]))
         c.text(x0 - 5 * PT, yw, str(w), tick, "rm")
     s = result.sliding_robot
-    half = s.window / 2
     w_legend = []
-    if result.sliding_truth is not None:
-        st = result.sliding_truth
-        c.line(CODING_COLOR, 1.3 * PT, px(st.t + half), py(100 * st.w))
-        w_legend.append(("line", CODING_COLOR,
-                         f"coding (W = {_pct(result.withmeness_truth)})"))
-    c.line(ROBOT_COLOR, 1.3 * PT, px(s.t + half), py(100 * s.w))
-    w_legend.append(("line", ROBOT_COLOR, f"robot (W = {_pct(result.withmeness_robot)})"))
+    for color, label, t, wc in w_curves(result):
+        c.line(color, 1.3 * PT, px(t), py(wc))
+        w_legend.append(("line", color, label))
     if len(s) == 0:
-        c.text((x0 + x1) / 2, top + h / 2, f"session shorter than one {s.window:g} s window",
-               tick, "mm", GREY_TEXT)
+        c.text((x0 + x1) / 2, top + h / 2, too_short_text(s.window), tick, "mm", GREY_TEXT)
     c.frame(x0, top, x1 - x0, h)
     legend_rows(w_legend, top, legend)
-    c.text(x0 - 0.06 * WIDTH, top + h / 2, f"W, {s.window:g} s window (%)", legend, "mm",
-           rotate=True)
+    c.text(x0 - 0.06 * WIDTH, top + h / 2, w_label(s.window), legend, "mm", rotate=True)
     # the time axis
     step = time_step(span)
     first = math.ceil(t0 / step - 1e-9) * step
@@ -405,17 +513,8 @@ def session_canvas(result: SessionResult) -> Canvas:
         xt = float(px(t))
         c.line("#000000", 0.8 * PT, np.array([xt, xt]), np.array([top + h, top + h + 3.5 * PT]))
         c.text(xt, top + h + 5 * PT, format_time(t), tick, "mt")
-    c.text((x0 + x1) / 2, top + h + 5 * PT + tick * 1.5, "time (min:s); W at the window "
-           "centre", tick, "mt")
+    c.text((x0 + x1) / 2, top + h + 5 * PT + tick * 1.5, TIME_LABEL, tick, "mt")
     return c
-
-
-def time_step(duration: float, max_ticks: int = 12) -> float:
-    """A round tick spacing (s): the smallest of 1 s ... 1 h giving at most ``max_ticks``."""
-    for step in (1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 900, 1200, 1800, 3600):
-        if duration / step <= max_ticks:
-            return float(step)
-    return float(3600 * math.ceil(duration / 3600 / max_ticks))
 
 
 def write_session_figure(result: SessionResult, base: str | Path,
