@@ -20,9 +20,8 @@ from withme.fitting.fit import (
     focus_codes,
     person_samples,
 )
-from withme.geometry.transforms import R_OPTICAL_FROM_BODY
+from withme.geometry.transforms import R_OPTICAL_FROM_BODY, aflw_angles
 from withme.io.scenefile import read_scene
-from withme.io.tracklogs import aflw_angles
 from withme.synthetic.gaze import (
     GeneratedRecording,
     PopulationRanges,

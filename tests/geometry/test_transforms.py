@@ -7,14 +7,18 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from withme.errors import WithmeError
 from withme.geometry.transforms import (
     R_CAMERA_FROM_FRONTAL_FACE,
     R_OPTICAL_FROM_BODY,
+    aflw_angles,
     aflw_angles_from_rotation,
+    euler_xyz,
     rotation_from_aflw_angles,
     rotation_to_direction,
+    rotations_from_aflw_angles,
 )
 
 
@@ -52,6 +56,27 @@ def test_mirror_flips_yaw_and_roll() -> None:
     mirrored = mirror @ r @ np.diag([1.0, -1.0, 1.0])
     yaw, pitch, roll = aflw_angles_from_rotation(mirrored)
     assert (yaw, pitch, roll) == pytest.approx((-25, -10, -15), abs=1e-9)
+
+
+def test_vectorised_and_closed_forms_equal_the_scalar_ones() -> None:
+    """euler_xyz = scipy's "XYZ"; aflw_angles (closed form) = aflw_angles_from_rotation, to
+    the 3 decimals of a pose.csv too; rotations_from_aflw_angles = rotation_from_aflw_angles."""
+    rng = np.random.default_rng(3)
+    a, b, c = rng.uniform(-1.5, 1.5, (3, 50))
+    ref = Rotation.from_euler("XYZ", np.column_stack([a, b, c])).as_matrix()
+    np.testing.assert_allclose(euler_xyz(a, b, c), ref, atol=1e-12)
+    for r in Rotation.random(2000, random_state=6).as_matrix():
+        fast, checked = aflw_angles(r), aflw_angles_from_rotation(r)
+        assert np.allclose(fast, checked, atol=1e-9)
+        assert [f"{v:.3f}" for v in fast] == [f"{v:.3f}" for v in checked]
+    yaw, pitch, roll = rng.uniform(-80, 80, (3, 50))
+    many = rotations_from_aflw_angles(yaw, pitch, roll)
+    assert many.shape == (50, 3, 3)
+    for i in range(50):
+        np.testing.assert_allclose(many[i], rotation_from_aflw_angles(yaw[i], pitch[i], roll[i]),
+                                   atol=1e-12)
+    assert aflw_angles(R_CAMERA_FROM_FRONTAL_FACE) == pytest.approx((0, 0, 0))
+    assert aflw_angles(rotation_from_aflw_angles(30, 0, 0)) == pytest.approx((30, 0, 0))
 
 
 def test_rotation_to_direction() -> None:

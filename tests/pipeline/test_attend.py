@@ -220,10 +220,9 @@ def test_attend_gives_the_focus_of_track(tmp_path: Path) -> None:
 
 
 def test_vectorised_pieces_equal_the_scalar_ones() -> None:
-    """The numpy box test of attend = the online core's, and the angle conversions."""
+    """The numpy box test of attend = the online core's (the angle conversions: the tests
+    of withme.geometry.transforms)."""
     from withme.attention.cone import AttentionField
-    from withme.geometry.transforms import rotation_from_aflw_angles
-    from withme.io.posetable import euler_xyz, rotation_from_angles
 
     rng = np.random.default_rng(3)
     field = AttentionField(40.0)
@@ -236,18 +235,6 @@ def test_vectorised_pieces_equal_the_scalar_ones() -> None:
     want = [field.meets_box(tuple(centres[i]), r_cf[i], boxes[i], halves[i].tolist())
             for i in range(k)]
     assert got.tolist() == want and 0.1 < got.mean() < 0.9
-    a, b, c = rng.uniform(-1.5, 1.5, (3, 50))
-    ref = Rotation.from_euler("XYZ", np.column_stack([a, b, c])).as_matrix()
-    assert np.allclose(euler_xyz(a, b, c), ref, atol=1e-12)
-    from withme.geometry.transforms import aflw_angles_from_rotation
-    from withme.io.tracklogs import aflw_angles
-
-    for r in Rotation.random(200, random_state=6).as_matrix():
-        assert np.allclose(aflw_angles(r), aflw_angles_from_rotation(r), atol=1e-9)
-    yaw, pitch, roll = rng.uniform(-80, 80, (3, 50))
-    many = rotation_from_angles(yaw, pitch, roll)
-    for i in range(50):
-        assert np.allclose(many[i], rotation_from_aflw_angles(yaw[i], pitch[i], roll[i]))
 
 
 def test_attend_with_a_late_phase_gives_a_folder_that_analyze_accepts(tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ A :class:`Transform` ``T_a_b`` maps coordinates expressed in frame ``b`` into fr
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -132,6 +133,9 @@ OPTICAL_FROM_BODY = Transform(R_OPTICAL_FROM_BODY)
 
 # --- Head-pose angles in the AFLW2000-3D ``Pose_Para`` convention -------------------------
 #
+# The one home of withme's head-pose angle convention: the readers and writers of pose
+# tables (``pose.csv``, OpenFace CSVs) and the estimators all use the names below.
+#
 # AFLW2000-3D labels a head with (pitch, yaw, roll) of its 3DMM fit. Their signs, checked on
 # the images themselves: +yaw = the nose turns toward the image's left, +pitch = the face looks
 # up, +roll = the top of the head tips toward the image's right. We compute them from the
@@ -141,7 +145,9 @@ OPTICAL_FROM_BODY = Transform(R_OPTICAL_FROM_BODY)
 # ``angle2matrix``, which produced the labels); then pitch = -alpha, yaw = -beta,
 # roll = -gamma (a positive alpha about image-right turns the nose down, a positive beta about
 # image-up turns it toward the image's right, a positive gamma about the viewing axis tips the
-# top of the head toward the image's left: hence the minus signs).
+# top of the head toward the image's left: hence the minus signs). The angles are relative
+# to a face looking into the camera along the optical axis (not along the line of sight to
+# the face). Angles are in degrees in the public functions, radians in :func:`euler_xyz`.
 
 #: ``T_camera_face`` rotation of a face looking straight into the camera (zero pose): face x
 #: (forward) -> optical -z, face y (the face's left, the image's right) -> optical +x, face z
@@ -150,25 +156,63 @@ R_CAMERA_FROM_FRONTAL_FACE: FloatArray = np.array(
     [[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]], dtype=np.float64
 )
 
-# Face frame (x fwd, y left, z up) of the frontal face -> viewer frame C (right, up, toward):
-# C.x = face y, C.y = face z, C.z = face x.
-_P_VIEWER_FROM_FACE: FloatArray = np.array(
+#: Permutation from the face frame (x fwd, y left, z up) of the frontal face to the viewer
+#: frame C of the AFLW angles (x = image right, y = image up, z = toward the camera):
+#: C.x = face y, C.y = face z, C.z = face x.
+P_VIEWER_FROM_FACE: FloatArray = np.array(
     [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]], dtype=np.float64
 )
+
+
+def euler_xyz(a: ArrayLike, b: ArrayLike, c: ArrayLike) -> FloatArray:
+    """``Rx(a) @ Ry(b) @ Rz(c)`` for arrays of n angles (radians, right-handed), (n, 3, 3):
+    scipy's intrinsic ``"XYZ"`` Euler angles, without its per-call overhead (the readers of
+    pose tables build one per row)."""
+    a, b, c = (np.asarray(v, dtype=np.float64) for v in (a, b, c))
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    r = np.empty((np.size(a), 3, 3))
+    r[:, 0, 0] = cb * cc
+    r[:, 0, 1] = -cb * sc
+    r[:, 0, 2] = sb
+    r[:, 1, 0] = ca * sc + sa * sb * cc
+    r[:, 1, 1] = ca * cc - sa * sb * sc
+    r[:, 1, 2] = -sa * cb
+    r[:, 2, 0] = sa * sc - ca * sb * cc
+    r[:, 2, 1] = sa * cc + ca * sb * sc
+    r[:, 2, 2] = ca * cb
+    return r
 
 
 def aflw_angles_from_rotation(rotation: ArrayLike) -> tuple[float, float, float]:
     """(yaw, pitch, roll) in degrees, AFLW2000-3D ``Pose_Para`` signs, of a ``T_camera_face``.
 
     ``rotation`` maps face-frame vectors (x forward, y left, z up) into the camera optical
-    frame. The angles are those of the head relative to a face looking into the camera
-    along the optical axis (not relative to the line of sight to the face).
+    frame; it is checked to be a proper rotation. The angles are those of the head relative
+    to a face looking into the camera along the optical axis (not relative to the line of
+    sight to the face). :func:`aflw_angles` is the same, unchecked and faster.
     """
     r = _as_rotation_matrix(rotation)
     m_face = R_CAMERA_FROM_FRONTAL_FACE.T @ r  # head rotation, in the frontal face's frame
-    m = _P_VIEWER_FROM_FACE @ m_face @ _P_VIEWER_FROM_FACE.T
+    m = P_VIEWER_FROM_FACE @ m_face @ P_VIEWER_FROM_FACE.T
     alpha, beta, gamma = Rotation.from_matrix(m).as_euler("XYZ", degrees=True)
     return float(-beta), float(-alpha), float(-gamma)
+
+
+def aflw_angles(rotation: ArrayLike) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) in degrees, AFLW2000-3D signs, of a ``T_camera_face`` rotation: the
+    closed form of :func:`aflw_angles_from_rotation` (``M = Rx(a) Ry(b) Rz(c)``, yaw = -b,
+    pitch = -a, roll = -c), unchecked, in plain floats (the pose logs write one per face per
+    frame). Away from yaw = +-90 degrees both agree to rounding."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(rotation).tolist()
+    # M = P F^T R P^T (F = R_CAMERA_FROM_FRONTAL_FACE, P = P_VIEWER_FROM_FACE): its rows
+    # are (r01, r02, r00), -(r11, r12, r10), -(r21, r22, r20)
+    m00, m01, m02 = r01, r02, r00
+    m12, m22 = -r10, -r20
+    del r11, r12, r21, r22
+    b = math.asin(max(-1.0, min(1.0, m02)))
+    a = math.atan2(-m12, m22)
+    c = math.atan2(-m01, m00)
+    return -math.degrees(b), -math.degrees(a), -math.degrees(c)
 
 
 def rotation_from_aflw_angles(yaw: float, pitch: float, roll: float) -> FloatArray:
@@ -177,7 +221,17 @@ def rotation_from_aflw_angles(yaw: float, pitch: float, roll: float) -> FloatArr
     Inverse of :func:`aflw_angles_from_rotation` (for ``|yaw| < 90`` degrees).
     """
     m = Rotation.from_euler("XYZ", [-pitch, -yaw, -roll], degrees=True).as_matrix()
-    m_face = _P_VIEWER_FROM_FACE.T @ m @ _P_VIEWER_FROM_FACE
+    m_face = P_VIEWER_FROM_FACE.T @ m @ P_VIEWER_FROM_FACE
+    return np.asarray(R_CAMERA_FROM_FRONTAL_FACE @ m_face, dtype=np.float64)
+
+
+def rotations_from_aflw_angles(yaw: ArrayLike, pitch: ArrayLike, roll: ArrayLike) -> FloatArray:
+    """``T_camera_face`` rotations (n, 3, 3) of n AFLW2000-3D (yaw, pitch, roll) in degrees:
+    :func:`rotation_from_aflw_angles` for many rows at once (the same
+    ``Rx(-pitch) Ry(-yaw) Rz(-roll)`` in the viewer frame, in numpy)."""
+    m = euler_xyz(np.radians(-np.asarray(pitch)), np.radians(-np.asarray(yaw)),
+                  np.radians(-np.asarray(roll)))
+    m_face = P_VIEWER_FROM_FACE.T @ m @ P_VIEWER_FROM_FACE
     return np.asarray(R_CAMERA_FROM_FRONTAL_FACE @ m_face, dtype=np.float64)
 
 

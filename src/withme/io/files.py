@@ -388,3 +388,51 @@ class ClosingWriter:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+class CsvLog(ClosingWriter):
+    """A CSV file written row by row (``\n`` line ends, UTF-8), its header first: the base
+    of the logs of ``withme pose``, ``track`` and ``attend``. :meth:`flush` hands the rows to
+    the OS (a killed process loses nothing flushed); every error names the file."""
+
+    def __init__(self, path: str | Path, header: Iterable[str]) -> None:
+        import csv
+
+        self.path = Path(path)
+        try:
+            self._file: IO[str] = self.path.open("w", encoding="utf-8", newline="")
+        except OSError as exc:
+            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") from None
+        self._writer = csv.writer(self._file, lineterminator="\n")
+        self._writer.writerow(tuple(header))
+        self._file.flush()
+        self.rows = 0
+
+    def write_rows(self, rows: Iterable[Iterable[str]]) -> None:
+        """Many rows of cells already formatted (as the ``write`` methods format them)."""
+        try:
+            self._writer.writerows(rows)
+            self._file.flush()
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self._file.flush()
+        except OSError as exc:  # a full disk: the error names the file
+            raise self._failed(exc) from None
+
+    def _failed(self, exc: OSError) -> WithmeError:
+        return WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror or exc}).")
+
+    def close(self) -> None:
+        if not self._file.closed:
+            try:
+                self._file.flush()
+            except OSError as exc:
+                raise self._failed(exc) from None
+            finally:
+                try:
+                    self._file.close()
+                except OSError:
+                    pass

@@ -32,7 +32,7 @@ import numpy as np
 
 from withme.data.poses import PoseTable
 from withme.errors import WithmeError
-from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
+from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE, euler_xyz
 
 REQUIRED = ("frame", "face_id", "timestamp", "confidence", "success",
             "pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz")
@@ -46,8 +46,6 @@ def is_openface(header: list[str]) -> bool:
 
 def rotation_from_openface(rx: np.ndarray, ry: np.ndarray, rz: np.ndarray) -> np.ndarray:
     """``T_camera_face`` rotations (n, 3, 3) from OpenFace's pose_Rx/Ry/Rz (radians)."""
-    from withme.io.posetable import euler_xyz
-
     return np.asarray(euler_xyz(rx, ry, rz) @ R_CAMERA_FROM_FRONTAL_FACE, dtype=np.float64)
 
 

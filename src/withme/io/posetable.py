@@ -19,45 +19,16 @@ import numpy as np
 
 from withme.data.poses import PoseTable
 from withme.errors import WithmeError, collect
-from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
+from withme.geometry.transforms import rotations_from_aflw_angles
 from withme.io.files import parse_csv, read_text
+from withme.io.openface import REQUIRED as OPENFACE_REQUIRED
+from withme.io.openface import is_openface, openface_table, read_openface_rows
 
 WITHME_REQUIRED = ("frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z")
 
 
-def rotation_from_angles(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
-    """``T_camera_face`` rotations (n, 3, 3) of AFLW2000-3D angles in degrees, vectorised:
-    :func:`withme.geometry.transforms.rotation_from_aflw_angles` for many rows (the same
-    ``Rx(-pitch) Ry(-yaw) Rz(-roll)``, in numpy)."""
-    from withme.geometry.transforms import _P_VIEWER_FROM_FACE
-
-    m = euler_xyz(np.radians(-np.asarray(pitch)), np.radians(-np.asarray(yaw)),
-                  np.radians(-np.asarray(roll)))
-    m_face = _P_VIEWER_FROM_FACE.T @ m @ _P_VIEWER_FROM_FACE
-    return np.asarray(R_CAMERA_FROM_FRONTAL_FACE @ m_face, dtype=np.float64)
-
-
-def euler_xyz(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """``Rx(a) @ Ry(b) @ Rz(c)`` (radians, right-handed), (n, 3, 3): scipy's intrinsic
-    ``"XYZ"`` Euler angles, without its per-call overhead."""
-    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
-    r = np.empty((np.size(a), 3, 3))
-    r[:, 0, 0] = cb * cc
-    r[:, 0, 1] = -cb * sc
-    r[:, 0, 2] = sb
-    r[:, 1, 0] = ca * sc + sa * sb * cc
-    r[:, 1, 1] = ca * cc - sa * sb * sc
-    r[:, 1, 2] = -sa * cb
-    r[:, 2, 0] = sa * sc - ca * sb * cc
-    r[:, 2, 1] = sa * cc + ca * sb * sc
-    r[:, 2, 2] = ca * cb
-    return r
-
-
 def read_pose_table(path: str | Path) -> PoseTable:
     """The head poses of a ``pose.csv`` or an OpenFace 2.x CSV (sniffed from the header)."""
-    from withme.io.openface import is_openface, read_openface_rows
-
     p = Path(path)
     text = read_text(p, "Pose table")
     fast = _fast_table(text, str(p))
@@ -84,8 +55,6 @@ def _fast_table(text: str, source: str) -> PoseTable | None:
 
     import pandas as pd
 
-    from withme.io.openface import REQUIRED, is_openface, openface_table
-
     lines = text.splitlines()
     if len(lines) < 2 or any(not line.strip() for line in lines):
         return None
@@ -94,7 +63,7 @@ def _fast_table(text: str, source: str) -> PoseTable | None:
     if openface:
         if "face_id" not in header:
             return None
-        names: tuple[str, ...] = REQUIRED
+        names: tuple[str, ...] = OPENFACE_REQUIRED
     else:
         names = ("frame", "person" if "person" in header else "face", *WITHME_REQUIRED[1:3],
                  *WITHME_REQUIRED[4:])
@@ -210,7 +179,7 @@ def _table(a: np.ndarray, lines: np.ndarray, source: str) -> PoseTable:
         frame=a[:, 0].astype(np.int64),
         t=a[:, 2].copy(),
         person=a[:, 1].astype(np.int64),
-        rotation=rotation_from_angles(a[:, 3], a[:, 4], a[:, 5]),
+        rotation=rotations_from_aflw_angles(a[:, 3], a[:, 4], a[:, 5]),
         translation=a[:, 6:9].copy(),
         lines=lines,
         source=source,

@@ -20,21 +20,19 @@ time order, one frame after the other.
   ``focus.csv``; ``phase`` ``-`` for no phase; ``w`` the person's W over the trailing window,
   empty when undefined; ``w_expected`` the expected W from the probabilistic model's
   probabilities (:mod:`withme.withmeness.expected`), empty when undefined or for the other models.
-* ``pose.csv``: the columns of ``withme pose`` (:data:`withme.io.posecsv.POSE_COLUMNS`)
-  plus ``person``, the person's key ``person_<id>`` (0.1 wrote the bare id).
+* ``pose.csv``: the columns of ``withme pose`` plus ``person``, the person's key
+  ``person_<id>`` (0.1 wrote the bare id); written by :class:`withme.io.posecsv.PoseCsvWriter`,
+  the one writer of both.
 """
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import IO, Any
 
-from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT, person_key, phase_cell
-from withme.errors import WithmeError
-from withme.io.files import ClosingWriter
+from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT, phase_cell
+from withme.io.files import CsvLog
 
 FOCUS_HEADER = ("t", "person", "targets")
 PROBABILITIES_HEADER = ("t", "person", "target", "p")
@@ -49,49 +47,7 @@ def format_targets(targets: Iterable[str] | None) -> str:
     return SEPARATOR.join(targets) or OTHER_TEXT
 
 
-class _CsvLog(ClosingWriter):
-    def __init__(self, path: str | Path, header: Iterable[str]) -> None:
-        self.path = Path(path)
-        try:
-            self._file: IO[str] = self.path.open("w", encoding="utf-8", newline="")
-        except OSError as exc:
-            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") from None
-        self._writer = csv.writer(self._file, lineterminator="\n")
-        self._writer.writerow(tuple(header))
-        self._file.flush()
-        self.rows = 0
-
-    def write_rows(self, rows: Iterable[Iterable[str]]) -> None:
-        """Many rows of cells already formatted (as the ``write`` methods format them)."""
-        try:
-            self._writer.writerows(rows)
-            self._file.flush()
-        except OSError as exc:
-            raise self._failed(exc) from None
-
-    def flush(self) -> None:
-        try:
-            self._file.flush()
-        except OSError as exc:  # a full disk: the error names the file
-            raise self._failed(exc) from None
-
-    def _failed(self, exc: OSError) -> WithmeError:
-        return WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror or exc}).")
-
-    def close(self) -> None:
-        if not self._file.closed:
-            try:
-                self._file.flush()
-            except OSError as exc:
-                raise self._failed(exc) from None
-            finally:
-                try:
-                    self._file.close()
-                except OSError:
-                    pass
-
-
-class PersonFocusWriter(_CsvLog):
+class PersonFocusWriter(CsvLog):
     """``focus.csv`` rows ``t,person,targets``; :meth:`flush` after each frame. The
     probabilities given to :meth:`write` go to ``probabilities.csv`` beside it (made at the
     first, :class:`ProbabilitiesWriter`)."""
@@ -124,7 +80,7 @@ class PersonFocusWriter(_CsvLog):
 PROBABILITIES_CSV = "probabilities.csv"
 
 
-class ProbabilitiesWriter(_CsvLog):
+class ProbabilitiesWriter(CsvLog):
     """``probabilities.csv`` rows ``t,person,target,p`` (4 decimals), one per target."""
 
     def __init__(self, path: str | Path) -> None:
@@ -137,7 +93,7 @@ class ProbabilitiesWriter(_CsvLog):
         self.rows += len(probabilities)
 
 
-class PersonWithmenessWriter(_CsvLog):
+class PersonWithmenessWriter(CsvLog):
     """``withmeness.csv`` rows ``t,person,phase,w,w_expected`` (numbers empty when NaN,
     ``-`` for no phase)."""
 
@@ -150,37 +106,3 @@ class PersonWithmenessWriter(_CsvLog):
         cell_e = "" if math.isnan(w_expected) else f"{w_expected:.6f}"
         self._writer.writerow((f"{t:.4f}", person, phase_cell(phase), cell, cell_e))
         self.rows += 1
-
-
-class PersonPoseWriter(_CsvLog):
-    """``pose.csv``: the columns of ``withme pose`` plus ``person`` (``person_<id>``)."""
-
-    def __init__(self, path: str | Path) -> None:
-        from withme.io.posecsv import POSE_COLUMNS
-
-        super().__init__(path, (*POSE_COLUMNS, "person"))
-
-    def write(self, source: str, frame: int, t: float, pose: Any, person: int) -> None:
-        yaw, pitch, roll = aflw_angles(pose.rotation)
-        x, y, z = (float(v) for v in pose.translation)
-        self._writer.writerow((source, frame, f"{t:.4f}", pose.face_id, f"{yaw:.3f}",
-                               f"{pitch:.3f}", f"{roll:.3f}", f"{x:.4f}", f"{y:.4f}", f"{z:.4f}",
-                               f"{pose.quality:.3f}", person_key(person)))
-        self.rows += 1
-
-
-def aflw_angles(rotation: Any) -> tuple[float, float, float]:
-    """(yaw, pitch, roll) degrees of a ``T_camera_face`` rotation: the closed form of
-    :func:`withme.geometry.transforms.aflw_angles_from_rotation` (``M = Rx(a) Ry(b) Rz(c)``, yaw =
-    -b,
-    pitch = -a, roll = -c), in plain floats (the log writes one per face per frame)."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation.tolist()
-    # M = P F^T R P^T (F = R_CAMERA_FROM_FRONTAL_FACE, P the viewer permutation): its rows
-    # are (r01, r02, r00), -(r11, r12, r10), -(r21, r22, r20)
-    m00, m01, m02 = r01, r02, r00
-    m12, m22 = -r10, -r20
-    del r11, r12, r21, r22
-    b = math.asin(max(-1.0, min(1.0, m02)))
-    a = math.atan2(-m12, m22)
-    c = math.atan2(-m01, m00)
-    return -math.degrees(b), -math.degrees(a), -math.degrees(c)

@@ -110,14 +110,15 @@ class SessionWriter(ClosingWriter):
         lock: FolderLock | None = None,
         record: dict[str, object] | None = None,
     ) -> None:
+        from withme.io.posecsv import PoseCsvWriter
         from withme.io.record import now
-        from withme.io.tracklogs import PersonFocusWriter, PersonPoseWriter, PersonWithmenessWriter
+        from withme.io.tracklogs import PersonFocusWriter, PersonWithmenessWriter
 
         self.lock = lock if lock is not None else lock_session_folder(out_dir, write_pose)
         try:
             self.out = make_folder(out_dir)
             self.source_name = source_name
-            self.pose = PersonPoseWriter(self.out / "pose.csv") if write_pose else None
+            self.pose = PoseCsvWriter(self.out / "pose.csv", persons=True) if write_pose else None
             self.focus = PersonFocusWriter(self.out / "focus.csv")
             self.withmeness = PersonWithmenessWriter(self.out / "withmeness.csv")
         except BaseException:
@@ -154,10 +155,9 @@ class SessionWriter(ClosingWriter):
     def write(self, frame: TrackFrame) -> None:
         """All the rows of one frame, then a flush."""
         if self.pose is not None:
-            for p in frame.persons:
-                if p.pose is not None:
-                    self.pose.write(self.source_name, frame.index, frame.t, p.pose, p.person)
-            self.pose.flush()
+            seen = [(p.pose, p.person) for p in frame.persons if p.pose is not None]
+            self.pose.write(self.source_name, frame.index, frame.t, [pose for pose, _ in seen],
+                            [person for _, person in seen])
         if self._last_t is not None:
             for key in self._in_view:
                 self._seconds[key] += frame.t - self._last_t
