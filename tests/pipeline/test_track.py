@@ -29,7 +29,7 @@ from withme.data.timeline import FocusTimeline, PhaseTimeline
 from withme.errors import WithmeError, WithmeWarning
 from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.phases import read_phase_rows, read_phases_csv
-from withme.io.phasestream import parse_phase_line
+from withme.io.phasestream import feed_from_stream, parse_phase_line
 from withme.io.scenefile import scene_from_dict
 from withme.pipeline.online import OnlineCore, default_config, target_map
 from withme.pipeline.track import run_tracker
@@ -195,7 +195,7 @@ def test_live_phases(scene, abc_config: StudyConfig, tmp_path: Path) -> None:
     assert parse_phase_line("phase") == (None, None)
     assert parse_phase_line('{"phase": null}') == (None, None)
     assert parse_phase_line("  ") is None
-    feed = PhaseFeed.from_stream(io.StringIO('phase p\n{"t": 3.0, "phase": "q"}\nnonsense\n'))
+    feed = feed_from_stream(io.StringIO('phase p\n{"t": 3.0, "phase": "q"}\nnonsense\n'))
     feed.thread.join()
     tracker = OnlineCore(scene, abc_config, phases=feed)
     with pytest.warns(WithmeWarning, match="ignored phase change"):

@@ -92,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from withme.errors import WithmeError
     from withme.geometry.camera import read_camera_info
     from withme.io.files import refuse_overwriting_inputs, same_path
+    from withme.io.phasestream import feed_from_stream
     from withme.pipeline.outputs.session import SESSION_FILES
     from withme.pipeline.track import run_tracker
     from withme.pose import METHODS
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         if not _stdin_open():
             raise WithmeError("--phases -: standard input is closed; send the phase changes "
                               "on stdin, or give a --phases FILE.")
-        phases = PhaseFeed.from_stream(sys.stdin)
+        phases = feed_from_stream(sys.stdin)
     elif args.phases is not None:
         phases = Path(args.phases)
     from withme.cli.bagargs import bag_input, bag_summary

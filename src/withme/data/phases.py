@@ -2,9 +2,10 @@
 
 A :class:`PhaseFeed` holds phase changes ``(t, phase)`` (seconds; ``phase = None`` = no
 phase): from intervals given up front, pushed by the program (:meth:`PhaseFeed.push`, e.g.
-by a ROS subscriber), or read live from a text stream (:func:`withme.io.phasestream.
-feed_from_stream`, the ``--phases -`` protocol of ``withme track``). The core asks it, before
-each frame at time ``t``, which changes are :meth:`~PhaseFeed.due`. No I/O here.
+by a ROS subscriber, or by the reader of a text stream,
+:func:`withme.io.phasestream.feed_from_stream`, the ``--phases -`` protocol of ``withme
+track``). The core asks it, before each frame at time ``t``, which changes are
+:meth:`~PhaseFeed.due`. No I/O here.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import queue
 import threading
 import warnings
 from collections.abc import Iterable, Sequence
-from typing import IO
 
 from withme.errors import WithmeError, WithmeWarning
 
@@ -23,7 +23,8 @@ PhaseEvent = tuple[float | None, str | None]
 
 
 class PhaseFeed:
-    """Phase changes in time order: from intervals, from a stream of lines, or pushed.
+    """Phase changes in time order: from intervals, or pushed (by a program, or by the reader
+    of a stream of lines, :func:`withme.io.phasestream.feed_from_stream`).
 
     :meth:`due` gives the changes to apply before the sample at time ``t``. Thread-safe for
     :meth:`push` (a queue): another thread may push while the core runs.
@@ -45,14 +46,6 @@ class PhaseFeed:
             events.append((start, 1, phase))
         events.sort(key=lambda e: (e[0], e[1]))
         return cls((t, p) for t, _, p in events)
-
-    @classmethod
-    def from_stream(cls, stream: IO[str]) -> PhaseFeed:
-        """Read phase changes from a text stream in a thread (see
-        :func:`withme.io.phasestream.feed_from_stream`)."""
-        from withme.io.phasestream import feed_from_stream
-
-        return feed_from_stream(stream, cls())
 
     def push(self, phase: str | None, t: float | None = None) -> None:
         """A phase change at ``t`` (seconds; ``None`` = from the next frame on)."""

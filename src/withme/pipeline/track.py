@@ -260,7 +260,8 @@ def run_tracker(
     folder ``out_dir`` (``None``: no folder, only the other sinks).
 
     ``phases``: a ``start,end,phase`` CSV path or intervals (copied to ``phases.csv``), or a
-    :class:`~withme.data.phases.PhaseFeed` (e.g. ``PhaseFeed.from_stream(sys.stdin)``).
+    :class:`~withme.data.phases.PhaseFeed` (e.g. ``sys.stdin``'s,
+    :func:`withme.io.phasestream.feed_from_stream`).
     ``annotate``: an MP4 of the annotated frames (H.264, the source's audio copied;
     ``overlay``: ``minimal`` or ``full``, see
     :class:`~withme.pipeline.outputs.video.AnnotatedVideo`);
