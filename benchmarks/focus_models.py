@@ -26,9 +26,9 @@ import numpy as np
 from withme.attention.models import AttentionSettings, PersonAttention
 from withme.attention.probabilistic import forward_backward
 from withme.cli.evaluate_focus import evaluate
-from withme.data.config import read_config
 from withme.geometry.scene import SceneView, Sphere
 from withme.geometry.transforms import Transform, rotation_from_aflw_angles
+from withme.io.configfile import read_config
 from withme.io.focustable import format_probabilities
 
 ROOT = Path(__file__).resolve().parent.parent

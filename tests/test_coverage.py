@@ -123,6 +123,6 @@ def test_several_persons_give_one_row_and_one_section_each(tmp_path: Path) -> No
 
 
 def _config(path: Path):  # type: ignore[no-untyped-def]
-    from withme.data.config import read_config
+    from withme.io.configfile import read_config
 
     return read_config(path)

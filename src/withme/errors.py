@@ -44,3 +44,17 @@ def require_module(module: str, extra: str) -> None:
             f"This feature needs the Python module '{module}', which is not installed. "
             f"Install it with: pip install 'withme[{extra}]'"
         )
+
+
+def shorten(text: str, limit: int = 60) -> str:
+    """``repr`` of a piece of user text, cut to about ``limit`` characters (a 2 MB label
+    must not make a 2 MB message)."""
+    if len(text) <= limit:
+        return repr(text)
+    return repr(text[:limit]) + f"... ({len(text):,} characters)"
+
+
+def shorten_repr(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to about ``limit`` characters (a value of any type)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text):,} characters)"

@@ -282,7 +282,7 @@ def test_analyze_reads_the_focus_log_with_probabilities(tmp_path: Path, capsys) 
     out = tmp_path / "run"
     assert main(["attend", str(poses), "--scene", str(scene_file(tmp_path)), "--config",
                  str(config), "--phases", str(phases), "--out", str(out)]) == 0
-    from withme.data.config import read_config
+    from withme.io.configfile import read_config
 
     people = read_person_focus(out / "focus.csv", read_config(config))
     assert set(people) == {"person_1", "person_2"}

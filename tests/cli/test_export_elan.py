@@ -180,7 +180,7 @@ def test_export_writes_one_focus_tier_per_person(tmp_path: Path) -> None:
         "Tablet"]
     # the child's tier reads back as the child's coding (the role's tier)
     shutil.copy(out, folder / "coding.eaf")
-    from withme.data.config import read_config
+    from withme.io.configfile import read_config
     from withme.io.session import load_people
 
     session = load_people(folder, read_config(toml))

@@ -1,4 +1,5 @@
-"""Study configurations: the preset, TOML files, and every validation message."""
+"""Study configurations: the preset and every validation message (the files read by
+withme.io.configfile)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from withme.data.config import StudyConfig, check_config, load_preset, read_config
+from withme.data.config import StudyConfig, load_preset
 from withme.errors import WithmeError
+from withme.io.configfile import read_config
 
 GOOD = """
 name = "lab"
@@ -60,8 +62,6 @@ def test_read_a_full_configuration(tmp_path: Path) -> None:
     assert cfg.resolve("elsewhere") == () and cfg.resolve("none") is None
     assert cfg.phases == {"Talk": ("Robot",), "Play": ("Robot", "Screen")}
     assert (cfg.focus_tier, cfg.window, cfg.step) == ("Gaze", 20.0, 2.0)
-    assert check_config(str(write(tmp_path, GOOD))).name == "lab"
-    assert check_config("hri2016").name == "hri2016"
     with pytest.raises(KeyError):
         cfg.resolve("sofa")
 
@@ -100,11 +100,7 @@ def test_every_problem_is_reported_at_once(tmp_path: Path) -> None:
     assert "'tick'" in str(info.value) and "'sliding.window'" in str(info.value)
 
 
-def test_file_errors(tmp_path: Path) -> None:
-    with pytest.raises(WithmeError, match="Configuration file not found"):
-        read_config(tmp_path / "missing.toml")
-    with pytest.raises(WithmeError, match=r"Invalid TOML in .*study.toml"):
-        read_config(write(tmp_path, "[targets\nA = 1"))
+def test_unknown_preset() -> None:
     with pytest.raises(WithmeError, match="Unknown preset 'hri2017'; built-in presets: hri2016"):
         load_preset("hri2017")
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from withme.cli import main
-from withme.data.config import read_config
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.boris import read_boris
+from withme.io.configfile import read_config
 from withme.io.elan import write_elan
 from withme.io.session import load_people, load_session
 from withme.synthetic.session import make_session

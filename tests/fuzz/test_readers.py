@@ -60,7 +60,7 @@ def _read_elan(path: Path) -> object:
 
 
 def _read_config(path: Path) -> object:
-    from withme.data.config import read_config
+    from withme.io.configfile import read_config
 
     return read_config(path)
 

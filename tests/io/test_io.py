@@ -68,7 +68,7 @@ def test_the_time_before_the_first_line_follows_the_rule(
 
 
 def test_an_unknown_before_first_line_rule_is_refused(tmp_path: Path) -> None:
-    from withme.data.config import read_config
+    from withme.io.configfile import read_config
 
     p = put(tmp_path, "c.toml", '[targets]\nA = []\n[files]\nbefore_first_line = "zero"\n')
     with pytest.raises(WithmeError, match=r"'files\.before_first_line' must be one of"):

@@ -42,7 +42,7 @@ def write_coding(run: Path, path: Path) -> list[float]:
 
 def test_review_data_marks_exactly_the_changed_frames(reference_run: Path, demo: DemoFiles,
                                                       tmp_path: Path) -> None:
-    from withme.data.config import check_config
+    from withme.io.configfile import check_config
     from withme.web.review import review_data
 
     changed = write_coding(reference_run, tmp_path / "coding.csv")
@@ -150,8 +150,8 @@ def test_review_data_from_an_elan_coding(reference_run: Path, demo: DemoFiles,
                                          tmp_path: Path) -> None:
     """The same coding as ELAN tiers named like the persons (runs of the frame coding):
     the same single disagreement, also without a configuration (names compared)."""
-    from withme.data.config import check_config
     from withme.errors import WithmeError
+    from withme.io.configfile import check_config
     from withme.io.elan import write_elan
     from withme.web.review import read_coding, review_data
 

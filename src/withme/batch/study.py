@@ -77,7 +77,8 @@ def add_free_columns(path: Path, free: Sequence[str],
 
 
 def _config_of(spec: SessionSpec) -> Any:
-    from withme.data.config import check_config, load_preset
+    from withme.data.config import load_preset
+    from withme.io.configfile import check_config
     from withme.io.scenefile import load_scene
     from withme.pipeline.online import default_config
 

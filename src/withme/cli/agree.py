@@ -195,7 +195,7 @@ def _figure(a: FocusTimeline, b: FocusTimeline, overall: AgreementRow, base: Pat
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.data.config import check_config
+    from withme.io.configfile import check_config
     from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)

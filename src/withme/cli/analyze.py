@@ -39,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.cli.common import progress_choice
-    from withme.data.config import check_config
+    from withme.io.configfile import check_config
     from withme.io.files import refuse_overwriting_inputs
 
     config = check_config(args.preset if args.preset else args.config)

@@ -37,7 +37,7 @@ def study_from_args(args: argparse.Namespace) -> tuple[Any, Any]:
     """``(scene, configuration or None)`` of ``--scene`` and ``--preset`` / ``--config``;
     the ``--tolerance`` names, where the command has them, checked against the scene (see
     :func:`check_tolerance_names`)."""
-    from withme.data.config import check_config
+    from withme.io.configfile import check_config
     from withme.io.scenefile import load_scene
 
     scene = load_scene(args.scene)
@@ -100,8 +100,7 @@ def check_tolerance_names(args: argparse.Namespace, scene: Any) -> None:
     only apply to a person of that name."""
     import warnings
 
-    from withme.errors import WithmeWarning
-    from withme.io.files import shorten
+    from withme.errors import WithmeWarning, shorten
 
     known = {*scene.targets, *scene.labels}
     for item in args.tolerance:

@@ -44,8 +44,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.data.config import check_config
     from withme.evaluation.frames import format_comparison
+    from withme.io.configfile import check_config
 
     config = check_config(args.preset if args.preset else args.config)
     if not args.time_tolerance >= 0:

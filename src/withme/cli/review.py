@@ -41,8 +41,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.cli.serveargs import serve_settings_of
-    from withme.data.config import check_config
     from withme.errors import WithmeError
+    from withme.io.configfile import check_config
     from withme.web.review import find_video, review_data, write_review_page
 
     if not args.folder.is_dir():

@@ -225,10 +225,10 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     the one ``withme track`` builds: the same estimator, person tracker, shot cuts and
     attention options; and the TF frame of each scene target that follows one."""
     from withme.attention.cone import check_fov
-    from withme.data.config import check_config
     from withme.data.phases import PhaseFeed
     from withme.errors import WithmeError
     from withme.geometry.camera import read_camera_info
+    from withme.io.configfile import check_config
     from withme.io.scenefile import load_scene
     from withme.people.appearance import ShotCutDetector, default_appearance
     from withme.pipeline.online import OnlineCore

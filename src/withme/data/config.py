@@ -1,7 +1,9 @@
 """Study configuration: targets and their labels, phases and their expected targets.
 
-A configuration is a TOML file (see ``presets/hri2016.toml`` for a commented example) or
-a built-in preset name. Its sections::
+A configuration is a TOML file (see ``presets/hri2016.toml`` for a commented example; read
+by :func:`withme.io.configfile.read_config`) or a built-in preset name
+(:func:`load_preset`). This module is the model, from a mapping
+(:func:`config_from_dict`); it reads no file but the presets it ships. Its sections::
 
     name = "my-study"
     tick = 0.1                      # s
@@ -31,8 +33,7 @@ from typing import Any, Literal
 
 from withme.data.timeline import MAX_SESSION, UNKNOWN, GazeShiftRule, check_targets, mask_from_names
 from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW, GAZE_SHIFT_THRESHOLD
-from withme.errors import WithmeError, collect
-from withme.io.files import shorten
+from withme.errors import WithmeError, collect, shorten
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -358,31 +359,9 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> StudyCo
         raise
 
 
-def read_config(path: str | Path) -> StudyConfig:
-    """Read a study configuration from a TOML file."""
-    from withme.io.files import load_toml
-
-    p = Path(path)
-    if not p.exists():
-        raise WithmeError(
-            f"Configuration file not found: {p} (built-in presets: {', '.join(PRESETS)})"
-        )
-    return config_from_dict(load_toml(p, "configuration file"), source=str(p))
-
-
 def load_preset(name: str) -> StudyConfig:
     """A built-in configuration by name (see :data:`PRESETS`)."""
     if name not in PRESETS:
         raise WithmeError(f"Unknown preset {name!r}; built-in presets: {', '.join(PRESETS)}.")
     text = resources.files("withme.presets").joinpath(f"{name}.toml").read_text("utf-8")
     return config_from_dict(tomllib.loads(text), source=f"preset {name!r}")
-
-
-def check_config(config: StudyConfig | str | Path) -> StudyConfig:
-    """A configuration from an object, a preset name or a TOML path."""
-    if isinstance(config, StudyConfig):
-        return config
-    if isinstance(config, str) and config in PRESETS:
-        return load_preset(config)
-    return read_config(config)
-

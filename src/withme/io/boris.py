@@ -22,9 +22,9 @@ import math
 import warnings
 from pathlib import Path
 
-from withme.errors import WithmeError, WithmeWarning, collect
+from withme.errors import WithmeError, WithmeWarning, collect, shorten
 from withme.io.elan import Annotation
-from withme.io.files import parse_csv, parse_seconds, read_text, shorten
+from withme.io.files import parse_csv, parse_seconds, read_text
 
 REQUIRED = ("Time", "Subject", "Behavior")
 STATUS_COLUMNS = ("Status", "Behavior type")

@@ -15,6 +15,8 @@ from types import TracebackType
 from typing import IO, Any
 
 from withme.errors import WithmeError
+from withme.errors import shorten as shorten  # re-exported: its home is withme.errors
+from withme.errors import shorten_repr as shorten_repr
 
 
 def read_text(path: str | Path, what: str) -> str:
@@ -333,20 +335,6 @@ def check_grid(n: int, tick: float, where: str) -> None:
             f"{where}: the session would need {n:,} ticks of {tick:g} s ({n * tick:.0f} s), "
             f"more than the {MAX_GRID_TICKS:,} withme holds in memory; use a longer tick."
         )
-
-
-def shorten(text: str, limit: int = 60) -> str:
-    """``repr`` of a piece of user text, cut to about ``limit`` characters (a 2 MB label
-    must not make a 2 MB message)."""
-    if len(text) <= limit:
-        return repr(text)
-    return repr(text[:limit]) + f"... ({len(text):,} characters)"
-
-
-def shorten_repr(value: object, limit: int = 60) -> str:
-    """``repr(value)`` cut to about ``limit`` characters (a value of any type)."""
-    text = repr(value)
-    return text if len(text) <= limit else text[:limit] + f"... ({len(text):,} characters)"
 
 
 _DECIMAL = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?", re.ASCII)

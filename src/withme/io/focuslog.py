@@ -24,9 +24,9 @@ from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT
 from withme.data.config import StudyConfig
 from withme.data.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 from withme.defaults import MAX_HOLD
-from withme.errors import WithmeError, collect
+from withme.errors import WithmeError, collect, shorten
 from withme.evaluation.study import ONE_PERSON
-from withme.io.files import ClosingWriter, check_grid, parse_seconds, read_csv, shorten
+from withme.io.files import ClosingWriter, check_grid, parse_seconds, read_csv
 from withme.io.robotlog import report_unknown_labels
 from withme.io.tracklogs import format_targets
 

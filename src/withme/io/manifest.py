@@ -24,8 +24,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from withme.errors import WithmeError, collect
-from withme.io.files import parse_csv, read_text, shorten
+from withme.errors import WithmeError, collect, shorten
+from withme.io.files import parse_csv, read_text
 
 REQUIRED_COLUMNS: tuple[str, ...] = ("session", "video", "scene")
 OPTIONAL_COLUMNS: tuple[str, ...] = ("preset", "config", "phases", "coding", "camera", "fps")

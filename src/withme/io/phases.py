@@ -17,8 +17,8 @@ from pathlib import Path
 
 from withme.data.cells import phase_cell, read_phase_cell
 from withme.data.timeline import MAX_SESSION
-from withme.errors import WithmeError, collect
-from withme.io.files import parse_seconds, read_csv, shorten
+from withme.errors import WithmeError, collect, shorten
+from withme.io.files import parse_seconds, read_csv
 
 HEADER = ("start", "end", "phase")
 

@@ -14,8 +14,7 @@ import threading
 from typing import IO
 
 from withme.data.phases import PhaseEvent, PhaseFeed
-from withme.errors import WithmeError
-from withme.io.files import shorten, shorten_repr
+from withme.errors import WithmeError, shorten, shorten_repr
 
 
 def parse_phase_line(line: str) -> PhaseEvent | None:

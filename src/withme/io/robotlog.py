@@ -33,8 +33,8 @@ import numpy as np
 
 from withme.data.config import StudyConfig
 from withme.data.timeline import MAX_SESSION, OTHER, UNKNOWN, FocusTimeline
-from withme.errors import WithmeError, WithmeWarning, collect
-from withme.io.files import check_grid, read_text, shorten
+from withme.errors import WithmeError, WithmeWarning, collect, shorten
+from withme.io.files import check_grid, read_text
 
 
 def _read_lines(path: Path) -> list[str]:

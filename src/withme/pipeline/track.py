@@ -24,11 +24,12 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.data.config import StudyConfig, check_config
+from withme.data.config import StudyConfig
 from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
 from withme.errors import WithmeError, WithmeWarning
 from withme.geometry.scene import Scene
+from withme.io.configfile import check_config
 from withme.pipeline.online import OnlineCore, TrackFrame
 from withme.pipeline.outputs import FrameSink
 
