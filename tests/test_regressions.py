@@ -20,7 +20,7 @@ import hardening as h
 from conftest import shared_path
 from withme.cli import main
 from withme.errors import WithmeError, WithmeWarning
-from withme.geometry.camera import read_camera_info
+from withme.io.camerafile import read_camera_info
 from withme.io.configfile import read_config
 from withme.io.elan import read_elan
 from withme.io.focuslog import read_focus_log

@@ -78,7 +78,7 @@ def _read_trajectory(path: Path) -> object:
 
 
 def _read_camera(path: Path) -> object:
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
 
     return read_camera_info(path)
 

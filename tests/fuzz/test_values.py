@@ -254,7 +254,7 @@ def _usable(k: np.ndarray) -> bool:
 
 def _camera(root: Path, rng: random.Random, k: int) -> str:
     pytest.importorskip("cv2")
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
 
     root.mkdir(parents=True, exist_ok=True)
     good = rng.uniform(100, 2000)

@@ -180,7 +180,7 @@ def run_session(task: SessionTask) -> SessionOutcome:
 
 
 def _run(task: SessionTask, progress: _Progress) -> tuple[int, int]:
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
     from withme.io.configfile import check_config
     from withme.io.scenefile import load_scene
     from withme.io.video import open_source

@@ -72,7 +72,7 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.cli.common import progress_choice, summary
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
     from withme.io.files import (
         check_output_file,
         check_output_folder,

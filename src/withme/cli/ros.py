@@ -204,7 +204,7 @@ def build_node(settings: dict[str, Any], serve: argparse.Namespace | None = None
 
         sinks.append(SessionWriter(s["out"], str(s["image_topic"])))
         from withme.fitting.check import SceneCheckSink
-        from withme.geometry.camera import read_camera_info
+        from withme.io.camerafile import read_camera_info
 
         camera = read_camera_info(s["camera_info"]) if s["camera_info"] else None
         sinks.append(SceneCheckSink(core.scene, core.attention_settings, camera, s["out"]))
@@ -227,7 +227,7 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     from withme.attention.cone import check_fov
     from withme.data.phases import PhaseFeed
     from withme.errors import WithmeError
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
     from withme.io.configfile import check_config
     from withme.io.scenefile import load_scene
     from withme.people.appearance import ShotCutDetector, default_appearance

@@ -48,7 +48,7 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from withme.data.phases import PhaseFeed
     from withme.errors import WithmeError
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
     from withme.io.phases import read_phases_csv
     from withme.io.rosimage import ENCODINGS
     from withme.io.rosmsg import phase_text

@@ -119,7 +119,7 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
     """(scene, config, attention settings, camera) of the options."""
     from withme.attention.cone import check_fov
     from withme.cli.attentionargs import attention_from_args, study_from_args
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
 
     check_fov(args.fov)
     scene, config = study_from_args(args)

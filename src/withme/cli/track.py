@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     from withme.cli.common import progress_choice
     from withme.data.phases import PhaseFeed
     from withme.errors import WithmeError
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
     from withme.io.files import refuse_overwriting_inputs, same_path
     from withme.io.phasestream import feed_from_stream
     from withme.pipeline.outputs.session import SESSION_FILES
