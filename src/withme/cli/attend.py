@@ -89,7 +89,7 @@ def attend_file(
     ``session.json``; ``scene_arg``/``config_arg`` in ``options``: the scene and
     configuration as given, a path or a built-in name, for the record); with ``check`` also
     the scene check (:mod:`withme.fitting.check`; returned last, else ``None``)."""
-    from withme.data.cells import phase_cell
+    from withme.data.cells import format_targets, phase_cell
     from withme.io.files import atomic_path, make_folder
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table
@@ -99,7 +99,6 @@ def attend_file(
         PersonFocusWriter,
         PersonWithmenessWriter,
         ProbabilitiesWriter,
-        format_targets,
     )
     from withme.pipeline.attend import attend
 

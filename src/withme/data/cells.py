@@ -3,13 +3,16 @@
 
 Every cell a CSV reader (pandas, polars, a spreadsheet) takes as written: *other* (an
 estimate, no target) is :data:`OTHER_TEXT`, *unknown* (no estimate) :data:`UNKNOWN_TEXT`,
-no phase :data:`NO_PHASE_TEXT`, a person :func:`person_key` (``person_<id>``); no label is
+no phase :data:`NO_PHASE_TEXT`, a person :func:`person_key` (``person_<id>``), the targets
+in focus :func:`format_targets` (``a|b``); no label is
 an empty cell, which readers would take for a missing value. Empty cells are undefined
 numbers only. The readers also take the 0.1 spellings: an empty ``targets`` cell
 (*other*), an empty phase, a bare person id (``1``).
 """
 
 from __future__ import annotations
+
+from collections.abc import Iterable
 
 #: *other*: an estimate of the focus, but no target.
 OTHER_TEXT = "other"
@@ -19,6 +22,8 @@ UNKNOWN_TEXT = "?"
 NO_PHASE_TEXT = "-"
 #: the prefix of a person's key.
 PERSON_PREFIX = "person_"
+#: between the targets of a ``targets`` cell (``Robot|Tablet``).
+TARGET_SEPARATOR = "|"
 
 
 def person_key(person: int) -> str:
@@ -35,6 +40,15 @@ def person_id(cell: str) -> int:
     if not text.isascii() or not text.isdigit():
         raise ValueError(cell)
     return int(text)
+
+
+def format_targets(targets: Iterable[str] | None) -> str:
+    """The ``targets`` cell of the targets in focus, in the order given (``None``: unknown,
+    :data:`UNKNOWN_TEXT`; none: other, :data:`OTHER_TEXT`), joined by
+    :data:`TARGET_SEPARATOR`."""
+    if targets is None:
+        return UNKNOWN_TEXT
+    return TARGET_SEPARATOR.join(targets) or OTHER_TEXT
 
 
 def phase_cell(phase: str | None) -> str:

@@ -20,7 +20,7 @@ from typing import IO
 
 import numpy as np
 
-from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT
+from withme.data.cells import OTHER_TEXT, TARGET_SEPARATOR, UNKNOWN_TEXT, format_targets
 from withme.data.config import StudyConfig
 from withme.data.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 from withme.defaults import MAX_HOLD
@@ -28,10 +28,8 @@ from withme.errors import WithmeError, collect, shorten
 from withme.evaluation.study import ONE_PERSON
 from withme.io.files import ClosingWriter, check_grid, parse_seconds, read_csv
 from withme.io.robotlog import report_unknown_labels
-from withme.io.tracklogs import format_targets
 
 HEADER = ("t", "targets")
-SEPARATOR = "|"
 
 
 #: Header of the per-person focus log (``withme track`` since 0.2).
@@ -50,7 +48,7 @@ def _code_of_field(field: str, config: StudyConfig, persons: set[str]) -> tuple[
     if field == OTHER_TEXT:
         return 0, None
     code = 0
-    for name in (s.strip() for s in field.split(SEPARATOR)) if field else ():
+    for name in (s.strip() for s in field.split(TARGET_SEPARATOR)) if field else ():
         if not config.knows(name):
             if _is_person_name(name, persons):
                 continue  # a person outside the study's targets: other

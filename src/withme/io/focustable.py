@@ -25,21 +25,20 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT
+from withme.data.cells import OTHER_TEXT, TARGET_SEPARATOR, UNKNOWN_TEXT
 from withme.data.timeline import MAX_SESSION
 from withme.errors import WithmeError, collect
 from withme.io.files import parse_csv, read_text
 
 #: The key of the *no target* probability in the ``probabilities`` column.
 NO_TARGET_KEY = "none"
-SEPARATOR = "|"
 
 
 def format_probabilities(probabilities: Mapping[str, float] | None) -> str:
     """The ``probabilities`` cell: ``name=p|...`` with 4 decimals (empty for ``None``)."""
     if not probabilities:
         return ""
-    return SEPARATOR.join(f"{name}={p:.4f}" for name, p in probabilities.items())
+    return TARGET_SEPARATOR.join(f"{name}={p:.4f}" for name, p in probabilities.items())
 
 
 def parse_probabilities(text: str) -> dict[str, float] | None:
@@ -48,7 +47,7 @@ def parse_probabilities(text: str) -> dict[str, float] | None:
     if not text:
         return None
     out: dict[str, float] = {}
-    for item in text.split(SEPARATOR):
+    for item in text.split(TARGET_SEPARATOR):
         name, sep, value = item.rpartition("=")
         p = float(value)
         if not sep or not name or not (0.0 <= p <= 1.0) or name in out:
@@ -122,7 +121,7 @@ def read_focus_table(path: str | Path) -> list[FocusRow]:
         person = r[col_person].strip() if col_person is not None else ""
         cell = r[col_targets].strip()
         targets = None if cell == UNKNOWN_TEXT else () if cell == OTHER_TEXT else tuple(
-            s.strip() for s in cell.split(SEPARATOR) if s.strip())
+            s.strip() for s in cell.split(TARGET_SEPARATOR) if s.strip())
         probs = None
         if col_prob is not None:
             try:

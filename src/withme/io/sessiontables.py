@@ -153,8 +153,7 @@ def tables_of_attend(result: Any) -> SessionTables:
     would write them; no poses, phases or record)."""
     import pandas as pd
 
-    from withme.data.cells import phase_cell
-    from withme.io.tracklogs import format_targets
+    from withme.data.cells import format_targets, phase_cell
 
     t = result.t.tolist()
     focus = pd.DataFrame({"t": t, "person": result.names,

@@ -31,20 +31,12 @@ import math
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from withme.data.cells import OTHER_TEXT, UNKNOWN_TEXT, phase_cell
+from withme.data.cells import format_targets, phase_cell
 from withme.io.files import CsvLog
 
 FOCUS_HEADER = ("t", "person", "targets")
 PROBABILITIES_HEADER = ("t", "person", "target", "p")
 WITHMENESS_HEADER = ("t", "person", "phase", "w", "w_expected")
-SEPARATOR = "|"
-
-
-def format_targets(targets: Iterable[str] | None) -> str:
-    """The ``targets`` cell for a set of names (``None`` = unknown, none = other)."""
-    if targets is None:
-        return UNKNOWN_TEXT
-    return SEPARATOR.join(targets) or OTHER_TEXT
 
 
 class PersonFocusWriter(CsvLog):

@@ -421,9 +421,9 @@ def truth_focus(
     """What each person attends to on their true head poses: ``(t, name) -> (targets
     cell as in focus.csv, W)`` (``?`` while out of view), from the online core of this
     package (persons by role; ``config``: default the scene's)."""
+    from withme.data.cells import format_targets
     from withme.data.phases import PhaseFeed
     from withme.geometry.scene import Scene
-    from withme.io.tracklogs import format_targets
     from withme.pipeline.online import OnlineCore
     from withme.pose.types import HeadPose
 
