@@ -70,6 +70,45 @@ MOVED: dict[str, str] = {
     "withme.tracker": "withme.pipeline.track",
 }
 
+#: Names that left the module at an old path's new path for a module of a higher layer (the
+#: data model and geometry read no file): old module path -> {name: module that has it now}.
+#: ``from withme.camera import read_camera_info`` still works, with the warning that names
+#: the new home.
+MOVED_NAMES: dict[str, dict[str, str]] = {
+    "withme.camera": dict.fromkeys(
+        ("read_camera_info", "MAX_CAMERA_FILE", "MAX_IMAGE_SIDE", "PARSE_TIMEOUT"),
+        "withme.io.camerafile"),
+    "withme.config": dict.fromkeys(("read_config", "check_config"), "withme.io.configfile"),
+}
+
+
+class _Split(ModuleType):
+    """An old module whose names now live in two modules: the module at its new path (every
+    name read or set, so that a monkeypatch on either name is seen by both), and for the
+    names of :data:`MOVED_NAMES`, the module that has them now."""
+
+    def __init__(self, name: str, real: ModuleType, moved: dict[str, str]) -> None:
+        super().__init__(name, real.__doc__)
+        self.__dict__["_real"] = real
+        self.__dict__["_moved"] = moved
+
+    def __getattr__(self, name: str) -> Any:
+        new = self.__dict__["_moved"].get(name)
+        if new is None:
+            return getattr(self.__dict__["_real"], name)
+        warnings.warn(f"{self.__name__}.{name} moved to {new}.{name} in withme 0.2; import "
+                      "it from there", DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(new), name)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name.startswith("__"):  # the import system's own attributes: this module's
+            super().__setattr__(name, value)
+        else:
+            setattr(self.__dict__["_real"], name, value)
+
+    def __dir__(self) -> list[str]:
+        return sorted({*dir(self.__dict__["_real"]), *self.__dict__["_moved"]})
+
 
 class _Alias(importlib.abc.Loader):
     """Loads an old path as the module at its new path."""
@@ -85,12 +124,15 @@ class _Alias(importlib.abc.Loader):
             stacklevel=_caller_level(),
         )
         module = importlib.import_module(self.new)
+        moved = MOVED_NAMES.get(spec.name)
+        if moved is not None:
+            return _Split(spec.name, module, moved)
         self._real_spec = module.__spec__
         return module
 
     def exec_module(self, module: ModuleType) -> None:
         # the import system has set the module's __spec__ to the alias's: give it back its own
-        if self._real_spec is not None:
+        if self._real_spec is not None and not isinstance(module, _Split):
             module.__spec__ = self._real_spec
 
 
