@@ -379,9 +379,10 @@ class ClosingWriter:
 
 
 class CsvLog(ClosingWriter):
-    """A CSV file written row by row (``\n`` line ends, UTF-8), its header first: the base
-    of the logs of ``withme pose``, ``track`` and ``attend``. :meth:`flush` hands the rows to
-    the OS (a killed process loses nothing flushed); every error names the file."""
+    """A CSV file written row by row (UTF-8, a LF at the end of each line), its header
+    first: the base of the logs of ``withme pose``, ``track`` and ``attend``. :meth:`flush`
+    hands the rows to the OS (a killed process loses nothing flushed); every error names the
+    file."""
 
     def __init__(self, path: str | Path, header: Iterable[str]) -> None:
         import csv
