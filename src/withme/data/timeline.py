@@ -292,7 +292,8 @@ class FocusTimeline:
         return np.asarray(self.codes != UNKNOWN)
 
     def label(self, code: int) -> str:
-        """Text of a code as in withme's focus log: ``?`` unknown, empty other, ``a|b``."""
+        """Text of a code: ``?`` unknown, empty for other, ``a|b`` (as withme 0.1's focus log;
+        the ``targets`` cell of today's tables is :func:`withme.data.cells.format_targets`)."""
         names = self.names(code)
         return "?" if names is None else "|".join(names)
 
