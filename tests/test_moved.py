@@ -11,7 +11,7 @@ import subprocess
 import sys
 
 from conftest import TESTS
-from withme._moved import MOVED
+from withme._moved import MOVED, MOVED_NAMES
 
 PROBE = r"""
 import importlib, json, sys, warnings
@@ -61,6 +61,8 @@ def test_every_import_of_0_1_still_imports_and_a_moved_one_says_where_to() -> No
 def test_an_old_path_is_the_module_at_its_new_path() -> None:
     got = probe([])
     for old, new in MOVED.items():
+        if old in MOVED_NAMES:
+            continue  # split between two modules: tests/test_moved_names.py
         same, spec_name, name = got["same"][old]
         assert same, old
         assert spec_name == new and name == new, (old, spec_name, name)

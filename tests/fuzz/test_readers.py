@@ -60,7 +60,7 @@ def _read_elan(path: Path) -> object:
 
 
 def _read_config(path: Path) -> object:
-    from withme.data.config import read_config
+    from withme.io.configfile import read_config
 
     return read_config(path)
 
@@ -78,7 +78,7 @@ def _read_trajectory(path: Path) -> object:
 
 
 def _read_camera(path: Path) -> object:
-    from withme.geometry.camera import read_camera_info
+    from withme.io.camerafile import read_camera_info
 
     return read_camera_info(path)
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from withme.cli import main
-from withme.data.config import read_config
 from withme.evaluation.statistics import kappa_from_confusion
+from withme.io.configfile import read_config
 from withme.io.focustable import format_probabilities, parse_probabilities
 from withme.pipeline.evaluate_focus import evaluate
 

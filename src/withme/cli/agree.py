@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from withme._moved import renamed
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -35,7 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.data.config import check_config
+    from withme.io.configfile import check_config
     from withme.io.files import refuse_overwriting_inputs
     from withme.pipeline.agree import agree
 
@@ -54,3 +56,9 @@ def run(args: argparse.Namespace) -> int:
                   f"{cells[2]:>6}")
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+# withme 0.1's names that moved to another module (withme._moved)
+__getattr__ = renamed(__name__, {
+    "agree": "withme.pipeline.agree:agree",
+    "compare": "withme.evaluation.agreement:compare_codings",
+})

@@ -8,6 +8,8 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from withme._moved import renamed
+
 if TYPE_CHECKING:
     from withme.evaluation.study import StudySummary
 
@@ -37,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.cli.common import progress_choice
-    from withme.data.config import check_config
+    from withme.io.configfile import check_config
     from withme.io.files import refuse_overwriting_inputs
     from withme.pipeline.analyze import analyze_folders
 
@@ -89,3 +91,9 @@ def format_table(summary: StudySummary) -> str:
         lines.append(cells)
     widths = [max(len(r[i]) for r in lines) for i in range(len(head))]
     return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in lines)
+
+# withme 0.1's names that moved to another module (withme._moved)
+__getattr__ = renamed(__name__, {
+    "analyze_folders": "withme.pipeline.analyze:analyze_folders",
+    "check_outputs": "withme.pipeline.analyze:check_outputs",
+})

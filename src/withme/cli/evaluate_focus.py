@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from withme._moved import renamed
 from withme.errors import WithmeError
 
 
@@ -38,8 +39,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.data.config import check_config
     from withme.evaluation.frames import format_comparison
+    from withme.io.configfile import check_config
     from withme.pipeline.evaluate_focus import evaluate
 
     config = check_config(args.preset if args.preset else args.config)
@@ -50,3 +51,8 @@ def run(args: argparse.Namespace) -> int:
     for r in results:
         print(format_comparison(r))
     return 0
+
+# withme 0.1's names that moved to another module (withme._moved)
+__getattr__ = renamed(__name__, {
+    "evaluate": "withme.pipeline.evaluate_focus:evaluate",
+})

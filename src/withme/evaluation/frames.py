@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import fnmatch
 import math
-import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from withme._moved import renamed
 from withme.data.config import StudyConfig
 from withme.data.timeline import OTHER, UNKNOWN, mask_from_names
 from withme.errors import WithmeError
@@ -80,17 +79,6 @@ def category_name(code: int, targets: Sequence[str]) -> str:
     return "|".join(t for k, t in enumerate(targets) if code >> k & 1)
 
 
-def __getattr__(name: str) -> Any:
-    # withme 0.1's ``withme.focuseval.kappa_of``: the one kappa of a confusion matrix is
-    # withme.evaluation.statistics.kappa_from_confusion
-    if name == "kappa_of":
-        warnings.warn("withme.focuseval.kappa_of moved to "
-                      "withme.evaluation.statistics.kappa_from_confusion in withme 0.2; import "
-                      "it from there", DeprecationWarning, stacklevel=2)
-        return kappa_from_confusion
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 @dataclass(frozen=True)
 class FocusComparison:
     """One person's focus against a coding: ``confusion[i, j]`` counts frames coded
@@ -146,3 +134,7 @@ def format_comparison(c: FocusComparison) -> str:
     for name, row in zip(c.categories, c.confusion.tolist(), strict=True):
         lines.append(f"  {name:>{width}}" + "".join(f" {v:>{width}d}" for v in row))
     return "\n".join(lines)
+
+
+# withme 0.1's withme.focuseval.kappa_of: the one kappa of a confusion matrix (withme._moved)
+__getattr__ = renamed(__name__, {"kappa_of": "withme.evaluation.statistics:kappa_from_confusion"})

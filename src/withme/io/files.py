@@ -15,6 +15,8 @@ from types import TracebackType
 from typing import IO, Any
 
 from withme.errors import WithmeError
+from withme.errors import shorten as shorten  # re-exported: its home is withme.errors
+from withme.errors import shorten_repr as shorten_repr
 
 
 def read_text(path: str | Path, what: str) -> str:
@@ -335,20 +337,6 @@ def check_grid(n: int, tick: float, where: str) -> None:
         )
 
 
-def shorten(text: str, limit: int = 60) -> str:
-    """``repr`` of a piece of user text, cut to about ``limit`` characters (a 2 MB label
-    must not make a 2 MB message)."""
-    if len(text) <= limit:
-        return repr(text)
-    return repr(text[:limit]) + f"... ({len(text):,} characters)"
-
-
-def shorten_repr(value: object, limit: int = 60) -> str:
-    """``repr(value)`` cut to about ``limit`` characters (a value of any type)."""
-    text = repr(value)
-    return text if len(text) <= limit else text[:limit] + f"... ({len(text):,} characters)"
-
-
 _DECIMAL = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?", re.ASCII)
 
 
@@ -388,3 +376,52 @@ class ClosingWriter:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+class CsvLog(ClosingWriter):
+    """A CSV file written row by row (UTF-8, a LF at the end of each line), its header
+    first: the base of the logs of ``withme pose``, ``track`` and ``attend``. :meth:`flush`
+    hands the rows to the OS (a killed process loses nothing flushed); every error names the
+    file."""
+
+    def __init__(self, path: str | Path, header: Iterable[str]) -> None:
+        import csv
+
+        self.path = Path(path)
+        try:
+            self._file: IO[str] = self.path.open("w", encoding="utf-8", newline="")
+        except OSError as exc:
+            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") from None
+        self._writer = csv.writer(self._file, lineterminator="\n")
+        self._writer.writerow(tuple(header))
+        self._file.flush()
+        self.rows = 0
+
+    def write_rows(self, rows: Iterable[Iterable[str]]) -> None:
+        """Many rows of cells already formatted (as the ``write`` methods format them)."""
+        try:
+            self._writer.writerows(rows)
+            self._file.flush()
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self._file.flush()
+        except OSError as exc:  # a full disk: the error names the file
+            raise self._failed(exc) from None
+
+    def _failed(self, exc: OSError) -> WithmeError:
+        return WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror or exc}).")
+
+    def close(self) -> None:
+        if not self._file.closed:
+            try:
+                self._file.flush()
+            except OSError as exc:
+                raise self._failed(exc) from None
+            finally:
+                try:
+                    self._file.close()
+                except OSError:
+                    pass

@@ -24,11 +24,12 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.data.config import StudyConfig, check_config
+from withme.data.config import StudyConfig
 from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
 from withme.errors import WithmeError, WithmeWarning
 from withme.geometry.scene import Scene
+from withme.io.configfile import check_config
 from withme.pipeline.online import OnlineCore, TrackFrame
 from withme.pipeline.outputs import FrameSink
 
@@ -260,7 +261,8 @@ def run_tracker(
     folder ``out_dir`` (``None``: no folder, only the other sinks).
 
     ``phases``: a ``start,end,phase`` CSV path or intervals (copied to ``phases.csv``), or a
-    :class:`~withme.data.phases.PhaseFeed` (e.g. ``PhaseFeed.from_stream(sys.stdin)``).
+    :class:`~withme.data.phases.PhaseFeed` (e.g. ``sys.stdin``'s,
+    :func:`withme.io.phasestream.feed_from_stream`).
     ``annotate``: an MP4 of the annotated frames (H.264, the source's audio copied;
     ``overlay``: ``minimal`` or ``full``, see
     :class:`~withme.pipeline.outputs.video.AnnotatedVideo`);
