@@ -127,6 +127,7 @@ def test_good_sessions_complete_and_the_corrupt_one_fails(first_run: tuple[Path,
     track = [f for f in failures if f["stage"] == "track"]
     assert [f["session"] for f in track] == ["broken"]
     assert "broken.mp4" in track[0]["error"] and "not a readable video" in track[0]["error"]
+    assert track[0]["kind"] == "input"  # a bad recording, told from a setting or a package
     said = {name: _analyze_error(out / "sessions" / name) for name in CLIPS}
     analysis = {f["session"]: f["error"] for f in failures if f["stage"] == "analysis"}
     assert analysis == {name: e for name, e in said.items() if e is not None}

@@ -43,7 +43,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 #: Seconds of pseudo-observations at no offset (see the module). Chosen on generated
 #: people (``benchmarks/adaptive_choice.py``), not on a coded recording.
@@ -61,8 +61,10 @@ def _finite_positive(value: object, name: str, allow_inf: bool = False) -> float
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0 and (
         math.isfinite(value) or allow_inf)
     if not ok:
-        raise WithmeError(f"Expected '{name}' to be a positive number of seconds"
-                          f"{' (inf for none)' if allow_inf else ''}, but got {value!r}.")
+        raise ConfigurationError(
+            f"Expected '{name}' to be a positive number of seconds"
+            f"{' (inf for none)' if allow_inf else ''}, but got {value!r}."
+        )
     return float(value)  # type: ignore[arg-type]
 
 
@@ -86,11 +88,13 @@ class AdaptSettings:
         _finite_positive(self.prior_seconds, "prior_seconds")
         _finite_positive(self.forget, "forget", allow_inf=True)
         if not (isinstance(self.gate, (int, float)) and 0 < self.gate < 10):
-            raise WithmeError(f"Expected 'gate' (tolerances) above 0 and below 10, but got "
-                              f"{self.gate!r}.")
+            raise ConfigurationError(
+                f"Expected 'gate' (tolerances) above 0 and below 10, but got {self.gate!r}."
+            )
         if self.assign not in ("posterior", "nearest"):
-            raise WithmeError(f"Expected 'assign' to be 'nearest' or 'posterior', but got "
-                              f"{self.assign!r}.")
+            raise ConfigurationError(
+                f"Expected 'assign' to be 'nearest' or 'posterior', but got {self.assign!r}."
+            )
 
 
 def check_offset(value: object, where: str) -> tuple[float, float]:
@@ -98,11 +102,13 @@ def check_offset(value: object, where: str) -> tuple[float, float]:
     try:
         pan, tilt = (float(v) for v in value)  # type: ignore[attr-defined]
     except (TypeError, ValueError):
-        raise WithmeError(f"{where}: expected [pan, tilt] in degrees, but got {value!r}"
-                          ) from None
+        raise ConfigurationError(
+            f"{where}: expected [pan, tilt] in degrees, but got {value!r}"
+        ) from None
     if not all(math.isfinite(v) and abs(v) <= MAX_OFFSET for v in (pan, tilt)):
-        raise WithmeError(f"{where}: expected [pan, tilt] within {MAX_OFFSET:g} degrees, but "
-                          f"got {value!r}")
+        raise ConfigurationError(
+            f"{where}: expected [pan, tilt] within {MAX_OFFSET:g} degrees, but got {value!r}"
+        )
     return pan, tilt
 
 
@@ -123,8 +129,9 @@ class PersonGaze:
                    for k, v in self.seconds.items()}
         if self.tolerance is not None and not (
                 isinstance(self.tolerance, (int, float)) and 0 < self.tolerance < 180):
-            raise WithmeError(f"tolerance: expected degrees above 0 and below 180, but got "
-                              f"{self.tolerance!r}")
+            raise ConfigurationError(
+                f"tolerance: expected degrees above 0 and below 180, but got {self.tolerance!r}"
+            )
         object.__setattr__(self, "offsets", offsets)
         object.__setattr__(self, "seconds", seconds)
 
@@ -168,8 +175,9 @@ class TargetOffsets:
             return
         dt = 0.0 if self._t is None else t - self._t
         if dt < 0:
-            raise WithmeError(f"Samples must come in time order, but got t={t} after "
-                              f"t={self._t}.")
+            raise ConfigurationError(
+                f"Samples must come in time order, but got t={t} after t={self._t}."
+            )
         if dt > 0 and math.isfinite(self.settings.forget):
             f = math.exp(-dt / self.settings.forget)
             for s in self._sums.values():

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from withme.defaults import DEFAULT_FOV
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 from withme.geometry.scene import Box, SceneView, Shape, Sphere
 
 FloatArray = NDArray[np.float64]
@@ -42,9 +42,11 @@ def check_fov(fov: float) -> float:
     try:
         value = float(fov)
     except (TypeError, ValueError):
-        raise WithmeError(f"Expected 'fov' between 0 and 180 degrees, but got {fov!r}.") from None
+        raise ConfigurationError(
+            f"Expected 'fov' between 0 and 180 degrees, but got {fov!r}."
+        ) from None
     if not (math.isfinite(value) and 0.0 < value < 180.0):
-        raise WithmeError(f"Expected 'fov' between 0 and 180 degrees, but got {fov!r}.")
+        raise ConfigurationError(f"Expected 'fov' between 0 and 180 degrees, but got {fov!r}.")
     return value
 
 
@@ -75,7 +77,9 @@ def _rotation_translation(head: object) -> tuple[FloatArray, FloatArray]:
     t = getattr(head, "translation", None)
     if isinstance(r, np.ndarray) and isinstance(t, np.ndarray) and r.shape == (3, 3):
         return r, t.reshape(3)
-    raise WithmeError(f"Expected a head pose (HeadPose or Transform), but got {type(head)!r}.")
+    raise ConfigurationError(
+        f"Expected a head pose (HeadPose or Transform), but got {type(head)!r}."
+    )
 
 
 def angles_to_axis(points_face: ArrayLike) -> FloatArray:

@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 FloatArray = NDArray[np.float64]
 
@@ -53,7 +53,9 @@ def check_share(share: float | ArrayLike, name: str = "head_share") -> tuple[flo
     """``(pan, tilt)`` shares, each in (0, 1]; one number sets both."""
     values = np.broadcast_to(np.asarray(share, dtype=np.float64).reshape(-1), (2,))
     if not (np.all(np.isfinite(values)) and np.all(values > 0) and np.all(values <= 1)):
-        raise WithmeError(f"Expected '{name}' between 0 (excluded) and 1, but got {share!r}.")
+        raise ConfigurationError(
+            f"Expected '{name}' between 0 (excluded) and 1, but got {share!r}."
+        )
     return float(values[0]), float(values[1])
 
 
@@ -62,10 +64,11 @@ def check_window(window: float, name: str = "reference_window") -> float:
     try:
         value = float(window)
     except (TypeError, ValueError):
-        raise WithmeError(f"Expected '{name}' in seconds, but got {window!r}.") from None
+        raise ConfigurationError(f"Expected '{name}' in seconds, but got {window!r}.") from None
     if not (math.isfinite(value) and value > 0):
-        raise WithmeError(f"Expected '{name}' to be a positive number of seconds, but got "
-                          f"{window!r}.")
+        raise ConfigurationError(
+            f"Expected '{name}' to be a positive number of seconds, but got {window!r}."
+        )
     return value
 
 
@@ -182,7 +185,7 @@ class EyeHeadModel:
         self.reference = HeadReference(reference_window)
         u = np.asarray(up, dtype=np.float64).reshape(-1)
         if u.shape != (3,) or not np.all(np.isfinite(u)) or float(np.linalg.norm(u)) < 1e-9:
-            raise WithmeError(f"Expected 'up' to be a non-zero 3-vector, but got {up!r}.")
+            raise ConfigurationError(f"Expected 'up' to be a non-zero 3-vector, but got {up!r}.")
         self.up = u / np.linalg.norm(u)
         self._up = (float(self.up[0]), float(self.up[1]), float(self.up[2]))
 
@@ -254,12 +257,14 @@ def check_tolerance(tolerance: float | ArrayLike, n: int, name: str = "tolerance
     try:
         values = np.broadcast_to(np.asarray(tolerance, dtype=np.float64).reshape(-1), (n,))
     except ValueError:
-        raise WithmeError(f"Expected '{name}': one value or one per target ({n}), but got "
-                          f"{tolerance!r}.") from None
+        raise ConfigurationError(
+            f"Expected '{name}': one value or one per target ({n}), but got {tolerance!r}."
+        ) from None
     bad = ~(np.isfinite(values) & (values > 0) & (values < 180))
     if bad.any():
-        raise WithmeError(f"Expected '{name}' above 0 and below 180 degrees, but got "
-                          f"{tolerance!r}.")
+        raise ConfigurationError(
+            f"Expected '{name}' above 0 and below 180 degrees, but got {tolerance!r}."
+        )
     return np.array(values, dtype=np.float64)
 
 

@@ -74,7 +74,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 FloatArray = NDArray[np.float64]
 
@@ -131,7 +131,7 @@ class EyeSettings:
                 problems.append(f"the '{name}' ramp must go from a number >= 0 to a larger "
                                 f"one, not ({lo!r}, {hi!r})")
         if problems:
-            raise WithmeError("Invalid eye settings: " + "; ".join(problems) + ".")
+            raise ConfigurationError("Invalid eye settings: " + "; ".join(problems) + ".")
 
 
 class EyeEstimate(NamedTuple):
@@ -177,7 +177,7 @@ def view_yaw_pitch(rotation: ArrayLike, position: ArrayLike) -> tuple[float, flo
     p = np.asarray(position, dtype=np.float64).reshape(3)
     n = float(np.linalg.norm(p))
     if not (math.isfinite(n) and n > 0):
-        raise WithmeError(f"Expected a head position away from the camera, but got {p!r}.")
+        raise ConfigurationError(f"Expected a head position away from the camera, but got {p!r}.")
     d = -(r.T @ (p / n))  # toward the camera, in the face frame
     return (math.degrees(math.atan2(-d[1], d[0])),
             math.degrees(math.atan2(-d[2], math.hypot(d[0], d[1]))))
@@ -207,12 +207,13 @@ def eye_in_head(
     ir = np.asarray(iris, dtype=np.float64)
     lids = None if eyelids is None else np.asarray(eyelids, dtype=np.float64)
     if m.ndim != 2 or m.shape[0] != 468 or m.shape[1] < 2:
-        raise WithmeError(f"Expected a face mesh of 468 points, but got shape {m.shape}.")
+        raise ConfigurationError(f"Expected a face mesh of 468 points, but got shape {m.shape}.")
     if ir.shape != (2, 5, 2):
-        raise WithmeError(f"Expected iris points of shape (2, 5, 2), but got {ir.shape}.")
+        raise ConfigurationError(f"Expected iris points of shape (2, 5, 2), but got {ir.shape}.")
     if lids is not None and lids.shape != (2, 16, 2):
-        raise WithmeError(f"Expected eyelid points of shape (2, 16, 2), but got "
-                          f"{lids.shape}.")
+        raise ConfigurationError(
+            f"Expected eyelid points of shape (2, 16, 2), but got {lids.shape}."
+        )
     # plain floats from here: this runs for every face of every keyframe
     pts = m[_MESH_POINTS, :2]
     lid = None if lids is None else lids[:, list(LID_EAR_POINTS)]

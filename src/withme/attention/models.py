@@ -77,7 +77,7 @@ from withme.attention.registry import ModelSpec, model_names, model_spec
 from withme.attention.registry import register_model as register_model
 from withme.attention.registry import unregister_model as unregister_model
 from withme.defaults import DEFAULT_ATTENTION, DEFAULT_FOV
-from withme.errors import WithmeError, collect
+from withme.errors import ConfigurationError, WithmeError, collect
 from withme.geometry.scene import Box, SceneView, Sphere
 
 FloatArray = NDArray[np.float64]
@@ -164,7 +164,7 @@ class AttentionSettings:
         check(check_positive, self.dwell, "dwell")
         check(check_positive, self.prior_weight, "prior_weight")
         if problems:
-            raise collect(problems, "Invalid attention settings")
+            raise collect(problems, "Invalid attention settings", kind=ConfigurationError)
 
     @property
     def spec(self) -> ModelSpec:
@@ -172,8 +172,10 @@ class AttentionSettings:
         gaze, filtered, learns, factory)."""
         spec = model_spec(self.model)
         if spec is None:  # unregistered since these settings were made
-            raise WithmeError(f"Unknown attention model {self.model!r}; expected one of "
-                              f"{', '.join(model_names())}.")
+            raise ConfigurationError(
+                f"Unknown attention model {self.model!r}; expected one of "
+                f"{', '.join(model_names())}."
+            )
         return spec
 
     def tolerance_of(self, name: str, label: str) -> float:
@@ -316,8 +318,9 @@ class PersonAttention:
         rotation = getattr(head, "rotation", None)
         position = getattr(head, "translation", None)
         if rotation is None or position is None:
-            raise WithmeError(f"Expected a head pose (HeadPose or Transform), but got "
-                              f"{type(head)!r}.")
+            raise ConfigurationError(
+                f"Expected a head pose (HeadPose or Transform), but got {type(head)!r}."
+            )
         gaze = self._eyes.update(t, rotation, position)
         if self._iris is not None:
             eyes = self._iris.update(t, head)

@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from withme.defaults import DEFAULT_DWELL
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 FloatArray = NDArray[np.float64]
 
@@ -61,9 +61,9 @@ def check_positive(value: float, name: str) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise WithmeError(message) from None
+        raise ConfigurationError(message) from None
     if not (math.isfinite(v) and v > 0):
-        raise WithmeError(message)
+        raise ConfigurationError(message)
     return v
 
 
@@ -106,7 +106,7 @@ class FocusFilter:
 
     def __init__(self, n_targets: int, dwell: float = DEFAULT_DWELL) -> None:
         if n_targets < 0:
-            raise WithmeError(f"Expected a number of targets >= 0, but got {n_targets}.")
+            raise ConfigurationError(f"Expected a number of targets >= 0, but got {n_targets}.")
         self.n_states = int(n_targets) + 1
         self.dwell = check_positive(dwell, "dwell")
         self._alpha = np.full(self.n_states, 1.0 / self.n_states)
@@ -126,15 +126,16 @@ class FocusFilter:
         """Set the belief (a distribution over the states) as of time ``t`` (s)."""
         b = np.asarray(belief, dtype=np.float64).reshape(-1)
         if b.size != self.n_states or not np.isclose(b.sum(), 1.0) or np.any(b < 0):
-            raise WithmeError(f"Expected a distribution over {self.n_states} states, but got "
-                              f"{b!r}.")
+            raise ConfigurationError(
+                f"Expected a distribution over {self.n_states} states, but got {b!r}."
+            )
         self._alpha = b.copy()
         self._t = t
 
     def _predict(self, t: float) -> None:
         if self._t is not None:
             if t < self._t:
-                raise WithmeError(
+                raise ConfigurationError(
                     f"Samples must come in time order, but got t={t} after t={self._t}."
                 )
             p = _stay(t - self._t, self.dwell)
@@ -154,7 +155,7 @@ class FocusFilter:
             post = post * np.asarray(prior, dtype=np.float64)
         total = float(post.sum())
         if not (total > 0 and math.isfinite(total)):
-            raise WithmeError(f"t={t}: the observation has no probability under the model.")
+            raise ConfigurationError(f"t={t}: the observation has no probability under the model.")
         self._alpha = post / total
         return self._alpha.copy()
 
@@ -163,10 +164,11 @@ def _check_table(times: ArrayLike, lik: ArrayLike) -> tuple[FloatArray, FloatArr
     t = np.asarray(times, dtype=np.float64).reshape(-1)
     ll = np.asarray(lik, dtype=np.float64)
     if ll.ndim != 2 or ll.shape[0] != t.size:
-        raise WithmeError(f"Expected one likelihood row per time, but got {ll.shape} for "
-                          f"{t.size} times.")
+        raise ConfigurationError(
+            f"Expected one likelihood row per time, but got {ll.shape} for {t.size} times."
+        )
     if t.size > 1 and np.any(np.diff(t) < 0):
-        raise WithmeError("Samples must come in time order.")
+        raise ConfigurationError("Samples must come in time order.")
     return t, ll
 
 
@@ -212,7 +214,9 @@ def forward_backward(
         a = a * emis[i]
         total = a.sum()
         if not total > 0:
-            raise WithmeError(f"t={t[i]}: the observation has no probability under the model.")
+            raise ConfigurationError(
+                f"t={t[i]}: the observation has no probability under the model."
+            )
         a = a / total
         alpha[i] = a
     out = np.empty((n_t, n))

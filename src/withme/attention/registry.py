@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from withme.defaults import ATTENTION_MODELS
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 #: The factory of the built-in models: one :class:`~withme.attention.models.PersonAttention`
 #: per person, whose rules the spec's flags choose.
@@ -80,12 +80,16 @@ def register_model(
     factory of :class:`ModelSpec`; returns its spec. A model that is filtered or learns
     must follow a gaze. Registering a taken name is an error unless ``replace``."""
     if not name or not name.replace("-", "").replace("_", "").isalnum():
-        raise WithmeError(f"Expected a model name of letters, digits, '-' or '_', got {name!r}.")
+        raise ConfigurationError(
+            f"Expected a model name of letters, digits, '-' or '_', got {name!r}."
+        )
     if name in _REGISTRY and not replace:
-        raise WithmeError(f"The attention model {name!r} is already registered.")
+        raise ConfigurationError(f"The attention model {name!r} is already registered.")
     if (filtered or learns) and not gaze:
-        raise WithmeError(f"The attention model {name!r}: a model that is filtered or learns "
-                          "follows a gaze (gaze=True).")
+        raise ConfigurationError(
+            f"The attention model {name!r}: a model that is filtered or learns "
+            "follows a gaze (gaze=True)."
+        )
     spec = ModelSpec(name, gaze, filtered, learns, factory, summary)
     _REGISTRY[name] = spec
     return spec
@@ -104,7 +108,7 @@ def model_spec(name: str) -> ModelSpec | None:
 def unregister_model(name: str) -> None:
     """Forget the model ``name`` (not a built-in one)."""
     if name in ATTENTION_MODELS:
-        raise WithmeError(f"The built-in attention model {name!r} cannot be unregistered.")
+        raise ConfigurationError(f"The built-in attention model {name!r} cannot be unregistered.")
     _REGISTRY.pop(name, None)
 
 

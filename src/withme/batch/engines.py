@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from withme.batch.session import SessionOutcome, SessionTask, run_session
-from withme.errors import WithmeError, require_module
+from withme.errors import BackendUnavailable, ConfigurationError, require_module
 
 #: A session whose worker died this many times fails (local engine).
 MAX_ATTEMPTS = 3
@@ -96,7 +96,7 @@ class LocalEngine:
 
     def __init__(self, workers: int) -> None:
         if workers < 1:
-            raise WithmeError(f"Expected at least 1 worker, but got {workers}.")
+            raise ConfigurationError(f"Expected at least 1 worker, but got {workers}.")
         self.workers = int(workers)
         self.description = f"{self.workers} local worker process(es)"
 
@@ -131,7 +131,7 @@ class LocalEngine:
                         on_done(outcome)
                 if broken:
                     if not any(t.progress.exists() for t in tasks):
-                        raise WithmeError(_no_worker_started())
+                        raise BackendUnavailable(_no_worker_started())
                     cut = [name for name, t in pending.items() if _running(t)]
                     for name in cut or list(pending):
                         deaths[name] = deaths.get(name, 0) + 1
@@ -164,12 +164,12 @@ class DaskEngine:
             try:
                 self.client = Client(address, timeout=timeout)
             except ValueError as exc:  # not an address at all ("nonsense")
-                raise WithmeError(
+                raise ConfigurationError(
                     f"--dask {address!r} is not a scheduler address (tcp://host:8786) nor "
                     f"'local' ({exc})."
                 ) from None
             except (OSError, TimeoutError) as exc:
-                raise WithmeError(
+                raise BackendUnavailable(
                     f"Cannot reach the Dask scheduler at {address!r} within {timeout:g} s "
                     f"({type(exc).__name__}: {exc}). Start one with `dask scheduler` and "
                     "workers with `dask worker ADDRESS --nthreads 1`."
@@ -192,11 +192,11 @@ class DaskEngine:
             for name, ok in zip(names, flags, strict=True) if not ok
         ]
         if problems:
-            from withme.errors import collect
+            from withme.errors import BackendUnavailable, collect
 
             problems.append("the workers need the inputs and the output folder under the same "
                             "paths (shared storage)")
-            raise collect(problems, f"Dask cluster {self.address}")
+            raise collect(problems, f"Dask cluster {self.address}", kind=BackendUnavailable)
 
     def run(self, tasks: Sequence[SessionTask], on_done: Done, poll: Poll) -> None:
         from distributed import KilledWorker

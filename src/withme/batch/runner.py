@@ -267,7 +267,8 @@ def _run(man: Manifest, out: Path, settings: BatchSettings, engine: Engine, forc
         try:
             inputs = input_records(spec, old.get("inputs"))
         except OSError as exc:
-            result.failures.append(Failure(spec.name, "track", f"cannot read an input: {exc}"))
+            result.failures.append(Failure(spec.name, "track", f"cannot read an input: {exc}",
+                                           "input"))
             status[spec.name] = "failed"
             continue
         key = session_key(inputs, settings.key_items(), spec.fps)
@@ -393,7 +394,7 @@ def _run_tasks(tasks: Sequence[SessionTask], engine: Engine, progress: bool | No
             checked[o.name] = check_session(t.spec, t.folder, t.settings.strict)
         else:
             assert o.error is not None
-            result.failures.append(Failure(o.name, "track", o.error))
+            result.failures.append(Failure(o.name, "track", o.error, o.kind or "error"))
             status[o.name] = "failed"
             shutil.rmtree(t.folder, ignore_errors=True)  # no half session folder is left
             first = o.error.splitlines()[0] if o.error else ""

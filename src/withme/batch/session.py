@@ -75,7 +75,8 @@ class SessionTask:
 
 @dataclass(frozen=True)
 class SessionOutcome:
-    """What became of a session: ``error`` is None when it completed."""
+    """What became of a session: ``error`` is None when it completed; ``kind`` is the kind
+    of its error (:func:`withme.errors.error_kind`)."""
 
     name: str
     error: str | None = None
@@ -84,6 +85,7 @@ class SessionOutcome:
     seconds: float = 0.0
     host: str = ""
     pid: int = 0
+    kind: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -163,7 +165,7 @@ class _Progress:
 
 def run_session(task: SessionTask) -> SessionOutcome:
     """Track one session into ``task.folder`` (emptied first) and stamp it complete."""
-    from withme.errors import WithmeError
+    from withme.errors import WithmeError, error_kind
 
     limit_threads()
     start = time.perf_counter()
@@ -171,10 +173,11 @@ def run_session(task: SessionTask) -> SessionOutcome:
     try:
         frames, with_face = _run(task, progress)
     except WithmeError as exc:
-        return SessionOutcome(task.spec.name, str(exc), host=progress.host, pid=progress.pid)
+        return SessionOutcome(task.spec.name, str(exc), host=progress.host, pid=progress.pid,
+                              kind=error_kind(exc))
     except Exception as exc:  # a row never stops the batch: record it, no traceback
         return SessionOutcome(task.spec.name, f"{type(exc).__name__}: {exc}",
-                              host=progress.host, pid=progress.pid)
+                              host=progress.host, pid=progress.pid, kind=error_kind(exc))
     return SessionOutcome(task.spec.name, None, frames, with_face,
                           time.perf_counter() - start, progress.host, progress.pid)
 

@@ -23,27 +23,31 @@ from typing import Any
 from withme.errors import WithmeError, WithmeWarning
 from withme.io.manifest import SessionSpec
 
-FAILURES_COLUMNS = ("session", "stage", "error")
+FAILURES_COLUMNS = ("session", "stage", "error", "kind")
 
 
 @dataclass(frozen=True)
 class Failure:
-    """A session that failed: at which ``stage`` (``track`` or ``analysis``) and why."""
+    """A session that failed: at which ``stage`` (``track`` or ``analysis``), why (the
+    message), and the ``kind`` of error (:func:`withme.errors.error_kind`: ``input``,
+    ``configuration``, ``backend``, ``output``, ``error``, or ``crash`` for a bug), so that a
+    study can tell a bad recording from a missing package without reading the message."""
 
     session: str
     stage: str
     error: str
+    kind: str = "error"
 
 
 def write_failures(path: Path, failures: Sequence[Failure]) -> Path:
-    """``failures.csv``: ``session,stage,error`` (a header only when nothing failed)."""
+    """``failures.csv``: ``session,stage,error,kind`` (a header only when nothing failed)."""
     from withme.io.files import atomic_open
 
     with atomic_open(path, "failure table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(FAILURES_COLUMNS)
         for x in failures:
-            w.writerow((x.session, x.stage, x.error))
+            w.writerow((x.session, x.stage, x.error, x.kind))
     return path
 
 
@@ -55,7 +59,7 @@ def read_failures(path: Path) -> list[Failure]:
             rows = list(csv.reader(f))
     except (OSError, UnicodeDecodeError, csv.Error):
         return []
-    return [Failure(*row[:3]) for row in rows[1:] if len(row) >= 3]
+    return [Failure(*row[:4]) for row in rows[1:] if len(row) >= 3]  # (0.1: no kind)
 
 
 def add_free_columns(path: Path, free: Sequence[str],
@@ -108,13 +112,13 @@ def batch_section(specs: Sequence[SessionSpec], status: Mapping[str, str],
     ]
     if failures:
         items = "".join(
-            f"<tr><td>{e(x.session)}</td><td>{e(x.stage)}</td><td><pre>{e(x.error)}</pre></td>"
-            "</tr>" for x in failures
+            f"<tr><td>{e(x.session)}</td><td>{e(x.stage)}</td><td>{e(x.kind)}</td>"
+            f"<td><pre>{e(x.error)}</pre></td></tr>" for x in failures
         )
         parts += [
             '<h3 id="failures">Failures (also in <code>failures.csv</code>)</h3>',
-            '<table class="failures"><thead><tr><th>session</th><th>stage</th><th>error</th>'
-            f"</tr></thead><tbody>{items}</tbody></table>",
+            '<table class="failures"><thead><tr><th>session</th><th>stage</th><th>kind</th>'
+            f"<th>error</th></tr></thead><tbody>{items}</tbody></table>",
         ]
     return "\n".join(parts)
 

@@ -116,7 +116,7 @@ def check_tolerance_names(args: argparse.Namespace, scene: Any) -> None:
 def attention_from_args(args: argparse.Namespace) -> Any:
     """The :class:`~withme.attention.models.AttentionSettings` of the options."""
     from withme.attention.models import AttentionSettings
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
 
     default: float | None = None
     per_target: dict[str, float] = {}
@@ -125,7 +125,9 @@ def attention_from_args(args: argparse.Namespace) -> Any:
         try:
             degrees = float(value)
         except ValueError:
-            raise WithmeError(f"Expected --tolerance DEG or NAME=DEG, but got {item!r}.") from None
+            raise ConfigurationError(
+                f"Expected --tolerance DEG or NAME=DEG, but got {item!r}."
+            ) from None
         if sep:
             per_target[name.strip()] = degrees
         else:

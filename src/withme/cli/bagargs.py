@@ -41,7 +41,7 @@ def add_bag_arguments(parser: argparse.ArgumentParser) -> None:
 
 def parse_tf_targets(items: list[str], scene: Any = None) -> dict[str, str]:
     """``NAME=FRAME`` options, plus the scene's targets that name a ``tf_frame``."""
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
 
     frames: dict[str, str] = {}
     for name in scene.targets if scene is not None else ():
@@ -51,7 +51,7 @@ def parse_tf_targets(items: list[str], scene: Any = None) -> dict[str, str]:
     for item in items:
         name, sep, frame = item.partition("=")
         if not sep or not name.strip() or not frame.strip():
-            raise WithmeError(f"Expected --tf-target NAME=FRAME, but got {item!r}.")
+            raise ConfigurationError(f"Expected --tf-target NAME=FRAME, but got {item!r}.")
         frames[name.strip()] = frame.strip()
     return frames
 
@@ -60,7 +60,7 @@ def bag_input(args: argparse.Namespace, scene: Any, config: Any,
               camera: Any) -> tuple[Any, Any, list[Any]]:
     """``(source, camera, sinks)`` for ``run_tracker``: the bag source when SOURCE is a bag
     (its camera_info unless ``--camera-info`` was given), and the ``--bag-out`` sink."""
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
     from withme.io.rosbag import BagWriter, is_bag, open_bag, video_stamps
     from withme.pipeline.online import default_config
 
@@ -74,7 +74,7 @@ def bag_input(args: argparse.Namespace, scene: Any, config: Any,
             bag.follow_tf(scene, tf_frames)
         source = bag
     elif args.image_topic or args.camera_info_topic or args.tf_target:
-        raise WithmeError(
+        raise ConfigurationError(
             f"{args.source}: --image-topic, --camera-info-topic and --tf-target are for a ROS "
             "bag (a .bag file, or a ROS 2 bag folder with metadata.yaml)."
         )
@@ -101,7 +101,7 @@ def bag_input(args: argparse.Namespace, scene: Any, config: Any,
         if args.ros2_wait > 0 and not ros2.wait_for_subscribers(args.ros2_wait):
             import warnings
 
-            from withme.errors import WithmeWarning
+            from withme.errors import ConfigurationError, WithmeWarning
 
             warnings.warn(f"--ros2: no subscriber to every topic after {args.ros2_wait:g} s; "
                           "publishing anyway", WithmeWarning, stacklevel=2)

@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     from withme.attention.cone import check_fov
     from withme.batch import BatchSettings, run_batch
     from withme.cli.common import progress_choice
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
     from withme.pose import METHODS
 
     check_fov(args.fov)
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         problems.append(f"--workers must be at least 1, but got {args.workers}")
     if problems:
-        raise WithmeError("; ".join(problems) + ".")
+        raise ConfigurationError("; ".join(problems) + ".")
     settings = BatchSettings(rate=args.rate, method=args.method, fov=args.fov,
                              use_size=not args.points, occlusion=args.occlusion,
                              strict=args.strict)

@@ -74,7 +74,7 @@ def run_tracker_demo(out: Path, method: str | None = None,
     import csv
     import math
 
-    from withme.errors import WithmeError
+    from withme.errors import BackendUnavailable
     from withme.io.scenefile import scene_from_toml
     from withme.pipeline.track import run_tracker
     from withme.pose import methods, unavailable_reason
@@ -88,7 +88,7 @@ def run_tracker_demo(out: Path, method: str | None = None,
     preferred = method or methods()[0]
     why = unavailable_reason(preferred) if preferred == "mesh" else None
     if why is not None:  # its checks hold for the default method, not for `paper`
-        raise WithmeError(
+        raise BackendUnavailable(
             f"The demo's tracker part runs the head-pose method 'mesh', which cannot run "
             f"here: {why}. Install it with: pip install 'withme[demo]' (or run the "
             "analysis part alone: withme demo --no-track)"

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 
 from withme._moved import renamed
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -45,7 +45,9 @@ def run(args: argparse.Namespace) -> int:
 
     config = check_config(args.preset if args.preset else args.config)
     if not args.time_tolerance >= 0:
-        raise WithmeError(f"Expected --time-tolerance >= 0 seconds, got {args.time_tolerance}.")
+        raise ConfigurationError(
+            f"Expected --time-tolerance >= 0 seconds, got {args.time_tolerance}."
+        )
     results = evaluate(args.focus, args.coding, config, args.time_tolerance, args.tier,
                        args.person)
     for r in results:

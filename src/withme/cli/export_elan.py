@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from withme.errors import WithmeError
+from withme.errors import InputFileError, OutputError
 
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
@@ -96,14 +96,14 @@ def export_elan(
 
     out = Path(out)
     if out.exists() and not force:
-        raise WithmeError(f"{out} exists; pass --force to overwrite it.")
+        raise OutputError(f"{out} exists; pass --force to overwrite it.")
     if out.exists() and not out.is_file():
-        raise WithmeError(f"{out} exists and is not a file.")
+        raise OutputError(f"{out} exists and is not a file.")
     from withme.io.files import check_output_file
 
     check_output_file(out, "ELAN file")  # its folder is made when it does not exist
     if not Path(video).is_file():
-        raise WithmeError(f"Video not found: {video}")
+        raise InputFileError(f"Video not found: {video}")
     session = load_people(folder, config)
     several = len(session.persons) > 1
     tiers: dict[str, list[Annotation]] = {}

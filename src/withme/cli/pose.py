@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from withme.defaults import DEFAULT_MAX_FACES
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError, OutputError
 
 
 def add_parser(subparsers: Any) -> None:
@@ -87,8 +87,10 @@ def run(args: argparse.Namespace) -> int:
     refuse_overwriting_inputs([*args.inputs, args.camera_info],
                               [(args.out, "pose table"), (args.annotate, "annotated output")])
     if args.annotate is not None and same_path(args.annotate, args.out):
-        raise WithmeError(f"{args.annotate}: --annotate is the pose table --out; give the "
-                          "annotated frames a path of their own.")
+        raise ConfigurationError(
+            f"{args.annotate}: --annotate is the pose table --out; give the "
+            "annotated frames a path of their own."
+        )
     check_output_file(args.out, "pose table")  # where it writes, before any work
     if args.annotate is not None:
         if args.annotate.suffix.lower() in (".mp4", ".avi", ".mov", ".mkv"):
@@ -98,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     camera = read_camera_info(args.camera_info) if args.camera_info else None
     sources = [open_source(s) for s in args.inputs]  # fail early on a bad input
     if args.max_faces < 1:
-        raise WithmeError(f"--max-faces: expected at least 1, but got {args.max_faces}.")
+        raise ConfigurationError(f"--max-faces: expected at least 1, but got {args.max_faces}.")
     estimator = create_estimator(
         args.method, camera, max_faces=args.max_faces, smoothing=not args.no_smoothing
     )
@@ -187,7 +189,7 @@ class _Annotator:
         stem = frame_path.stem if frame_path is not None else f"frame_{index:05d}"
         path = self.out / f"{stem}.jpg"
         if not cv2.imwrite(str(path), image):
-            raise WithmeError(f"{path}: cannot write the annotated image.")
+            raise OutputError(f"{path}: cannot write the annotated image.")
 
     def close(self) -> None:
         if self._writer is not None:

@@ -41,17 +41,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.cli.serveargs import serve_settings_of
-    from withme.errors import WithmeError
+    from withme.errors import InputFileError
     from withme.io.configfile import check_config
     from withme.web.review import find_video, review_data, write_review_page
 
     if not args.folder.is_dir():
-        raise WithmeError(f"{args.folder}: no such session folder.")
+        raise InputFileError(f"{args.folder}: no such session folder.")
     settings = serve_settings_of(args)
     config = check_config(args.preset or args.config) if (args.preset or args.config) else None
     video = args.video if args.video is not None else find_video(args.folder)
     if video is not None and not video.is_file():
-        raise WithmeError(f"{video}: no such video file.")
+        raise InputFileError(f"{video}: no such video file.")
     data = review_data(args.folder, args.coding, config, tier=args.tier, person=args.person)
     if settings is None:
         page = write_review_page(data, args.out, video)

@@ -114,13 +114,14 @@ def settings_from(args: argparse.Namespace, get_param: Any) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
     from withme.ros import require_rospy
 
     bad = [r for r in args.remaps if ":=" not in r]
     if bad:
-        raise WithmeError(f"Unexpected arguments {' '.join(bad)} (ROS remappings are "
-                          "NAME:=VALUE).")
+        raise ConfigurationError(
+            f"Unexpected arguments {' '.join(bad)} (ROS remappings are NAME:=VALUE)."
+        )
     require_rospy()
     import rospy
 
@@ -146,9 +147,11 @@ def run(args: argparse.Namespace) -> int:
         if isinstance(sink, SceneCheckSink):
             report_check(sink.check)
     if reasons and "new node registered with same name" in reasons[0]:
-        raise WithmeError(f"{rospy.get_name()}: shut down by the ROS master: another node "
-                          "took this name (give each node its own --node-name, or "
-                          "--anonymous).")
+        raise ConfigurationError(
+            f"{rospy.get_name()}: shut down by the ROS master: another node "
+            "took this name (give each node its own --node-name, or "
+            "--anonymous)."
+        )
     return 0
 
 
@@ -182,12 +185,14 @@ def check_name_free(name: str) -> None:
         return  # registered, but gone (or not a ROS node)
     finally:
         socket.setdefaulttimeout(previous)
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
 
-    raise WithmeError(f"A node named {resolved} is running already (pid {pid}, {uri}): "
-                      "starting another one would shut it down. Give this one another name "
-                      "(--node-name NAME or __name:=NAME), a namespace (__ns:=NS), or "
-                      "--anonymous.")
+    raise ConfigurationError(
+        f"A node named {resolved} is running already (pid {pid}, {uri}): "
+        "starting another one would shut it down. Give this one another name "
+        "(--node-name NAME or __name:=NAME), a namespace (__ns:=NS), or "
+        "--anonymous."
+    )
 
 
 def build_node(settings: dict[str, Any], serve: argparse.Namespace | None = None) -> Any:
@@ -226,7 +231,7 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     attention options; and the TF frame of each scene target that follows one."""
     from withme.attention.cone import check_fov
     from withme.data.phases import PhaseFeed
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
     from withme.io.camerafile import read_camera_info
     from withme.io.configfile import check_config
     from withme.io.scenefile import load_scene
@@ -236,18 +241,22 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
 
     s = settings
     if not s["scene"]:
-        raise WithmeError("withme ros needs a scene: --scene FILE|NAME or the parameter ~scene.")
+        raise ConfigurationError(
+            "withme ros needs a scene: --scene FILE|NAME or the parameter ~scene."
+        )
     fov = check_fov(s["fov"])
     scene = load_scene(str(s["scene"]))
     if s["preset"] and s["config"]:
-        raise WithmeError("Give either a preset or a config, not both.")
+        raise ConfigurationError("Give either a preset or a config, not both.")
     config = check_config(s["preset"] or Path(s["config"])) if (s["preset"] or s["config"]) \
         else None
     tf_targets = s["tf_targets"]
     if not isinstance(tf_targets, dict) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in tf_targets.items()
     ):
-        raise WithmeError(f"Expected ~tf_targets as {{target: tf_frame}}, got {tf_targets!r}.")
+        raise ConfigurationError(
+            f"Expected ~tf_targets as {{target: tf_frame}}, got {tf_targets!r}."
+        )
     tf_frames = dict(tf_targets)
     for name in scene.targets:  # targets whose scene entry names a TF frame
         tf_frame = getattr(scene.frames[name], "tf_frame", None)
@@ -261,8 +270,9 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
 
     attention = s["attention"] or DEFAULT_ATTENTION
     if model_spec(attention) is None:
-        raise WithmeError(f"Unknown attention model {attention!r}; expected one of "
-                          f"{', '.join(model_names())}.")
+        raise ConfigurationError(
+            f"Unknown attention model {attention!r}; expected one of {', '.join(model_names())}."
+        )
     core = OnlineCore(scene, config, estimator=estimator, max_people=max_people,
                       appearance=default_appearance(), cuts=ShotCutDetector(), fov=fov,
                       use_size=not s["points"], occlusion=bool(s["occlusion"]),

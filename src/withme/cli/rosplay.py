@@ -47,7 +47,7 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from withme.data.phases import PhaseFeed
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
     from withme.io.camerafile import read_camera_info
     from withme.io.phases import read_phases_csv
     from withme.io.rosimage import ENCODINGS
@@ -59,11 +59,13 @@ def run(args: argparse.Namespace) -> int:
         args.video = None
     bad = [r for r in args.remaps if ":=" not in r]
     if bad:
-        raise WithmeError(f"Unexpected arguments {' '.join(bad)} (ROS remappings are "
-                          "NAME:=VALUE).")
+        raise ConfigurationError(
+            f"Unexpected arguments {' '.join(bad)} (ROS remappings are NAME:=VALUE)."
+        )
     if args.encoding not in ENCODINGS:
-        raise WithmeError(f"Unknown encoding {args.encoding!r}; expected one of "
-                          f"{', '.join(ENCODINGS)}.")
+        raise ConfigurationError(
+            f"Unknown encoding {args.encoding!r}; expected one of {', '.join(ENCODINGS)}."
+        )
     camera = read_camera_info(args.camera_info) if args.camera_info else None
     intervals = read_phases_csv(args.phases) if args.phases else []
     require_rospy()

@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError, InputFileError
 
 PREVIEW_HELP = """\
 The scene's targets drawn into the camera image (outline and name; hidden parts dashed;
@@ -131,10 +131,10 @@ def _read_poses(path: Path) -> Any:
     from withme.io.posetable import read_pose_table
 
     if not path.is_file():
-        raise WithmeError(f"{path}: pose table not found.")
+        raise InputFileError(f"{path}: pose table not found.")
     table = read_pose_table(path)
     if not len(table):
-        raise WithmeError(f"{path}: the pose table has no rows.")
+        raise InputFileError(f"{path}: the pose table has no rows.")
     return table
 
 
@@ -158,22 +158,25 @@ def run_preview(args: argparse.Namespace) -> int:
     source: Path | None = args.input
     poses_path: Path | None = args.poses
     if not args.input.exists():
-        raise WithmeError(f"{args.input}: not found (expected an image, a video or a session "
-                          "folder).")
+        raise InputFileError(
+            f"{args.input}: not found (expected an image, a video or a session folder)."
+        )
     if args.input.is_dir():
         if not (args.input / "pose.csv").is_file():
-            raise WithmeError(f"{args.input}: a folder, but not a session folder (no pose.csv).")
+            raise InputFileError(f"{args.input}: a folder, but not a session folder (no pose.csv).")
         poses_path = poses_path or args.input / "pose.csv"
         source = session_video(args.input)
     poses = _read_poses(poses_path) if poses_path is not None else None
     count = PREVIEW_FRAMES if args.frames is None else args.frames
     if count < 1:
-        raise WithmeError(f"Expected --frames of at least 1, but got {count}.")
+        raise ConfigurationError(f"Expected --frames of at least 1, but got {count}.")
     size = None
     if source is None:
         if camera is None or camera.width <= 0:
-            raise WithmeError(f"{args.input}: the video named in pose.csv is not there; give "
-                              "--camera-info with the image size to draw on a blank image.")
+            raise InputFileError(
+                f"{args.input}: the video named in pose.csv is not there; give "
+                "--camera-info with the image size to draw on a blank image."
+            )
         size = (camera.width, camera.height)
     estimator = None
     if poses is None and source is not None and not args.no_faces:
@@ -193,16 +196,18 @@ def run_check(args: argparse.Namespace) -> int:
     path: Path = args.input
     if path.is_dir():
         if not (path / "pose.csv").is_file():
-            raise WithmeError(f"{path}: a folder, but not a session folder (no pose.csv).")
+            raise InputFileError(f"{path}: a folder, but not a session folder (no pose.csv).")
         table_path, out = path / "pose.csv", args.out or path
     elif path.is_file() and path.suffix.lower() in (".csv", ".txt"):
         table_path, out = path, args.out or path.parent
     elif path.is_file():
-        raise WithmeError(f"{path}: scene check reads poses: give a pose table or a session "
-                          f"folder; for a video run `withme track {path} --scene "
-                          f"{args.scene} --out DIR` (it checks the scene at its end).")
+        raise ConfigurationError(
+            f"{path}: scene check reads poses: give a pose table or a session "
+            f"folder; for a video run `withme track {path} --scene "
+            f"{args.scene} --out DIR` (it checks the scene at its end)."
+        )
     else:
-        raise WithmeError(f"{path}: not found (expected a session folder or a pose table).")
+        raise InputFileError(f"{path}: not found (expected a session folder or a pose table).")
     table = _read_poses(table_path)
     video = session_video(path) if path.is_dir() else None
     if camera is None and video is not None:  # the image size, for "in view"

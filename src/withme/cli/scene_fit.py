@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
 
     from withme import __version__
     from withme.cli.attentionargs import study_from_args
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError, InputFileError, OutputError
     from withme.fitting.fit import coded_codes, fit_supervised, fit_unsupervised, person_samples
     from withme.io.files import refuse_overwriting_inputs
     from withme.io.fittedscene import file_record, fitted_text, scene_text, write_fitted_scene
@@ -68,20 +68,22 @@ def run(args: argparse.Namespace) -> int:
     refuse_overwriting_inputs([args.poses, args.coding, args.scene, args.config],
                               [(out, "fitted scene")])
     if out.exists() and not args.force:
-        raise WithmeError(f"{out}: exists; give --force to replace it, or another --out")
+        raise OutputError(f"{out}: exists; give --force to replace it, or another --out")
     if out.is_dir():
-        raise WithmeError(f"{out}: is a folder; --out names the fitted scene file")
+        raise ConfigurationError(f"{out}: is a folder; --out names the fitted scene file")
     if args.min_frames < 1:
-        raise WithmeError(f"Expected --min-frames of at least 1, but got {args.min_frames}.")
+        raise ConfigurationError(f"Expected --min-frames of at least 1, but got {args.min_frames}.")
     if args.fit_until is not None and not (math.isfinite(args.fit_until) and
                                            args.fit_until > 0):
-        raise WithmeError(f"Expected --fit-until in seconds above 0, but got {args.fit_until}.")
+        raise ConfigurationError(
+            f"Expected --fit-until in seconds above 0, but got {args.fit_until}."
+        )
     scene, config = study_from_args(args)
     config = config or default_config(scene)
     text, scene_file = scene_text(args.scene)
     table = read_pose_table(args.poses)
     if not len(table):
-        raise WithmeError(f"{args.poses}: the pose table has no rows.")
+        raise InputFileError(f"{args.poses}: the pose table has no rows.")
     samples = person_samples(table, scene, config)
     where = f"{args.poses}: "
     fits: dict[str, Any] = {}
@@ -116,8 +118,10 @@ def run(args: argparse.Namespace) -> int:
                                  if args.fit_until is not None else {})}
     base = scene_file.parent if scene_file is not None else None
     if base is not None and "trajectory" in text and base.resolve() != out.parent.resolve():
-        raise WithmeError(f"{out}: the scene has trajectory files relative to {base}; write "
-                          "the fitted scene in that folder")
+        raise ConfigurationError(
+            f"{out}: the scene has trajectory files relative to {base}; write "
+            "the fitted scene in that folder"
+        )
     write_fitted_scene(out, fitted_text(text, fits, record), base)
     _report(samples, fits, scored, scene, config)
     print(f"wrote {out}", file=sys.stderr)

@@ -32,12 +32,12 @@ def add_serve_arguments(parser: argparse.ArgumentParser, alerts: bool = True,
 def serve_settings_of(args: argparse.Namespace) -> Any:
     """The :class:`~withme.web.safety.ServeSettings` of ``--serve``/``--token``, or ``None``
     without ``--serve`` (``--token`` alone is an error)."""
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
     from withme.web.safety import serve_settings
 
     if args.serve is None:
         if args.token is not None:
-            raise WithmeError("--token needs --serve.")
+            raise ConfigurationError("--token needs --serve.")
         return None
     from withme.web.server import require_live
 

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     from withme.cli.attentionargs import attention_from_args, study_from_args
     from withme.cli.common import progress_choice
     from withme.data.phases import PhaseFeed
-    from withme.errors import WithmeError
+    from withme.errors import ConfigurationError
     from withme.io.camerafile import read_camera_info
     from withme.io.files import refuse_overwriting_inputs, same_path
     from withme.io.phasestream import feed_from_stream
@@ -104,13 +104,15 @@ def run(args: argparse.Namespace) -> int:
          *((args.out / n, f"session file {n}") for n in (*SESSION_FILES, "phases.csv"))],
     )
     if args.annotate is not None and same_path(args.annotate, args.out):
-        raise WithmeError(f"{args.annotate}: --annotate is the output folder --out; give the "
-                          "annotated video a file name of its own.")
+        raise ConfigurationError(
+            f"{args.annotate}: --annotate is the output folder --out; give the "
+            "annotated video a file name of its own."
+        )
     check_fov(args.fov)
     if args.max_people < 1:
-        raise WithmeError(f"Expected --max-people of at least 1, but got {args.max_people}.")
+        raise ConfigurationError(f"Expected --max-people of at least 1, but got {args.max_people}.")
     if args.method is not None and args.method not in METHODS:
-        raise WithmeError(
+        raise ConfigurationError(
             f"Unknown head-pose method {args.method!r}; expected one of {', '.join(METHODS)}."
         )
     scene, config = study_from_args(args)
@@ -118,8 +120,10 @@ def run(args: argparse.Namespace) -> int:
     phases: Any = None
     if args.phases == "-":
         if not _stdin_open():
-            raise WithmeError("--phases -: standard input is closed; send the phase changes "
-                              "on stdin, or give a --phases FILE.")
+            raise ConfigurationError(
+                "--phases -: standard input is closed; send the phase changes "
+                "on stdin, or give a --phases FILE."
+            )
         phases = feed_from_stream(sys.stdin)
     elif args.phases is not None:
         phases = Path(args.phases)

@@ -33,7 +33,7 @@ from typing import Any, Literal
 
 from withme.data.timeline import MAX_SESSION, UNKNOWN, GazeShiftRule, check_targets, mask_from_names
 from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW, GAZE_SHIFT_THRESHOLD
-from withme.errors import WithmeError, collect, shorten
+from withme.errors import ConfigurationError, WithmeError, collect, shorten
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -102,7 +102,9 @@ class StudyConfig:
             if target not in self.targets:
                 problems.append(f"labels given for unknown target {target!r}")
         if problems:
-            raise collect(problems, f"Invalid study configuration {self.source}")
+            raise collect(
+                problems, f"Invalid study configuration {self.source}", kind=ConfigurationError
+            )
         object.__setattr__(self, "_table", self._label_table())
         object.__setattr__(self, "_index", {name: k for k, name in enumerate(self.targets)})
 
@@ -126,7 +128,9 @@ class StudyConfig:
         for label in self.unknown_labels:
             add(label, None, "unknown")
         if problems:
-            raise collect(problems, f"Invalid study configuration {self.source}")
+            raise collect(
+                problems, f"Invalid study configuration {self.source}", kind=ConfigurationError
+            )
         return table
 
     def resolve(self, label: str) -> Meaning:
@@ -325,7 +329,7 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> StudyCo
     aliases = {t: strings(v, f"targets.{t!r}") for t, v in targets_sec.items()}
     phases = {p: strings(v, f"phases.{p!r}") for p, v in phases_sec.items()}
     if problems:
-        raise collect(problems, f"Invalid study configuration {source}")
+        raise collect(problems, f"Invalid study configuration {source}", kind=ConfigurationError)
     defaults = StudyConfig.__dataclass_fields__
     try:
         return StudyConfig(
@@ -355,13 +359,19 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> StudyCo
         )
     except WithmeError as exc:
         if problems:
-            raise collect([*problems, str(exc)], f"Invalid study configuration {source}") from exc
+            raise collect(
+                [*problems, str(exc)],
+                f"Invalid study configuration {source}",
+                kind=ConfigurationError,
+            ) from exc
         raise
 
 
 def load_preset(name: str) -> StudyConfig:
     """A built-in configuration by name (see :data:`PRESETS`)."""
     if name not in PRESETS:
-        raise WithmeError(f"Unknown preset {name!r}; built-in presets: {', '.join(PRESETS)}.")
+        raise ConfigurationError(
+            f"Unknown preset {name!r}; built-in presets: {', '.join(PRESETS)}."
+        )
     text = resources.files("withme.presets").joinpath(f"{name}.toml").read_text("utf-8")
     return config_from_dict(tomllib.loads(text), source=f"preset {name!r}")

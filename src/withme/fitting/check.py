@@ -55,7 +55,7 @@ from numpy.typing import NDArray
 
 from withme.attention.eyehead import EyeHeadModel, gaze_rows, pan_tilt, person_frame
 from withme.attention.models import AttentionSettings, bounding_radius
-from withme.errors import WithmeError, WithmeWarning
+from withme.errors import InputFileError, WithmeError, WithmeWarning
 from withme.geometry.scene import Box, Scene, SceneView, Sphere
 from withme.pipeline.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS
 
@@ -604,7 +604,7 @@ def check_pose_table(
 
     s = settings or AttentionSettings()
     if not len(table):
-        raise WithmeError(f"{table.source}: the pose table has no rows, nothing to check.")
+        raise InputFileError(f"{table.source}: the pose table has no rows, nothing to check.")
     if result is None:
         result = attend(table, scene, config, attention=s)
     cfg = default_config(scene) if config is None else config

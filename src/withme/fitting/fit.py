@@ -50,7 +50,7 @@ from withme.data.config import StudyConfig
 from withme.data.poses import PoseTable
 from withme.data.timeline import OTHER, UNKNOWN
 from withme.defaults import DEFAULT_MIN_FRAMES
-from withme.errors import WithmeError
+from withme.errors import InputFileError, WithmeError
 from withme.evaluation.frames import code_of, resolve
 from withme.geometry.scene import Scene, SceneView, Sphere
 from withme.geometry.transforms import Transform
@@ -302,13 +302,15 @@ def fit_supervised(s: PersonSamples, coded: FloatArray, settings: AttentionSetti
     if few:
         def label(c: int) -> str:
             return "|".join(nm for b, nm in enumerate(target_names) if c >> b & 1) or str(c)
-        raise WithmeError(
+
+        raise InputFileError(
             f"{where}person {s.name}: too few coded frames for "
             + ", ".join(f"{label(c)} ({int(by_code[c])})" for c in few)
             + f" (at least {min_frames} each): code more of the session, lower --min-frames, "
-            "or fit without --coding")
+            "or fit without --coding"
+        )
     if not frames.any():
-        raise WithmeError(f"{where}person {s.name}: no coded frame on a target of the scene")
+        raise InputFileError(f"{where}person {s.name}: no coded frame on a target of the scene")
     off, sd, seconds = _offsets(s, resp, SUPERVISED_PRIOR_SECONDS)
     mask = coded != UNKNOWN
     codes = np.array([*s.codes, OTHER])
@@ -353,7 +355,7 @@ def coded_codes(samples: Mapping[str, PersonSamples], coding: object, config: St
     ``fit_until`` s, all when ``None``) and for the rest (held out). Every problem at once:
     unknown labels, coded targets the scene does not have, coded people without poses, a
     coding that meets no pose row."""
-    from withme.errors import collect
+    from withme.errors import InputFileError, collect
     from withme.evaluation.frames import match_times
 
     problems: list[str] = []
@@ -406,13 +408,15 @@ def coded_codes(samples: Mapping[str, PersonSamples], coding: object, config: St
             train[late] = UNKNOWN
         out[who] = (train, rest)
     if problems:
-        raise collect(sorted(set(problems))[:20], f"Coding {src}")
+        raise collect(sorted(set(problems))[:20], f"Coding {src}", kind=InputFileError)
     if matched == 0:
         span = ", ".join(f"{n} {s.t[0]:.2f}-{s.t[-1]:.2f} s" for n, s in samples.items()
                          if len(s.t))
-        raise WithmeError(f"{src}: no coded frame meets a head pose (the poses span {span}; "
-                          f"frame times must match within {tolerance} s): is it the coding "
-                          "of this recording?")
+        raise InputFileError(
+            f"{src}: no coded frame meets a head pose (the poses span {span}; "
+            f"frame times must match within {tolerance} s): is it the coding "
+            "of this recording?"
+        )
     if fit_until is not None and not any((tr != UNKNOWN).any() for tr, _ in out.values()):
-        raise WithmeError(f"{src}: nothing is coded before --fit-until {fit_until} s.")
+        raise InputFileError(f"{src}: nothing is coded before --fit-until {fit_until} s.")
     return out

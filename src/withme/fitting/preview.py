@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.attention.models import AttentionSettings, bounding_radius
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError, InputFileError
 from withme.fitting.figures import LabelLayer, draw_labels, new_figure, save_png, to_pixels
 from withme.geometry.scene import Box, Scene, Sphere
 from withme.pipeline.online import HEAD_CENTRE_BEHIND, HEAD_RADIUS
@@ -115,7 +115,7 @@ def read_frames(source: str | Path, wanted: Sequence[int] | None,
         if index >= max(keep):
             break
     if not out:
-        raise WithmeError(f"{source}: none of the frames {sorted(keep)[:8]} could be read.")
+        raise InputFileError(f"{source}: none of the frames {sorted(keep)[:8]} could be read.")
     return out
 
 
@@ -567,8 +567,10 @@ def preview(
             read_frames(source, wanted, count))
     else:
         if image_size is None:
-            raise WithmeError("A preview without an image needs the image size "
-                              "(--camera-info with width and height).")
+            raise ConfigurationError(
+                "A preview without an image needs the image size "
+                "(--camera-info with width and height)."
+            )
         idx = wanted or [0]
         times = {int(f): float(t) for f, t in zip(poses.frame, poses.t, strict=True)} \
             if poses is not None else {}

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 FloatArray = NDArray[np.float64]
 
@@ -52,13 +52,15 @@ class CameraIntrinsics:
         for name in ("fx", "fy"):
             value = float(getattr(self, name))
             if not np.isfinite(value) or value <= 0:
-                raise WithmeError(f"Expected a positive focal length '{name}', but got {value}.")
+                raise ConfigurationError(
+                    f"Expected a positive focal length '{name}', but got {value}."
+                )
         for name in ("cx", "cy"):
             if not np.isfinite(float(getattr(self, name))):
-                raise WithmeError(f"Expected a finite principal point '{name}'.")
+                raise ConfigurationError(f"Expected a finite principal point '{name}'.")
         d = np.asarray(self.dist, dtype=np.float64).reshape(-1)
         if d.size not in (0, 4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
-            raise WithmeError(
+            raise ConfigurationError(
                 f"Expected 4, 5, 8, 12 or 14 finite distortion coefficients, but got {d.size}."
             )
         object.__setattr__(self, "dist", d)
@@ -71,9 +73,11 @@ class CameraIntrinsics:
         pixels, focal length giving ``hfov_deg`` horizontally (60 degrees, a typical webcam;
         ``fx = width / 2 / tan(hfov / 2)``), no distortion."""
         if width <= 0 or height <= 0:
-            raise WithmeError(f"Expected a positive image size, but got {width}x{height}.")
+            raise ConfigurationError(f"Expected a positive image size, but got {width}x{height}.")
         if not 0.0 < hfov_deg < 180.0:
-            raise WithmeError(f"Expected 'hfov_deg' between 0 and 180 degrees, but got {hfov_deg}.")
+            raise ConfigurationError(
+                f"Expected 'hfov_deg' between 0 and 180 degrees, but got {hfov_deg}."
+            )
         f = width / 2.0 / float(np.tan(np.radians(hfov_deg) / 2.0))
         return cls(f, f, width / 2.0, height / 2.0, np.zeros(5), int(width), int(height))
 
@@ -98,7 +102,7 @@ class CameraIntrinsics:
             return self
         sx, sy = width / self.width, height / self.height
         if abs(sx / sy - 1.0) > ASPECT_TOLERANCE:
-            raise WithmeError(
+            raise ConfigurationError(
                 f"The camera calibration is for {self.width}x{self.height} images, but the "
                 f"images are {width}x{height}, another aspect ratio: give the calibration of "
                 "this image size (scaling it would stretch every angle)."

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from withme.errors import WithmeError, collect
+from withme.errors import ConfigurationError, collect
 from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
 FloatArray = NDArray[np.float64]
@@ -46,7 +46,7 @@ class Sphere:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.radius) and self.radius > 0):
-            raise WithmeError(f"Expected a positive sphere radius, but got {self.radius}.")
+            raise ConfigurationError(f"Expected a positive sphere radius, but got {self.radius}.")
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,9 @@ class Box:
     def __post_init__(self) -> None:
         s = tuple(float(v) for v in self.size)
         if len(s) != 3 or not all(math.isfinite(v) and v > 0 for v in s):
-            raise WithmeError(f"Expected three positive box sizes (x, y, z), but got {self.size}.")
+            raise ConfigurationError(
+                f"Expected three positive box sizes (x, y, z), but got {self.size}."
+            )
         object.__setattr__(self, "size", s)
 
     @property
@@ -87,14 +89,14 @@ class Trajectory:
         t = np.asarray(self.times, dtype=np.float64).reshape(-1)
         p = np.asarray(self.positions, dtype=np.float64).reshape(-1, 3)
         if t.size == 0 or p.shape[0] != t.size:
-            raise WithmeError(
+            raise ConfigurationError(
                 f"Expected one position per time in a trajectory, but got {p.shape[0]} "
                 f"for {t.size} times."
             )
         if not (np.isfinite(t).all() and np.isfinite(p).all()):
-            raise WithmeError("Expected finite times and positions in a trajectory.")
+            raise ConfigurationError("Expected finite times and positions in a trajectory.")
         if t.size > 1 and np.any(np.diff(t) <= 0):
-            raise WithmeError("Expected strictly increasing times in a trajectory.")
+            raise ConfigurationError("Expected strictly increasing times in a trajectory.")
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "positions", p)
         slerp = None
@@ -102,7 +104,9 @@ class Trajectory:
             q = np.asarray(self.quaternions, dtype=np.float64).reshape(-1, 4)
             norms = np.linalg.norm(q, axis=1)
             if q.shape[0] != t.size or not np.isfinite(q).all() or np.any(norms < 1e-9):
-                raise WithmeError("Expected one non-zero quaternion per time in a trajectory.")
+                raise ConfigurationError(
+                    "Expected one non-zero quaternion per time in a trajectory."
+                )
             q = q / norms[:, None]
             object.__setattr__(self, "quaternions", q)
             if t.size > 1:
@@ -235,7 +239,7 @@ class Scene:
                 problems.append(f"seat {frame.name!r} must be a region (radius or box), "
                                 "not a target")
         if problems:
-            raise collect(problems, f"Invalid scene {self.source}")
+            raise collect(problems, f"Invalid scene {self.source}", kind=ConfigurationError)
         #: The line of each frame in its scene file, when read from one (for messages).
         self.lines: dict[str, int] = {}
         #: Fitted gaze by person name (``[attention.people]`` of a scene file written by
@@ -252,7 +256,7 @@ class Scene:
         self.seats: tuple[str, ...] = tuple(n for n, f in self.frames.items() if f.is_seat)
         overlaps = self._overlapping_seats()
         if overlaps:
-            raise collect(overlaps, f"Invalid scene {self.source}")
+            raise collect(overlaps, f"Invalid scene {self.source}", kind=ConfigurationError)
 
     @property
     def is_static(self) -> bool:
@@ -301,7 +305,9 @@ class Scene:
 
     def target(self, name: str) -> Frame:
         if name not in self.frames or not self.frames[name].is_target:
-            raise WithmeError(f"Unknown target {name!r}; the scene has {list(self.targets)}.")
+            raise ConfigurationError(
+                f"Unknown target {name!r}; the scene has {list(self.targets)}."
+            )
         return self.frames[name]
 
     @property
@@ -346,7 +352,7 @@ class Scene:
         A pushed pose overrides the static pose and the trajectory until replaced.
         """
         if name not in self.frames:
-            raise WithmeError(f"Unknown frame {name!r}; the scene has {list(self.frames)}.")
+            raise ConfigurationError(f"Unknown frame {name!r}; the scene has {list(self.frames)}.")
         if pose is None:
             self._pushed.pop(name, None)
         else:
@@ -371,7 +377,7 @@ class Scene:
         if name == self.root:
             return Transform()
         if name not in self.frames:
-            raise WithmeError(f"Unknown frame {name!r}; the scene has {list(self.frames)}.")
+            raise ConfigurationError(f"Unknown frame {name!r}; the scene has {list(self.frames)}.")
         static = name not in self._moving and not self._pushed
         if static and name in self._static:
             return self._static[name]
@@ -419,7 +425,7 @@ def look_at_rotation(position: ArrayLike, target: ArrayLike) -> FloatArray:
     x = q - p
     n = np.linalg.norm(x)
     if n < 1e-9:
-        raise WithmeError("Expected 'look_at' to differ from the frame's position.")
+        raise ConfigurationError("Expected 'look_at' to differ from the frame's position.")
     x = x / n
     y = np.cross([0.0, 0.0, 1.0], x)
     if np.linalg.norm(y) < 1e-9:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from withme.errors import WithmeError, WithmeWarning
+from withme.errors import ConfigurationError, WithmeError, WithmeWarning
 from withme.geometry.scene import CAMERA, Scene
 from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
@@ -143,7 +143,7 @@ class TfTargets:
     def __init__(self, scene: Scene, frames: Mapping[str, str], lookup: Lookup) -> None:
         problems = [f"{name!r}" for name in frames if name not in scene.frames or name == CAMERA]
         if problems:
-            raise WithmeError(
+            raise ConfigurationError(
                 f"TF targets {', '.join(problems)} are not targets of the scene "
                 f"(targets: {', '.join(scene.targets)})"
             )

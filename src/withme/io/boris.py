@@ -22,7 +22,7 @@ import math
 import warnings
 from pathlib import Path
 
-from withme.errors import WithmeError, WithmeWarning, collect, shorten
+from withme.errors import InputFileError, WithmeWarning, collect, shorten
 from withme.io.elan import Annotation
 from withme.io.files import parse_csv, parse_seconds, read_text
 
@@ -44,13 +44,15 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
     header_at = next((i for i, row in enumerate(rows)
                       if all(c in [x.strip() for x in row] for c in REQUIRED)), None)
     if header_at is None:
-        raise WithmeError(f"{p}: not a BORIS tabular event export (no header row with "
-                          f"{', '.join(REQUIRED)}).")
+        raise InputFileError(
+            f"{p}: not a BORIS tabular event export (no header row with {', '.join(REQUIRED)})."
+        )
     header = [x.strip() for x in rows[header_at]]
     status_col = next((c for c in STATUS_COLUMNS if c in header), None)
     if status_col is None:
-        raise WithmeError(f"{p}:{header_at + 1}: no 'Status' (or 'Behavior type') column with "
-                          "START/STOP.")
+        raise InputFileError(
+            f"{p}:{header_at + 1}: no 'Status' (or 'Behavior type') column with START/STOP."
+        )
     col = {name: header.index(name) for name in (*REQUIRED, status_col)}
     problems: list[str] = []
     open_at: dict[tuple[str, str], tuple[float, int]] = {}
@@ -104,10 +106,14 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
                                 f"{a[2]!r} (line {a[3]}, until {a[1]} s)")
         result[subject] = [(a, b, label) for a, b, label, _ in items]
     if problems:
-        raise collect(sorted(problems, key=_line_of), f"Invalid BORIS export {p}")
+        raise collect(
+            sorted(problems, key=_line_of), f"Invalid BORIS export {p}", kind=InputFileError
+        )
     if not events:
-        raise WithmeError(f"{p}: no START or STOP event after the header (line "
-                          f"{header_at + 1}): the export holds no coding.")
+        raise InputFileError(
+            f"{p}: no START or STOP event after the header (line "
+            f"{header_at + 1}): the export holds no coding."
+        )
     if empty:
         shown = ", ".join(empty[:5]) + (f" and {len(empty) - 5} more" if len(empty) > 5 else "")
         warnings.warn(f"{p}: {len(empty)} state event(s) of no duration left out: {shown}",

@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from withme.errors import WithmeError
+from withme.errors import InputFileError
 
 #: Kinds of coding files, by what :func:`read_coding` found.
 CODING_KINDS: tuple[str, ...] = ("elan", "boris", "frames", "focus")
@@ -52,15 +52,15 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
 
     p = Path(path)
     if not p.is_file():
-        raise WithmeError(f"Coding file not found: {p}")
+        raise InputFileError(f"Coding file not found: {p}")
     if p.suffix.lower() == ".eaf":
         from withme.io.elan import read_elan
 
         name = tier or default_tier
         if not name:
-            raise WithmeError(f"{p}: say which tier holds the coding (--tier).")
+            raise InputFileError(f"{p}: say which tier holds the coding (--tier).")
         if person is None:
-            raise WithmeError(f"{p}: say whose coding the ELAN tier {name!r} is (--person).")
+            raise InputFileError(f"{p}: say whose coding the ELAN tier {name!r} is (--person).")
         items = read_elan(p, [name])[name]
         return Coding(str(p), "elan", intervals={person: [
             (a, b, lab, f"{p}@{a:.3f}s") for a, b, lab in items]})
@@ -92,7 +92,8 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
         return Coding(str(p), "boris", intervals={
             subject: [(a, b, lab, f"{p}@{a:.3f}s") for a, b, lab in items]
             for subject, items in read_boris(p).items()})
-    raise WithmeError(
+    raise InputFileError(
         f"{p}:1: not a coding withme reads: expected an ELAN .eaf file, a BORIS tabular "
         "export (Time, Subject, Behavior), 'frame,t,person,vfoa' or 't,person,targets', "
-        f"got {','.join(head)[:80]!r}.")
+        f"got {','.join(head)[:80]!r}."
+    )

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from withme.data.config import PRESETS, StudyConfig, config_from_dict, load_preset
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 from withme.io.files import load_toml
 
 
@@ -17,7 +17,7 @@ def read_config(path: str | Path) -> StudyConfig:
     """Read a study configuration from a TOML file."""
     p = Path(path)
     if not p.exists():
-        raise WithmeError(
+        raise ConfigurationError(
             f"Configuration file not found: {p} (built-in presets: {', '.join(PRESETS)})"
         )
     return config_from_dict(load_toml(p, "configuration file"), source=str(p))

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from withme.data.timeline import MAX_SESSION
-from withme.errors import WithmeError, require_module
+from withme.errors import InputFileError, require_module
 
 #: One annotation: ``(start_s, end_s, value)``, half-open ``[start, end)``.
 Annotation = tuple[float, float, str]
@@ -23,16 +23,16 @@ def _load(path: Path):  # type: ignore[no-untyped-def]
     import pympi
 
     if not path.is_file():
-        raise WithmeError(f"ELAN file not found: {path}")
+        raise InputFileError(f"ELAN file not found: {path}")
     if path.stat().st_size == 0:
-        raise WithmeError(f"{path}: the ELAN file is empty.")
+        raise InputFileError(f"{path}: the ELAN file is empty.")
     try:
         # pympi prints version notes on stdout; keep our output clean
         with contextlib.redirect_stdout(io.StringIO()):
             return pympi.Elan.Eaf(str(path), suppress_version_warning=True)
     except Exception as exc:  # pympi raises whatever its XML parser raises
         reason = f"{type(exc).__name__}: {exc}"
-        raise WithmeError(f"{path}: not a readable ELAN file ({reason})") from None
+        raise InputFileError(f"{path}: not a readable ELAN file ({reason})") from None
 
 
 _Item = tuple[int | None, int | None, str]
@@ -146,7 +146,7 @@ def read_elan(path: str | Path, tiers: Sequence[str]) -> dict[str, list[Annotati
     available = list(eaf.get_tier_names())
     missing = [t for t in tiers if t not in available]
     if missing:
-        raise WithmeError(
+        raise InputFileError(
             f"{p}: no tier named {', '.join(repr(t) for t in missing)}; "
             f"the file has: {', '.join(repr(t) for t in available) or 'no tiers'}."
         )
@@ -154,7 +154,7 @@ def read_elan(path: str | Path, tiers: Sequence[str]) -> dict[str, list[Annotati
     if duplicated:
         from withme.errors import collect
 
-        raise collect(duplicated, f"Invalid ELAN file {p}")
+        raise collect(duplicated, f"Invalid ELAN file {p}", kind=InputFileError)
     out: dict[str, list[Annotation]] = {}
     for tier in tiers:
         raw: list[tuple[int, int, str]] = []
@@ -186,7 +186,7 @@ def read_elan(path: str | Path, tiers: Sequence[str]) -> dict[str, list[Annotati
         if problems:
             from withme.errors import collect
 
-            raise collect(problems, f"{p}: tier {tier!r}")
+            raise collect(problems, f"{p}: tier {tier!r}", kind=InputFileError)
         out[tier] = annotations
     return out
 
@@ -238,7 +238,9 @@ def write_elan(
     if problems:
         from withme.errors import collect
 
-        raise collect(problems, f"{p}: annotations must end after they start, at t >= 0")
+        raise collect(
+            problems, f"{p}: annotations must end after they start, at t >= 0", kind=InputFileError
+        )
     stamp = datetime.now(timezone.utc).astimezone().isoformat(timespec="seconds")
     root = ET.Element("ANNOTATION_DOCUMENT", {
         "AUTHOR": author, "DATE": stamp, "FORMAT": "3.0", "VERSION": "3.0",

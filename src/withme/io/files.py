@@ -14,7 +14,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-from withme.errors import WithmeError
+from withme.errors import InputFileError, OutputError, WithmeError
 from withme.errors import shorten as shorten  # re-exported: its home is withme.errors
 from withme.errors import shorten_repr as shorten_repr
 
@@ -25,11 +25,11 @@ def read_text(path: str | Path, what: str) -> str:
     p = Path(path)
     try:
         if not p.is_file():
-            raise WithmeError(f"{what} not found: {p}")
+            raise InputFileError(f"{what} not found: {p}")
         data = p.read_bytes()
     except OSError as exc:
         reason = exc.strerror or exc
-        raise WithmeError(f"Cannot read {what[0].lower() + what[1:]} {p}: {reason}") from None
+        raise InputFileError(f"Cannot read {what[0].lower() + what[1:]} {p}: {reason}") from None
     return decode_text(data, p)
 
 
@@ -50,8 +50,9 @@ def load_toml(path: str | Path, what: str) -> dict[str, Any]:
     except OSError:
         size = 0  # read_text says why
     if size > MAX_TOML_BYTES:
-        raise WithmeError(f"{p}: {size:,} bytes is too large for a {what} (at most "
-                          f"{MAX_TOML_BYTES:,}).")
+        raise InputFileError(
+            f"{p}: {size:,} bytes is too large for a {what} (at most {MAX_TOML_BYTES:,})."
+        )
     return parse_toml(read_text(p, what[0].upper() + what[1:]), p, what)
 
 
@@ -67,19 +68,19 @@ def parse_toml(text: str, path: str | Path, what: str) -> dict[str, Any]:
     p = Path(path)
     depth = _bracket_depth(text)
     if depth > MAX_TOML_DEPTH:
-        raise WithmeError(
+        raise InputFileError(
             f"{p}: arrays or inline tables nested {depth} deep; at most {MAX_TOML_DEPTH} "
             "are accepted."
         )
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise WithmeError(f"Invalid TOML in {what} {p}: {exc}") from None
+        raise InputFileError(f"Invalid TOML in {what} {p}: {exc}") from None
     except (RecursionError, MemoryError):
-        raise WithmeError(f"{p}: the TOML nests too deep to be read.") from None
+        raise InputFileError(f"{p}: the TOML nests too deep to be read.") from None
     depth = _data_depth(data)
     if depth > MAX_TOML_DEPTH:  # dotted keys and table headers nest without brackets
-        raise WithmeError(
+        raise InputFileError(
             f"{p}: tables nested {depth} deep; at most {MAX_TOML_DEPTH} are accepted."
         )
     return data
@@ -138,7 +139,7 @@ def parse_csv(text: str, path: str | Path, delimiter: str = ",") -> list[list[st
     try:
         rows.extend(reader)
     except csv.Error as exc:
-        raise WithmeError(f"{p}:{reader.line_num}: not a readable CSV row ({exc}).") from None
+        raise InputFileError(f"{p}:{reader.line_num}: not a readable CSV row ({exc}).") from None
     return rows
 
 
@@ -150,7 +151,7 @@ def decode_text(data: bytes, path: str | Path) -> str:
     except UnicodeDecodeError as exc:
         line = data.count(b"\n", 0, exc.start) + 1
         column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise WithmeError(
+        raise InputFileError(
             f"{path}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02x} at column {column})."
         ) from None
 
@@ -164,12 +165,12 @@ def check_output_file(path: str | Path, what: str) -> Path:
     its folder either exists (and is a writable folder) or can be made. Returns the path."""
     p = Path(path)
     if p.is_dir():
-        raise WithmeError(f"{p}: the {what} must be a file, but a folder of that name exists.")
+        raise InputFileError(f"{p}: the {what} must be a file, but a folder of that name exists.")
     if len(p.name.encode("utf-8", "surrogateescape")) > _NAME_MAX:
-        raise WithmeError(f"{p}: the name of the {what} is longer than {_NAME_MAX} bytes.")
+        raise InputFileError(f"{p}: the name of the {what} is longer than {_NAME_MAX} bytes.")
     _check_parent(p, what)
     if p.exists() and not os.access(p, os.W_OK):
-        raise WithmeError(f"{p}: the {what} exists and cannot be written (read-only).")
+        raise OutputError(f"{p}: the {what} exists and cannot be written (read-only).")
     return p
 
 
@@ -178,9 +179,9 @@ def check_output_folder(path: str | Path, what: str = "output folder") -> Path:
     p = Path(path)
     if p.exists():
         if not p.is_dir():
-            raise WithmeError(f"{p}: the {what} exists and is not a folder.")
+            raise InputFileError(f"{p}: the {what} exists and is not a folder.")
         if not os.access(p, os.W_OK | os.X_OK):
-            raise WithmeError(f"{p}: the {what} cannot be written (read-only).")
+            raise OutputError(f"{p}: the {what} cannot be written (read-only).")
         return p
     _check_parent(p, what)
     return p
@@ -226,7 +227,7 @@ def refuse_overwriting_inputs(
         p = Path(out)
         ident = _identity(p)
         if ident in known:
-            raise WithmeError(
+            raise OutputError(
                 f"{p}: the {what} is the input {known[ident]}; withme never writes over its "
                 "inputs: give another output path."
             )
@@ -235,7 +236,7 @@ def refuse_overwriting_inputs(
         while True:
             ident = _identity(folder)
             if ident in known:
-                raise WithmeError(
+                raise OutputError(
                     f"{p}: the {what} would be written inside the input {known[ident]}; "
                     "withme never writes into its inputs: give an output path outside it."
                 )
@@ -276,7 +277,7 @@ def atomic_path(path: str | Path, what: str = "file") -> Iterator[Path]:
         os.replace(tmp, p)
     except OSError as exc:
         _remove_quietly(tmp)
-        raise WithmeError(f"{p}: cannot write the {what} ({exc.strerror or exc}).") from None
+        raise OutputError(f"{p}: cannot write the {what} ({exc.strerror or exc}).") from None
     except BaseException:
         _remove_quietly(tmp)
         raise
@@ -318,9 +319,9 @@ def _check_parent(p: Path, what: str) -> None:
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
     if not parent.is_dir():
-        raise WithmeError(f"{p}: cannot create the {what}: {parent} is a file, not a folder.")
+        raise OutputError(f"{p}: cannot create the {what}: {parent} is a file, not a folder.")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise WithmeError(f"{p}: cannot create the {what}: {parent} is read-only.")
+        raise OutputError(f"{p}: cannot create the {what}: {parent} is read-only.")
 
 
 #: Most ticks a session grid may have: 20 million (int64 arrays of 160 MB; 23 days at
@@ -331,7 +332,7 @@ MAX_GRID_TICKS = 20_000_000
 def check_grid(n: int, tick: float, where: str) -> None:
     """A WithmeError when a session grid of ``n`` ticks of ``tick`` s would be too large."""
     if n > MAX_GRID_TICKS:
-        raise WithmeError(
+        raise InputFileError(
             f"{where}: the session would need {n:,} ticks of {tick:g} s ({n * tick:.0f} s), "
             f"more than the {MAX_GRID_TICKS:,} withme holds in memory; use a longer tick."
         )
@@ -356,7 +357,7 @@ def make_folder(path: str | Path, what: str = "output folder") -> Path:
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise WithmeError(f"{p}: cannot create the {what} ({exc.strerror or exc}).") from None
+        raise OutputError(f"{p}: cannot create the {what} ({exc.strerror or exc}).") from None
     return p
 
 
@@ -391,7 +392,7 @@ class CsvLog(ClosingWriter):
         try:
             self._file: IO[str] = self.path.open("w", encoding="utf-8", newline="")
         except OSError as exc:
-            raise WithmeError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") from None
+            raise OutputError(f"{self.path}: cannot write the CSV file ({exc.strerror}).") from None
         self._writer = csv.writer(self._file, lineterminator="\n")
         self._writer.writerow(tuple(header))
         self._file.flush()

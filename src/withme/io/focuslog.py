@@ -25,7 +25,7 @@ from withme.data.config import StudyConfig
 from withme.data.session import ONE_PERSON
 from withme.data.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 from withme.defaults import MAX_HOLD
-from withme.errors import WithmeError, collect, shorten
+from withme.errors import InputFileError, collect, shorten
 from withme.io.files import ClosingWriter, check_grid, parse_seconds, read_csv
 from withme.io.robotlog import report_unknown_labels
 
@@ -98,15 +98,17 @@ def read_person_focus_span(
     p = Path(path)
     rows = read_csv(p, "Focus log")
     if not rows:
-        raise WithmeError(f"{p}: the focus log is empty.")
+        raise InputFileError(f"{p}: the focus log is empty.")
     head = tuple(c.strip() for c in rows[0])
     if head[:3] == PERSON_HEADER and head[3:] in ((), ("probabilities",)):
         width = len(head)  # the probabilities of the probabilistic attention model: not read
     elif head[:2] == HEADER and len(head) == 2:
         width = 2
     else:
-        raise WithmeError(f"{p}:1: expected the header 't,person,targets' or 't,targets', got "
-                          f"{','.join(rows[0])!r}.")
+        raise InputFileError(
+            f"{p}:1: expected the header 't,person,targets' or 't,targets', got "
+            f"{','.join(rows[0])!r}."
+        )
     persons = {row[1].strip() for row in rows[1:] if width >= 3 and len(row) == width}
     samples: dict[str, tuple[list[float], list[int]]] = {}
     problems: list[str] = []
@@ -145,16 +147,16 @@ def read_person_focus_span(
         times.append(t)
         codes.append(code)
     if problems:
-        raise collect(problems, f"Malformed focus log {p}")
+        raise collect(problems, f"Malformed focus log {p}", kind=InputFileError)
     if not samples:
-        raise WithmeError(f"{p}: the focus log has a header but no samples.")
+        raise InputFileError(f"{p}: the focus log has a header but no samples.")
     if unknown:
         report_unknown_labels(unknown, str(p), strict, first_line)
     dt = config.tick
     last = max(times[-1] for times, _ in samples.values())
     n = math.floor(last / dt + 1e-6) + 1
     if n <= 0:
-        raise WithmeError(f"{p}: every sample is before time 0 (last at {last} s).")
+        raise InputFileError(f"{p}: every sample is before time 0 (last at {last} s).")
     check_grid(n, dt, str(p))
     first = min(times[0] for times, _ in samples.values())
     return {
@@ -176,8 +178,10 @@ def read_focus_log(
     :func:`read_person_focus`, which reads logs of several persons."""
     people = read_person_focus(path, config, max_hold, strict)
     if len(people) > 1:
-        raise WithmeError(f"{path}: the focus log holds {len(people)} persons "
-                          f"({', '.join(people)}); read it with read_person_focus.")
+        raise InputFileError(
+            f"{path}: the focus log holds {len(people)} persons "
+            f"({', '.join(people)}); read it with read_person_focus."
+        )
     return next(iter(people.values()))
 
 

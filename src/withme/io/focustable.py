@@ -27,7 +27,7 @@ from pathlib import Path
 
 from withme.data.cells import OTHER_TEXT, TARGET_SEPARATOR, UNKNOWN_TEXT
 from withme.data.timeline import MAX_SESSION
-from withme.errors import WithmeError, collect
+from withme.errors import InputFileError, collect
 from withme.io.files import parse_csv, read_text
 
 #: The key of the *no target* probability in the ``probabilities`` column.
@@ -88,7 +88,7 @@ def _time(text: str) -> float:
 def _rows(path: Path, what: str) -> tuple[list[str], list[tuple[int, list[str]]]]:
     rows = parse_csv(read_text(path, what), path)
     if not rows:
-        raise WithmeError(f"{path}: the {what.lower()} is empty.")
+        raise InputFileError(f"{path}: the {what.lower()} is empty.")
     header = [c.strip() for c in rows[0]]
     body = [(i, r) for i, r in enumerate(rows[1:], start=2) if any(c.strip() for c in r)]
     return header, body
@@ -104,8 +104,10 @@ def read_focus_table(path: str | Path) -> list[FocusRow]:
     elif header[:3] == ["t", "person", "targets"]:
         col_person, col_targets = 1, 2
     else:
-        raise WithmeError(f"{p}:1: expected the header 't,person,targets' (or 't,targets'), "
-                          f"got {','.join(header)!r}.")
+        raise InputFileError(
+            f"{p}:1: expected the header 't,person,targets' (or 't,targets'), "
+            f"got {','.join(header)!r}."
+        )
     col_prob = header.index("probabilities") if "probabilities" in header else None
     out: list[FocusRow] = []
     problems: list[str] = []
@@ -132,7 +134,7 @@ def read_focus_table(path: str | Path) -> list[FocusRow]:
                 continue
         out.append(FocusRow(line, t, person, targets, probs))
     if problems:
-        raise collect(problems, f"Focus table {p}")
+        raise collect(problems, f"Focus table {p}", kind=InputFileError)
     return out
 
 
@@ -141,8 +143,9 @@ def read_frame_coding(path: str | Path) -> list[CodingRow]:
     p = Path(path)
     header, body = _rows(p, "Coding")
     if header[:4] != ["frame", "t", "person", "vfoa"]:
-        raise WithmeError(f"{p}:1: expected the header 'frame,t,person,vfoa', got "
-                          f"{','.join(header)!r}.")
+        raise InputFileError(
+            f"{p}:1: expected the header 'frame,t,person,vfoa', got {','.join(header)!r}."
+        )
     out: list[CodingRow] = []
     problems: list[str] = []
     for line, r in body:
@@ -158,5 +161,5 @@ def read_frame_coding(path: str | Path) -> list[CodingRow]:
             continue
         out.append(CodingRow(line, frame, t, r[2].strip(), r[3].strip()))
     if problems:
-        raise collect(problems, f"Coding {p}")
+        raise collect(problems, f"Coding {p}", kind=InputFileError)
     return out

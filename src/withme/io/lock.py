@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from types import TracebackType
 
-from withme.errors import WithmeError
+from withme.errors import OutputError
 
 LOCK_NAME = ".withme.lock"
 
@@ -80,7 +80,7 @@ class FolderLock:
                 pid, command = held
                 who = f"pid {pid}" if pid else "another process"
                 cmd = f" ({command})" if command else ""
-                raise WithmeError(
+                raise OutputError(
                     f"{self.folder}: the {self.what} is in use by {who}{cmd}; wait for that "
                     f"run to end, or give another folder (lock file {self.path})."
                 )
@@ -108,7 +108,7 @@ class FolderLock:
         try:
             return os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
-            raise WithmeError(
+            raise OutputError(
                 f"{self.path}: cannot create the lock file of the {self.what} "
                 f"({exc.strerror or exc})."
             ) from None

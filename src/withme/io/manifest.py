@@ -24,7 +24,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from withme.errors import WithmeError, collect, shorten
+from withme.errors import ConfigurationError, collect, shorten
 from withme.io.files import parse_csv, read_text
 
 REQUIRED_COLUMNS: tuple[str, ...] = ("session", "video", "scene")
@@ -77,8 +77,9 @@ def _rows_csv(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     parsed = parse_csv(read_text(path, "Manifest"), path)
     rows = [(n, r) for n, r in enumerate(parsed, start=1) if any(c.strip() for c in r)]
     if not rows:
-        raise WithmeError(f"{path}: the manifest is empty (expected a header "
-                          f"'{','.join(REQUIRED_COLUMNS)},...').")
+        raise ConfigurationError(
+            f"{path}: the manifest is empty (expected a header '{','.join(REQUIRED_COLUMNS)},...')."
+        )
     header = [c.strip() for c in rows[0][1]]
     return header, rows[1:]
 
@@ -89,10 +90,10 @@ def _rows_toml(path: Path) -> tuple[list[str], list[tuple[int, list[str]]], list
     try:
         data = tomllib.loads(read_text(path, "Manifest"))
     except tomllib.TOMLDecodeError as exc:
-        raise WithmeError(f"{path}: invalid TOML: {exc}") from None
+        raise ConfigurationError(f"{path}: invalid TOML: {exc}") from None
     tables = data.get("session")
     if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
-        raise WithmeError(f"{path}: expected one [[session]] table per session.")
+        raise ConfigurationError(f"{path}: expected one [[session]] table per session.")
     header: list[str] = []
     problems: list[str] = []
     for k, table in enumerate(tables, start=1):
@@ -133,11 +134,10 @@ def read_manifest(path: str | Path) -> Manifest:
         raise collect(
             [f"missing column {c!r}" for c in missing]
             + [f"the columns are: {', '.join(header) or '(none)'}"],
-            f"{p}:1",
-        )
+            f"{p}:1", kind=ConfigurationError)
     dupes = sorted({c for c in header if header.count(c) > 1})
     if dupes:
-        raise WithmeError(f"{p}:1: columns given twice: {', '.join(dupes)}.")
+        raise ConfigurationError(f"{p}:1: columns given twice: {', '.join(dupes)}.")
     base = p.resolve().parent
     known = set(REQUIRED_COLUMNS) | set(OPTIONAL_COLUMNS)
     free = tuple(c for c in header if c not in known)
@@ -232,5 +232,5 @@ def read_manifest(path: str | Path) -> Manifest:
     if not rows:
         problems.append(f"{p}: the manifest has a header but no session")
     if problems:
-        raise collect(problems, f"Manifest {p}")
+        raise collect(problems, f"Manifest {p}", kind=ConfigurationError)
     return Manifest(p, tuple(specs), free)

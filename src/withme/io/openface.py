@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from withme.data.poses import PoseTable
-from withme.errors import WithmeError
+from withme.errors import InputFileError
 from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE, euler_xyz
 
 REQUIRED = ("frame", "face_id", "timestamp", "confidence", "success",
@@ -55,15 +55,16 @@ def read_openface_rows(rows: list[list[str]], source: str) -> tuple[PoseTable, l
     header = [h.strip() for h in rows[0]]
     col = {name: k for k, name in enumerate(header)}
     if "face_id" not in col and "pose_Rx" in col:
-        raise WithmeError(
+        raise InputFileError(
             f"{source}:1: unknown OpenFace version: the header has the pose columns but no "
             "'face_id' (OpenFace 2.x writes 'frame, face_id, timestamp, confidence, "
             "success, ...'; older versions are not supported)."
         )
     missing = [c for c in REQUIRED if c not in col]
     if missing:
-        raise WithmeError(f"{source}:1: an OpenFace 2.x CSV needs the columns "
-                          f"{', '.join(missing)} (missing).")
+        raise InputFileError(
+            f"{source}:1: an OpenFace 2.x CSV needs the columns {', '.join(missing)} (missing)."
+        )
     idx = [col[c] for c in REQUIRED]
     width = len(header)
     problems: list[str] = []

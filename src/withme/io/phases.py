@@ -17,7 +17,7 @@ from pathlib import Path
 
 from withme.data.cells import phase_cell, read_phase_cell
 from withme.data.timeline import MAX_SESSION
-from withme.errors import WithmeError, collect, shorten
+from withme.errors import InputFileError, collect, shorten
 from withme.io.files import parse_seconds, read_csv
 
 HEADER = ("start", "end", "phase")
@@ -37,9 +37,9 @@ def read_phase_rows(path: str | Path) -> list[tuple[float, float, str]]:
     p = Path(path)
     rows = read_csv(p, "Phase file")
     if not rows:
-        raise WithmeError(f"{p}: the phase file is empty.")
+        raise InputFileError(f"{p}: the phase file is empty.")
     if tuple(c.strip() for c in rows[0]) != HEADER:
-        raise WithmeError(f"{p}:1: expected the header 'start,end,phase', got {rows[0]!r}.")
+        raise InputFileError(f"{p}:1: expected the header 'start,end,phase', got {rows[0]!r}.")
     problems: list[str] = []
     out: list[tuple[float, float, str, int]] = []
     for lineno, row in enumerate(rows[1:], start=2):
@@ -70,7 +70,7 @@ def read_phase_rows(path: str | Path) -> list[tuple[float, float, str]]:
                 f"(line {a[3]}, until {a[1]} s)"
             )
     if problems:
-        raise collect(problems, f"Invalid phase file {p}")
+        raise collect(problems, f"Invalid phase file {p}", kind=InputFileError)
     return [(s, e, ph) for s, e, ph, _ in out]
 
 

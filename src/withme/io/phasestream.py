@@ -14,7 +14,7 @@ import threading
 from typing import IO
 
 from withme.data.phases import PhaseEvent, PhaseFeed
-from withme.errors import WithmeError, shorten, shorten_repr
+from withme.errors import InputFileError, WithmeError, shorten, shorten_repr
 
 
 def parse_phase_line(line: str) -> PhaseEvent | None:
@@ -27,21 +27,22 @@ def parse_phase_line(line: str) -> PhaseEvent | None:
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
-            raise WithmeError(f"Invalid JSON phase change {shorten(text)}: {exc.msg}.") from None
+            raise InputFileError(f"Invalid JSON phase change {shorten(text)}: {exc.msg}.") from None
         if not isinstance(data, dict) or "phase" not in data:
-            raise WithmeError(f"Expected a JSON object with a 'phase', but got {shorten(text)}.")
+            raise InputFileError(f"Expected a JSON object with a 'phase', but got {shorten(text)}.")
         phase, t = data["phase"], data.get("t")
         if phase is not None and not isinstance(phase, str):
-            raise WithmeError(f"Expected 'phase' to be a string or null, but got "
-                              f"{shorten_repr(phase)}.")
+            raise InputFileError(
+                f"Expected 'phase' to be a string or null, but got {shorten_repr(phase)}."
+            )
         if t is not None and (
             isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t)
         ):
-            raise WithmeError(f"Expected 't' in seconds, but got {shorten_repr(t)}.")
+            raise InputFileError(f"Expected 't' in seconds, but got {shorten_repr(t)}.")
         return (None if t is None else float(t), (phase or "").strip() or None)
     head, _, rest = text.partition(" ")
     if head != "phase":
-        raise WithmeError(
+        raise InputFileError(
             f"Expected a phase change ('phase NAME' or a JSON object), but got {shorten(text)}."
         )
     return (None, rest.strip() or None)
@@ -52,8 +53,10 @@ def feed_from_stream(stream: IO[str], feed: PhaseFeed | None = None) -> PhaseFee
     ``feed`` (default: a new one); the thread is ``feed.thread``."""
     out = PhaseFeed() if feed is None else feed
     if stream is None or getattr(stream, "closed", False):
-        raise WithmeError("The phase stream is closed (--phases - with no standard input?): "
-                          "send phase changes on stdin, or give a --phases FILE.")
+        raise InputFileError(
+            "The phase stream is closed (--phases - with no standard input?): "
+            "send phase changes on stdin, or give a --phases FILE."
+        )
 
     def read() -> None:
         try:

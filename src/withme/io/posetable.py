@@ -19,7 +19,7 @@ import numpy as np
 
 from withme._moved import renamed
 from withme.data.poses import PoseTable
-from withme.errors import WithmeError, collect
+from withme.errors import InputFileError, collect
 from withme.geometry.transforms import rotations_from_aflw_angles
 from withme.io.files import parse_csv, read_text
 from withme.io.openface import REQUIRED as OPENFACE_REQUIRED
@@ -37,14 +37,14 @@ def read_pose_table(path: str | Path) -> PoseTable:
         return fast
     rows = parse_csv(text, p)
     if not rows:
-        raise WithmeError(f"{p}: the pose table is empty.")
+        raise InputFileError(f"{p}: the pose table is empty.")
     if is_openface(rows[0]):
         table, problems = read_openface_rows(rows, str(p))
     else:
         table, problems = _read_withme(rows, str(p))
     problems = sorted(problems + table_problems(table), key=_line_key)
     if problems:
-        raise collect(problems, f"Invalid pose table {p}")
+        raise collect(problems, f"Invalid pose table {p}", kind=InputFileError)
     return table
 
 
@@ -125,7 +125,7 @@ def _read_withme(rows: list[list[str]], source: str) -> tuple[PoseTable, list[st
     col = {name: k for k, name in enumerate(header)}
     missing = [c for c in WITHME_REQUIRED if c not in col]
     if missing:
-        raise WithmeError(
+        raise InputFileError(
             f"{source}:1: a pose table needs the columns {', '.join(WITHME_REQUIRED)} "
             f"(missing: {', '.join(missing)}); got {','.join(header)!r}. OpenFace CSVs are "
             "recognised by their pose_Rx column."

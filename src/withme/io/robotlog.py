@@ -33,14 +33,14 @@ import numpy as np
 
 from withme.data.config import StudyConfig
 from withme.data.timeline import MAX_SESSION, OTHER, UNKNOWN, FocusTimeline
-from withme.errors import WithmeError, WithmeWarning, collect, shorten
+from withme.errors import InputFileError, WithmeWarning, collect, shorten
 from withme.io.files import check_grid, read_text
 
 
 def _read_lines(path: Path) -> list[str]:
     lines = read_text(path, "Robot focus log").splitlines()
     if not any(line.strip() for line in lines):
-        raise WithmeError(f"{path}: the robot focus log is empty.")
+        raise InputFileError(f"{path}: the robot focus log is empty.")
     return lines
 
 
@@ -96,7 +96,7 @@ def _parse_checked(
         labels.append(label.strip())
         linenos.append(lineno)
     if problems:
-        raise collect(problems, f"Malformed robot focus log {p}")
+        raise collect(problems, f"Malformed robot focus log {p}", kind=InputFileError)
     return ticks, labels, linenos
 
 
@@ -180,11 +180,11 @@ def _check_gaps(p: Path, lines: list[str], ticks: np.ndarray, offset: int, codes
     shown = "\n  ".join(holes[:10]) + (f"\n  ... and {len(holes) - 10} more"
                                         if len(holes) > 10 else "")
     if not config.allow_partial:
-        raise WithmeError(
+        raise InputFileError(
             f"{p}: the robot log has {len(holes)} hole(s) longer than [coverage] max_gap = "
             f"{config.max_gap:g} s, which would count as time on no target (a logging "
-            f"outage?); raise max_gap, or set allow_partial = true to leave them out:\n  "
-            + shown)
+            f"outage?); raise max_gap, or set allow_partial = true to leave them out:\n  " + shown
+        )
     warnings.warn(f"{p}: {len(holes)} hole(s) longer than max_gap = {config.max_gap:g} s "
                   f"left out as unknown:\n  {shown}", WithmeWarning, stacklevel=3)
 
@@ -204,7 +204,7 @@ def fill_before_first(codes: np.ndarray, first: int, rule: str) -> None:
     elif rule == "first":
         codes[:first] = codes[first]
     else:
-        raise WithmeError(
+        raise InputFileError(
             f"Expected before_first_line 'unknown', 'other' or 'first', got {rule!r}."
         )
 
@@ -229,7 +229,7 @@ def report_unknown_labels(
         items += f", and {len(ranked) - MAX_LABELS_SHOWN} more labels (x{rest})"
     message = f"{where}: unknown labels (counted as unknown focus): {items}"
     if strict:
-        raise WithmeError(message.replace(" (counted as unknown focus)", ""))
+        raise InputFileError(message.replace(" (counted as unknown focus)", ""))
     warnings.warn(message, WithmeWarning, stacklevel=3)
 
 
@@ -252,7 +252,7 @@ def write_robot_log(
         if c not in table:
             names = focus.names(c) or ()
             if len(names) != 1:
-                raise WithmeError(
+                raise InputFileError(
                     f"Tick {i}: the robot log holds one target per tick, but got {names}."
                 )
             table[c] = names[0]

@@ -29,7 +29,14 @@ from typing import Any
 
 import numpy as np
 
-from withme.errors import WithmeError, WithmeWarning, require_module
+from withme.errors import (
+    ConfigurationError,
+    InputFileError,
+    OutputError,
+    WithmeError,
+    WithmeWarning,
+    require_module,
+)
 from withme.geometry.camera import CameraIntrinsics
 from withme.geometry.tf import TfTargets, TfTree
 from withme.geometry.transforms import Transform
@@ -154,7 +161,7 @@ class BagSource:
                         image = image_to_bgr(msg.encoding, msg.width, msg.height, msg.step,
                                              msg.data)
                 except WithmeError as exc:
-                    raise WithmeError(
+                    raise InputFileError(
                         f"{self.name}: {self.image_topic}, image {index} "
                         f"(t={stamp / 1e9:.3f}): {exc}."
                     ) from None
@@ -170,14 +177,14 @@ class BagSource:
         except WithmeError:
             raise
         except Exception as exc:  # rosbags' reader and deserializer errors on a damaged bag
-            raise WithmeError(
+            raise InputFileError(
                 f"{self.name}: cannot read image {index} of {self.image_topic} "
                 f"({type(exc).__name__}: {exc}): corrupt or truncated bag."
             ) from None
         finally:
             self.close()
         if index < self.frame_count:
-            raise WithmeError(
+            raise InputFileError(
                 f"{self.name}: {self.image_topic} ends after {index} of its "
                 f"{self.frame_count} images (truncated bag)."
             )
@@ -197,13 +204,13 @@ def _open_reader(path: Path) -> Any:
 
     root = _bag_root(path)
     if not root.exists():
-        raise WithmeError(f"{path}: bag not found.")
+        raise InputFileError(f"{path}: bag not found.")
     ros2 = root.is_dir()
     try:
         reader = AnyReader([root], default_typestore=_typestore(ros2))
         reader.open()
     except Exception as exc:  # AnyReaderError, ReaderError, OSError, YAML errors...
-        raise WithmeError(
+        raise InputFileError(
             f"{path}: not a readable ROS {'2' if ros2 else '1'} bag "
             f"({type(exc).__name__}: {exc}) (corrupt or truncated?)."
         ) from None
@@ -227,17 +234,19 @@ def open_bag(path: str | Path, image_topic: str | None = None,
                            for t, i in sorted(images.items())) or "none"
         if image_topic is None:
             if len(images) != 1:
-                raise WithmeError(
+                raise InputFileError(
                     f"{p}: give the image topic (--image-topic); the bag's image topics: {listed}."
                 )
             image_topic = next(iter(images))
         if image_topic not in images:
             what = (f"is a {topics[image_topic].msgtype}" if image_topic in topics
                     else "is not in the bag")
-            raise WithmeError(f"{p}: topic {image_topic} {what}; the bag's image topics: {listed}.")
+            raise InputFileError(
+                f"{p}: topic {image_topic} {what}; the bag's image topics: {listed}."
+            )
         info = images[image_topic]
         if info.msgcount == 0:
-            raise WithmeError(f"{p}: topic {image_topic} holds no image.")
+            raise InputFileError(f"{p}: topic {image_topic} holds no image.")
         connections = [c for c in reader.connections if c.topic == image_topic]
         duration = max(reader.duration, 1) / 1e9
         fps = (info.msgcount - 1) / duration if info.msgcount > 1 else 30.0
@@ -272,9 +281,9 @@ def _read_camera_info(reader: Any, path: Path, topic: str) -> CameraIntrinsics |
             d = msg.d if hasattr(msg, "d") else msg.D
             return camera_from_info(k, d, msg.width, msg.height)
     except WithmeError as exc:
-        raise WithmeError(f"{path}: {topic}: {exc}.") from None
+        raise InputFileError(f"{path}: {topic}: {exc}.") from None
     except Exception as exc:
-        raise WithmeError(f"{path}: cannot read {topic} ({exc}): corrupt bag.") from None
+        raise InputFileError(f"{path}: cannot read {topic} ({exc}): corrupt bag.") from None
     return None
 
 
@@ -296,7 +305,7 @@ def read_tf(reader: Any, name: str = "<bag>") -> TfTree:
     except WithmeError:
         raise
     except Exception as exc:
-        raise WithmeError(
+        raise InputFileError(
             f"{name}: cannot read its TF ({exc}): corrupt or truncated bag."
         ) from None
     return tree
@@ -307,7 +316,7 @@ def bag_format(path: str | Path, fmt: str | None = None) -> str:
     """The format of an output bag: ``fmt``, else ``rosbag1`` for ``*.bag``, else ``mcap``."""
     if fmt is not None:
         if fmt not in BAG_FORMATS:
-            raise WithmeError(
+            raise ConfigurationError(
                 f"Unknown bag format {fmt!r}; expected one of {', '.join(BAG_FORMATS)}."
             )
         return fmt
@@ -323,7 +332,7 @@ class RawBagWriter:
         self.path = Path(path)
         self.format = bag_format(path, fmt)
         if self.path.exists():
-            raise WithmeError(f"{self.path}: exists already; give a new bag path.")
+            raise OutputError(f"{self.path}: exists already; give a new bag path.")
         self.ros2 = self.format != "rosbag1"
         self.store = _typestore(self.ros2)
         self._connections: dict[str, Any] = {}
@@ -335,7 +344,7 @@ class RawBagWriter:
         """Create the bag at the first message (nothing is created by a run that fails
         before its first frame)."""
         if self.path.exists():
-            raise WithmeError(f"{self.path}: exists already; give a new bag path.")
+            raise OutputError(f"{self.path}: exists already; give a new bag path.")
         try:
             if self.ros2:
                 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -348,7 +357,7 @@ class RawBagWriter:
                 writer = Writer1(self.path)
             writer.open()
         except Exception as exc:
-            raise WithmeError(f"{self.path}: cannot write the bag ({exc}).") from None
+            raise OutputError(f"{self.path}: cannot write the bag ({exc}).") from None
         return writer
 
     def _full(self, msgtype: str) -> str:
@@ -357,7 +366,7 @@ class RawBagWriter:
 
     def write(self, message: Message) -> None:
         if self._closed:
-            raise WithmeError(f"{self.path}: the bag is closed.")
+            raise InputFileError(f"{self.path}: the bag is closed.")
         if self._writer is None:
             self._writer = self._open()
         full = self._full(message.msgtype)

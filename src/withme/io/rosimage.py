@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.errors import WithmeError
+from withme.errors import InputFileError
 from withme.geometry.camera import CameraIntrinsics
 
 Image = NDArray[np.uint8]
@@ -59,21 +59,21 @@ def image_to_bgr(
 
     bpp = ENCODINGS.get(encoding)
     if bpp is None:
-        raise WithmeError(
+        raise InputFileError(
             f"unsupported image encoding {encoding!r}; expected one of {', '.join(ENCODINGS)}"
         )
     w, h, step = int(width), int(height), int(step)
     if w <= 0 or h <= 0:
-        raise WithmeError(f"empty {encoding} image: {w}x{h} pixels")
+        raise InputFileError(f"empty {encoding} image: {w}x{h} pixels")
     if step < w * bpp:
-        raise WithmeError(
+        raise InputFileError(
             f"invalid {encoding} image: {w}x{h} pixels with {step} bytes a row "
             f"(at least {w * bpp} needed)"
         )
     buf = np.frombuffer(data, dtype=np.uint8) if not isinstance(data, np.ndarray) else data
     buf = buf.reshape(-1)
     if buf.size < h * step:
-        raise WithmeError(
+        raise InputFileError(
             f"truncated {encoding} image: {buf.size} bytes for {h} rows of {step} bytes"
         )
     rows = buf[: h * step].reshape(h, step)[:, : w * bpp]
@@ -98,7 +98,7 @@ def bgr_to_image(bgr: Image, encoding: str = "bgr8") -> tuple[int, int, int, byt
     import cv2
 
     if encoding not in ENCODINGS:
-        raise WithmeError(
+        raise InputFileError(
             f"unsupported image encoding {encoding!r}; expected one of {', '.join(ENCODINGS)}"
         )
     img = np.ascontiguousarray(bgr, dtype=np.uint8)
@@ -125,7 +125,7 @@ def _bgr_to_yuv422(bgr: Image, uyvy: bool) -> Image:
     ``COLOR_YUV2BGR_UYVY``/``_YUY2``; chroma averaged over each pair of pixels; even width."""
     h, w = bgr.shape[:2]
     if w % 2:
-        raise WithmeError(f"YUV 4:2:2 needs an even image width, but got {w}")
+        raise InputFileError(f"YUV 4:2:2 needs an even image width, but got {w}")
     b, g, r = (bgr[:, :, k].astype(np.float64) for k in range(3))
     y = 16 + 0.257 * r + 0.504 * g + 0.098 * b
     u = 128 - 0.148 * r - 0.291 * g + 0.439 * b
@@ -147,7 +147,7 @@ def compressed_to_bgr(format_: str, data: bytes | bytearray | memoryview | Image
     buf = np.frombuffer(data, dtype=np.uint8) if not isinstance(data, np.ndarray) else data
     img = cv2.imdecode(buf.reshape(-1), cv2.IMREAD_COLOR) if buf.size else None
     if img is None:
-        raise WithmeError(f"compressed image ({format_ or 'no format'}) could not be decoded")
+        raise InputFileError(f"compressed image ({format_ or 'no format'}) could not be decoded")
     return np.asarray(img, dtype=np.uint8)
 
 
@@ -159,7 +159,7 @@ def camera_from_info(
     all-zero ``K`` (an uncalibrated camera) is a :class:`~withme.errors.WithmeError`."""
     kk = np.asarray(k, dtype=np.float64).reshape(-1)
     if kk.size != 9 or not np.any(kk):
-        raise WithmeError("camera_info has no calibration (K is all zeros)")
+        raise InputFileError("camera_info has no calibration (K is all zeros)")
     dist = np.asarray(d, dtype=np.float64).reshape(-1)
     if dist.size == 0:
         dist = np.zeros(5)

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from withme.errors import WithmeError, collect
+from withme.errors import ConfigurationError, WithmeError, collect
 from withme.geometry.scene import (
     CAMERA,
     Box,
@@ -102,7 +102,7 @@ def read_trajectory(path: str | Path) -> Trajectory:
     header = tuple(c.strip() for c in rows[0]) if rows else ()
     long = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
     if header not in (long[:4], long):
-        raise WithmeError(
+        raise ConfigurationError(
             f"{p}:1: expected the header 't,x,y,z' or 't,x,y,z,qx,qy,qz,qw', got {header!r}."
         )
     problems: list[str] = []
@@ -127,7 +127,7 @@ def read_trajectory(path: str | Path) -> Trajectory:
     if not problems and not values:
         problems.append(f"{p}: no samples")
     if problems:
-        raise collect(problems, f"Invalid trajectory file {p}")
+        raise collect(problems, f"Invalid trajectory file {p}", kind=ConfigurationError)
     a = np.asarray(values, dtype=np.float64)
     return Trajectory(a[:, 0], a[:, 1:4], a[:, 4:8] if a.shape[1] == 8 else None)
 
@@ -347,7 +347,7 @@ def scene_from_dict(
     if not isinstance(fit, Mapping):
         problems.append(f"[fit]: expected a table, but got {type(fit).__name__}")
     if problems:
-        raise collect(problems, f"Invalid scene {source}")
+        raise collect(problems, f"Invalid scene {source}", kind=ConfigurationError)
     scene = Scene(frames, root=root, name=str(name), source=source)
     scene.fitted_gaze.update(fitted)
     scene.fit_record.update(fit)
@@ -410,7 +410,7 @@ def scene_from_toml(text: str, source: str = "<toml>") -> Scene:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise WithmeError(f"Invalid TOML in scene {source}: {exc}") from None
+        raise ConfigurationError(f"Invalid TOML in scene {source}: {exc}") from None
     return scene_from_dict(data, source=source, text=text)
 
 
@@ -418,7 +418,7 @@ def read_scene(path: str | Path) -> Scene:
     """Read a scene TOML file (trajectory files are relative to its folder)."""
     p = Path(path)
     if not p.is_file():
-        raise WithmeError(
+        raise ConfigurationError(
             f"Scene file not found: {p} (built-in scenes: {', '.join(BUILTIN_SCENES)})"
         )
     text = read_text(p, "Scene file")
@@ -429,7 +429,9 @@ def read_scene(path: str | Path) -> Scene:
 def builtin_scene(name: str) -> Scene:
     """A scene shipped with withme (see :data:`BUILTIN_SCENES`)."""
     if name not in BUILTIN_SCENES:
-        raise WithmeError(f"Unknown scene {name!r}; built-in scenes: {', '.join(BUILTIN_SCENES)}.")
+        raise ConfigurationError(
+            f"Unknown scene {name!r}; built-in scenes: {', '.join(BUILTIN_SCENES)}."
+        )
     text = resources.files("withme.scenes").joinpath(f"{name}.toml").read_text("utf-8")
     return scene_from_dict(tomllib.loads(text), source=f"built-in scene {name!r}")
 

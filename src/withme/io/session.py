@@ -26,7 +26,7 @@ from pathlib import Path
 from withme.data.config import StudyConfig
 from withme.data.session import ONE_PERSON, Session, SessionData
 from withme.data.timeline import FocusTimeline, PhaseTimeline
-from withme.errors import WithmeError, WithmeWarning
+from withme.errors import InputFileError, WithmeWarning
 from withme.io.elan import Annotation, read_elan
 from withme.io.focuslog import read_person_focus_span
 from withme.io.phases import read_phase_rows
@@ -44,14 +44,15 @@ def _one(folder: Path, pattern: str, what: str, required: bool) -> Path | None:
     try:
         found = sorted(p for p in folder.glob(pattern) if p.is_file())
     except (OSError, RecursionError, ValueError) as exc:
-        raise WithmeError(f"{folder}: cannot look for {what} files {pattern!r} "
-                          f"({type(exc).__name__}: {exc}).") from None
+        raise InputFileError(
+            f"{folder}: cannot look for {what} files {pattern!r} ({type(exc).__name__}: {exc})."
+        ) from None
     if len(found) > 1:
         names = ", ".join(p.name for p in found)
-        raise WithmeError(f"{folder}: several files match {what} pattern {pattern!r}: {names}.")
+        raise InputFileError(f"{folder}: several files match {what} pattern {pattern!r}: {names}.")
     if not found:
         if required:
-            raise WithmeError(f"{folder}: no {what} (looked for {pattern!r}).")
+            raise InputFileError(f"{folder}: no {what} (looked for {pattern!r}).")
         return None
     return found[0]
 
@@ -63,7 +64,7 @@ def _is_focus_csv(path: Path) -> bool:
         with path.open("rb") as f:  # the first line only: a bad byte further down is
             head = f.readline(1 << 16)  # the reader's to report, with its line
     except OSError as exc:
-        raise WithmeError(f"Cannot read focus log {path}: {exc.strerror or exc}") from None
+        raise InputFileError(f"Cannot read focus log {path}: {exc.strerror or exc}") from None
     first = decode_text(head, path).strip()
     return first.replace(" ", "").startswith(("t,targets", "t,person,targets"))
 
@@ -93,7 +94,7 @@ def read_robot_focus(path: Path, config: StudyConfig, strict: bool = False) -> F
     """A one-person log of either format (``t,targets`` or ``TICK:LABEL``)."""
     people, _ = read_robot_people(path, config, strict)
     if len(people) > 1:
-        raise WithmeError(f"{path}: the focus log holds {len(people)} persons.")
+        raise InputFileError(f"{path}: the focus log holds {len(people)} persons.")
     return next(iter(people.values()))
 
 
@@ -148,7 +149,7 @@ def phases_from_annotations(
 
 def _check_overlap(name: str, end: float, annotations: list[Annotation], what: str) -> None:
     if annotations and min(a[0] for a in annotations) >= end:
-        raise WithmeError(
+        raise InputFileError(
             f"{name}: the {what} starts at {min(a[0] for a in annotations):.1f} s, after the end "
             f"of the robot log ({end:.1f} s): the two do not overlap in time."
         )
@@ -237,12 +238,13 @@ def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Sessi
 
     root = Path(folder)
     if not root.is_dir():
-        raise WithmeError(f"Session folder not found: {root}")
+        raise InputFileError(f"Session folder not found: {root}")
     log = _one(root, config.robot_log, "robot focus log", required=False)
     log = log or _one(root, FOCUS_LOG, "focus log", required=False)
     if log is None:
-        raise WithmeError(f"{root}: no robot focus log (looked for {config.robot_log!r} and "
-                          f"{FOCUS_LOG!r}).")
+        raise InputFileError(
+            f"{root}: no robot focus log (looked for {config.robot_log!r} and {FOCUS_LOG!r})."
+        )
     robot, first = read_robot_people(log, config, strict)
     first = min(first, _record_start(root))
     any_focus = next(iter(robot.values()))
@@ -251,8 +253,9 @@ def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Sessi
     eaf = _one(root, config.elan, "ELAN coding", required=False)
     boris = _one(root, BORIS_GLOB, "BORIS export", required=False)
     if eaf is not None and boris is not None:
-        raise WithmeError(f"{root}: both an ELAN coding ({eaf.name}) and a BORIS export "
-                          f"({boris.name}): keep one.")
+        raise InputFileError(
+            f"{root}: both an ELAN coding ({eaf.name}) and a BORIS export ({boris.name}): keep one."
+        )
     phases_csv = _one(root, PHASES_CSV, "phase file", required=False)
     coding: dict[str, FocusTimeline] = {}
     phase_annotations: list[tuple[float, float, str]] | None = None
@@ -320,10 +323,11 @@ def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Sessi
                 continue
             subject = boris_subject(by_subject, person, tier, len(tier_of) == 1)
             if subject is None:
-                raise WithmeError(
+                raise InputFileError(
                     f"{boris}: no subject for {person!r} (the subject is the person's role "
                     "in [tiers.roles], or the only subject); the export has "
-                    f"{', '.join(map(repr, by_subject))}.")
+                    f"{', '.join(map(repr, by_subject))}."
+                )
             used.add(subject)
             events = by_subject[subject]
             coding[person] = coding_from_annotations(
@@ -339,7 +343,7 @@ def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Sessi
     notes = coverage(spans, config.coverage_tolerance) + holes
     if notes and not config.allow_partial:
         lines = "\n  ".join(notes)
-        raise WithmeError(
+        raise InputFileError(
             f"{root}: the files do not cover the same time (tolerance "
             f"{config.coverage_tolerance:g} s; set [coverage] allow_partial = true to analyse "
             f"the overlap):\n  {lines}"
@@ -377,6 +381,8 @@ def load_session(folder: str | Path, config: StudyConfig, strict: bool = False) 
     """Read a one-person session folder (see :func:`load_people` for several persons)."""
     session = load_people(folder, config, strict)
     if len(session.persons) > 1:
-        raise WithmeError(f"{folder}: the focus log holds {len(session.persons)} persons "
-                          f"({', '.join(session.persons)}); read it with load_people.")
+        raise InputFileError(
+            f"{folder}: the focus log holds {len(session.persons)} persons "
+            f"({', '.join(session.persons)}); read it with load_people."
+        )
     return session.people()[0]

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from withme.errors import WithmeError
+from withme.errors import InputFileError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -57,8 +57,10 @@ class SessionTables:
 
         focus = self.focus[self.focus["person"] == name]
         if focus.empty:
-            raise WithmeError(f"{self.folder}: no person {name!r} in focus.csv (persons: "
-                              f"{', '.join(self.persons) or 'none'}).")
+            raise InputFileError(
+                f"{self.folder}: no person {name!r} in focus.csv (persons: "
+                f"{', '.join(self.persons) or 'none'})."
+            )
         out = focus.merge(self.withmeness, on=["t", "person"], how="left")
         if len(self.probabilities):
             out = out.merge(self.probabilities, on=["t", "person"], how="left")
@@ -73,7 +75,7 @@ def _csv(path: Path, dtype: dict[str, Any] | None = None) -> pd.DataFrame:
     try:
         return pd.read_csv(path, dtype=dtype, keep_default_na=False, na_values=[""])
     except (ValueError, pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise WithmeError(f"{path}: cannot read the table ({exc}).") from None
+        raise InputFileError(f"{path}: cannot read the table ({exc}).") from None
 
 
 def _labels(df: pd.DataFrame, columns: tuple[str, ...], empty: str) -> None:
@@ -92,7 +94,7 @@ def read_session(folder: str | Path) -> SessionTables:
 
     root = Path(folder)
     if not (root / "focus.csv").is_file():
-        raise WithmeError(f"{root}: not a session folder (no focus.csv).")
+        raise InputFileError(f"{root}: not a session folder (no focus.csv).")
     text = {"person": str, "targets": str, "phase": str, "target": str, "source": str}
     poses = _csv(root / "pose.csv", {"source": str, "person": str})
     if "person" in poses.columns:
@@ -101,8 +103,10 @@ def read_session(folder: str | Path) -> SessionTables:
             try:
                 keys.append(person_key(person_id(cell)))
             except ValueError:
-                raise WithmeError(f"{root / 'pose.csv'}:{line}: 'person' is not a person "
-                                  f"(person_<id> or an integer id): {cell!r}") from None
+                raise InputFileError(
+                    f"{root / 'pose.csv'}:{line}: 'person' is not a person "
+                    f"(person_<id> or an integer id): {cell!r}"
+                ) from None
         poses["person"] = keys
     focus = _csv(root / "focus.csv", text)
     _labels(focus, ("person",), "")
@@ -142,8 +146,9 @@ def read_session(folder: str | Path) -> SessionTables:
         try:
             record = json.loads((root / "session.json").read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
-            raise WithmeError(f"{root / 'session.json'}: cannot read the record ({exc}).") \
-                from None
+            raise InputFileError(
+                f"{root / 'session.json'}: cannot read the record ({exc})."
+            ) from None
     return SessionTables(root, poses, focus, probabilities, withmeness, phases, record)
 
 

@@ -33,7 +33,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.data.timeline import MAX_SESSION
-from withme.errors import WithmeError, WithmeWarning, last_line, require_module
+from withme.errors import (
+    ConfigurationError,
+    InputFileError,
+    OutputError,
+    WithmeWarning,
+    last_line,
+    require_module,
+)
 
 IMAGE_SUFFIXES = frozenset({".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".ppm"})
 VIDEO_SUFFIXES = frozenset({".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"})
@@ -48,11 +55,11 @@ def read_image(path: str | Path) -> NDArray[np.uint8]:
 
     p = Path(path)
     if not p.is_file():
-        raise WithmeError(f"{p}: image file not found.")
+        raise InputFileError(f"{p}: image file not found.")
     try:
         data = np.fromfile(str(p), dtype=np.uint8)
     except OSError as exc:
-        raise WithmeError(f"{p}: cannot read the image ({exc.strerror or exc}).") from None
+        raise InputFileError(f"{p}: cannot read the image ({exc.strerror or exc}).") from None
     try:
         img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
     except (cv2.error, MemoryError) as exc:  # e.g. a header claiming 100000 x 100000 pixels
@@ -61,9 +68,9 @@ def read_image(path: str | Path) -> NDArray[np.uint8]:
             reason = "its header claims more pixels than can be decoded"
         else:
             reason = last_line(exc)[:200]
-        raise WithmeError(f"{p}: not a readable image ({reason}).") from None
+        raise InputFileError(f"{p}: not a readable image ({reason}).") from None
     if img is None:
-        raise WithmeError(f"{p}: not a readable image.")
+        raise InputFileError(f"{p}: not a readable image.")
     return np.asarray(img, dtype=np.uint8)
 
 
@@ -95,7 +102,7 @@ class FrameSource:
         270 instead of 285 for the Pexels clip, 411 instead of 451 for a .mov)."""
         if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
                                     or threads < 1):
-            raise WithmeError(f"Expected at least 1 decoder thread, but got {threads!r}.")
+            raise ConfigurationError(f"Expected at least 1 decoder thread, but got {threads!r}.")
         return replace(self, decoder_threads=threads)
 
     def at_rate(self, rate: float | None) -> FrameSource:
@@ -103,7 +110,7 @@ class FrameSource:
         file or folder the frame at or just before each time ``k / rate`` (the latest frame
         ``t <= k / rate``), for a camera the first frame at or after it."""
         if rate is not None and not (math.isfinite(rate) and rate > 0):
-            raise WithmeError(f"Expected a frame rate above 0 per second, but got {rate}.")
+            raise ConfigurationError(f"Expected a frame rate above 0 per second, but got {rate}.")
         return replace(self, rate=rate)
 
     def _keeper(self) -> Callable[[float], bool]:
@@ -152,10 +159,11 @@ class FrameSource:
             else:
                 cap = cv2.VideoCapture(self._capture_arg)
         except cv2.error as exc:
-            raise WithmeError(f"{self.name}: cannot open the {self.kind} "
-                              f"({_cv2_reason(exc)}).") from None
+            raise InputFileError(
+                f"{self.name}: cannot open the {self.kind} ({_cv2_reason(exc)})."
+            ) from None
         if not cap.isOpened():
-            raise WithmeError(f"{self.name}: cannot open the {self.kind}.")
+            raise InputFileError(f"{self.name}: cannot open the {self.kind}.")
         counted = [0]  # frames grabbed
         try:
             if self.kind == "video" and self.rate is not None:
@@ -163,13 +171,15 @@ class FrameSource:
             else:
                 yield from self._every_frame(cap, counted)
         except cv2.error as exc:  # OpenCV's own readers assert on some corrupt files
-            raise WithmeError(f"{self.name}: frame {counted[0]} cannot be decoded (corrupt "
-                              f"video? {_cv2_reason(exc)}).") from None
+            raise InputFileError(
+                f"{self.name}: frame {counted[0]} cannot be decoded (corrupt "
+                f"video? {_cv2_reason(exc)})."
+            ) from None
         finally:
             cap.release()
         if self.kind == "video":
             if counted[0] == 0:
-                raise WithmeError(f"{self.name}: no frame could be decoded (corrupt video?).")
+                raise InputFileError(f"{self.name}: no frame could be decoded (corrupt video?).")
             check_frames_read(self.name, counted[0], self.frame_count)
 
     def _every_frame(self, cap: Any, counted: list[int]) -> Iterator[Frame]:
@@ -270,7 +280,10 @@ class _FrameClock:
             if index > 0 and not self.warned:
                 import warnings
 
-                from withme.errors import WithmeWarning
+                from withme.errors import (
+                    InputFileError,
+                    WithmeWarning,
+                )
 
                 warnings.warn(f"{self.name}: frame {index} has no timestamp after the "
                               "previous frame's (a raw stream?); it and any other such frame "
@@ -280,8 +293,10 @@ class _FrameClock:
                 self.warned = True
             t = fallback
         if t > MAX_SESSION:
-            raise WithmeError(f"{self.name}: frame {index} has the timestamp {t:.0f} s, "
-                              "beyond 7 days (corrupt video?).")
+            raise InputFileError(
+                f"{self.name}: frame {index} has the timestamp {t:.0f} s, "
+                "beyond 7 days (corrupt video?)."
+            )
         self.last = t
         return t
 
@@ -298,18 +313,19 @@ def _open_capture(path: Path) -> tuple[float, int | None]:
     try:
         cap = cv2.VideoCapture(str(path))
     except cv2.error as exc:
-        raise WithmeError(f"{path}: not a readable video ({_cv2_reason(exc)}).") from None
+        raise InputFileError(f"{path}: not a readable video ({_cv2_reason(exc)}).") from None
     try:
         if not cap.isOpened():
-            raise WithmeError(f"{path}: not a readable video (corrupt or unknown format).")
+            raise InputFileError(f"{path}: not a readable video (corrupt or unknown format).")
         ok, img = cap.read()
         if not ok or img is None:
-            raise WithmeError(f"{path}: no frame could be decoded (corrupt or truncated video).")
+            raise InputFileError(f"{path}: no frame could be decoded (corrupt or truncated video).")
         fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
         count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
     except cv2.error as exc:
-        raise WithmeError(f"{path}: the first frame cannot be decoded (corrupt video? "
-                          f"{_cv2_reason(exc)}).") from None
+        raise InputFileError(
+            f"{path}: the first frame cannot be decoded (corrupt video? {_cv2_reason(exc)})."
+        ) from None
     finally:
         cap.release()
     return (fps if 0 < fps < 1000 else 30.0), (count if 0 < count < MAX_FRAME_COUNT else None)
@@ -330,7 +346,7 @@ def check_frames_read(name: str, read: int, frame_count: int | None) -> None:
     truncated or corrupt file), saying how many were read."""
     if frame_count is None or read >= frame_count - frames_missing_allowed(frame_count):
         return
-    raise WithmeError(
+    raise InputFileError(
         f"{name}: the video ends after {read} of the {frame_count} frames its container "
         f"announces ({read / frame_count:.1%} read): truncated or corrupt."
     )
@@ -361,10 +377,12 @@ def open_source(source: str | Path | int, fps: float | None = None) -> FrameSour
     if p.is_dir():
         paths = sorted(q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES)
         if not paths:
-            raise WithmeError(f"{p}: folder holds no images ({', '.join(sorted(IMAGE_SUFFIXES))}).")
+            raise InputFileError(
+                f"{p}: folder holds no images ({', '.join(sorted(IMAGE_SUFFIXES))})."
+            )
         return FrameSource(str(p), "folder", float(fps or 1.0), len(paths), paths)
     if not p.exists():
-        raise WithmeError(f"{p}: file not found.")
+        raise InputFileError(f"{p}: file not found.")
     if p.suffix.lower() in IMAGE_SUFFIXES:
         return FrameSource(str(p), "image", 1.0, 1, [p])
     video_fps, count = _open_capture(p)
@@ -416,7 +434,7 @@ class VideoWriter:
         self.path = check_output_file(path, "annotated video")
         suffix = self.path.suffix.lower()
         if suffix not in WRITER_FORMATS:
-            raise WithmeError(
+            raise OutputError(
                 f"{self.path}: cannot write a video with the suffix {suffix or '(none)'!r}; "
                 f"use one of {', '.join(WRITER_FORMATS)}."
             )
@@ -444,11 +462,11 @@ class VideoWriter:
             options.update(cluster_time_limit=str(int(FRAGMENT_SECONDS * 1000)))
         w, h = width & ~1, height & ~1
         if w <= 0 or h <= 0:
-            raise WithmeError(f"{self.path}: frames of {width}x{height} pixels are too small.")
+            raise InputFileError(f"{self.path}: frames of {width}x{height} pixels are too small.")
         try:
             container = av.open(str(self.path), "w", format=fmt, options=options)
         except (OSError, av.FFmpegError) as exc:
-            raise WithmeError(f"{self.path}: cannot write the video ({exc}).") from None
+            raise OutputError(f"{self.path}: cannot write the video ({exc}).") from None
         rate = _rate(self.fps)
         if codec == "libx264" and "libx264" not in av.codecs_available:
             codec = "mpeg4"
@@ -529,7 +547,7 @@ class VideoWriter:
             self._open(width, height)
         w, h = self._size or (0, 0)
         if width & ~1 != w or height & ~1 != h:
-            raise WithmeError(
+            raise InputFileError(
                 f"{self.path}: a frame of {width}x{height} pixels after frames of {w}x{h}."
             )
         frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image[:h, :w, :3]), "bgr24")
@@ -538,7 +556,7 @@ class VideoWriter:
             for packet in self._stream.encode(frame):
                 self._container.mux(packet)
         except (OSError, av.FFmpegError) as exc:
-            raise WithmeError(f"{self.path}: cannot write the video ({exc}).") from None
+            raise OutputError(f"{self.path}: cannot write the video ({exc}).") from None
         self.frames += 1
 
     def close(self) -> None:
@@ -571,5 +589,7 @@ def _rate(fps: float) -> Any:
 def check_fps(fps: float) -> float:
     """A frame rate in frames per second: finite, above 0 and at most 1000."""
     if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not 0 < fps <= 1000:
-        raise WithmeError(f"Expected a frame rate above 0 and at most 1000 fps, but got {fps!r}.")
+        raise ConfigurationError(
+            f"Expected a frame rate above 0 and at most 1000 fps, but got {fps!r}."
+        )
     return float(fps)

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.errors import WithmeError, require_module
+from withme.errors import ConfigurationError, require_module
 
 FloatArray = NDArray[np.float64]
 
@@ -69,8 +69,9 @@ class FaceDescriptor:
         import dlib
 
         if runtime not in RUNTIMES:
-            raise WithmeError(f"Unknown descriptor runtime {runtime!r}; expected one of: "
-                              f"{', '.join(RUNTIMES)}.")
+            raise ConfigurationError(
+                f"Unknown descriptor runtime {runtime!r}; expected one of: {', '.join(RUNTIMES)}."
+            )
         self.path = str(model) if model is not None else str(descriptor_model_path())
         self.runtime = runtime
         self._dlib = dlib

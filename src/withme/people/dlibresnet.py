@@ -33,7 +33,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
-from withme.errors import WithmeError
+from withme.errors import BackendUnavailable, WithmeError
 
 F32 = NDArray[np.float32]
 
@@ -153,8 +153,9 @@ class ResNet:
         try:
             data = self.path.read_bytes()
         except OSError as e:
-            raise WithmeError(f"{self.path}: cannot read the face-recognition model "
-                              f"({e.strerror or e}).") from None
+            raise BackendUnavailable(
+                f"{self.path}: cannot read the face-recognition model ({e.strerror or e})."
+            ) from None
         layers = _layers(data)
         self._offset = 0  # where the layer being read starts (for the error; 0: none)
         try:
@@ -168,7 +169,7 @@ class ResNet:
                 raise ValueError("values that are not finite on a grey face chip")
         except (ValueError, IndexError) as e:
             where = f" (the layer at byte {self._offset})" if self._offset else ""
-            raise WithmeError(
+            raise BackendUnavailable(
                 f"{self.path}: not dlib's face-recognition ResNet "
                 f"(dlib_face_recognition_resnet_model_v1.dat) or a damaged copy of it: "
                 f"{e}{where}."
@@ -268,8 +269,10 @@ class ResNet:
         with np.errstate(all="ignore"):  # an overflow is reported below, once
             out = self._forward(chip)
         if not np.isfinite(out).all():  # float32 overflow: weights no training gives
-            raise WithmeError(f"{self.path}: the face-recognition network gave values that "
-                              "are not finite: a damaged model file?")
+            raise BackendUnavailable(
+                f"{self.path}: the face-recognition network gave values that "
+                "are not finite: a damaged model file?"
+            )
         return out
 
     def _forward(self, chip: NDArray[np.uint8]) -> NDArray[np.float64]:

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.defaults import DEFAULT_MAX_PEOPLE
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 FloatArray = NDArray[np.float64]
 
@@ -94,7 +94,7 @@ class PersonTracker:
         position_memory: float = 3.0,
     ) -> None:
         if not isinstance(max_people, int) or isinstance(max_people, bool) or max_people < 1:
-            raise WithmeError(f"Expected at least 1 person at once, but got {max_people!r}.")
+            raise ConfigurationError(f"Expected at least 1 person at once, but got {max_people!r}.")
         self.max_people = max_people
         self.appearance = appearance
         self.position_gate = float(position_gate)

@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from withme.errors import WithmeError, require_module
+from withme.errors import ConfigurationError, InputFileError, require_module
 
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
@@ -37,8 +37,9 @@ def _read_coding(
         if len(subjects) == 1:
             name = next(iter(subjects))
             return subjects[name], None, f"{path} subject {name!r}"
-        raise WithmeError(f"{path}: no subject {tier!r}; the export has "
-                          f"{', '.join(repr(s) for s in subjects)}.")
+        raise InputFileError(
+            f"{path}: no subject {tier!r}; the export has {', '.join(repr(s) for s in subjects)}."
+        )
     from withme.io.elan import elan_tier_names, read_elan
 
     names = elan_tier_names(path) if with_phases else []
@@ -63,20 +64,24 @@ def agree(
     ta = tier_a or config.focus_tier
     tb = tier_b or tier_a or config.focus_tier
     if Path(coding_a).resolve() == Path(coding_b).resolve() and ta == tb:
-        raise WithmeError(f"{coding_a}: coder A and coder B are the same tier {ta!r}; name two "
-                          "tiers with --tier-a and --tier-b.")
+        raise ConfigurationError(
+            f"{coding_a}: coder A and coder B are the same tier {ta!r}; name two "
+            "tiers with --tier-a and --tier-b."
+        )
     ann_a, phase_ann, src_a = _read_coding(Path(coding_a), ta, config, with_phases=True)
     ann_b, _, src_b = _read_coding(Path(coding_b), tb, config, with_phases=False)
     for ann, src in ((ann_a, src_a), (ann_b, src_b)):
         if not ann:
-            raise WithmeError(f"{src}: no annotation to compare.")
+            raise InputFileError(f"{src}: no annotation to compare.")
     spans = [(src_a, min(x[0] for x in ann_a), max(x[1] for x in ann_a)),
              (src_b, min(x[0] for x in ann_b), max(x[1] for x in ann_b))]
     notes = coverage(spans, config.coverage_tolerance)
     if notes and not config.allow_partial:
-        raise WithmeError("The two codings do not cover the same time (tolerance "
-                          f"{config.coverage_tolerance:g} s; [coverage] allow_partial = true "
-                          "compares the overlap):\n  " + "\n  ".join(notes))
+        raise InputFileError(
+            "The two codings do not cover the same time (tolerance "
+            f"{config.coverage_tolerance:g} s; [coverage] allow_partial = true "
+            "compares the overlap):\n  " + "\n  ".join(notes)
+        )
     end = max(s[2] for s in spans)
     n = math.floor(end / config.tick + 1e-6) + 1
     a = coding_from_annotations(ann_a, config, n, src_a, strict=False)

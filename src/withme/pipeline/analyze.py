@@ -13,7 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
@@ -50,14 +50,16 @@ def analyze_folders(
     names = [f.resolve().name for f in folders]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
-        raise WithmeError(f"Several session folders have the same name: {', '.join(dupes)}.")
+        raise ConfigurationError(f"Several session folders have the same name: {', '.join(dupes)}.")
     from withme.io.manifest import RESERVED_NAMES
 
     reserved = [str(f) for f, n in zip(folders, names, strict=True)
                 if n.casefold() in RESERVED_NAMES]
     if reserved:
-        raise WithmeError(f"{', '.join(reserved)}: a session folder may not be named like an "
-                          "aggregate row of summary.csv (mean, sd): rename it.")
+        raise ConfigurationError(
+            f"{', '.join(reserved)}: a session folder may not be named like an "
+            "aggregate row of summary.csv (mean, sd): rename it."
+        )
     check_outputs(out, names, report)  # every file it will write, before any work
     make_folder(out)
     make_folder(out / "sessions")

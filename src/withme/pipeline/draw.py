@@ -379,9 +379,11 @@ def annotate_frame(
     from withme.report.labels import image_bounds, place_labels
 
     if overlay not in OVERLAYS:
-        from withme.errors import WithmeError
+        from withme.errors import ConfigurationError
 
-        raise WithmeError(f"Expected an overlay of {', '.join(OVERLAYS)}, but got {overlay!r}.")
+        raise ConfigurationError(
+            f"Expected an overlay of {', '.join(OVERLAYS)}, but got {overlay!r}."
+        )
     out = np.ascontiguousarray(image.copy())
     h, w = out.shape[:2]
     if camera is None:

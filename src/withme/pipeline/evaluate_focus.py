@@ -15,7 +15,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from withme.errors import WithmeError, collect
+from withme.errors import ConfigurationError, InputFileError, collect
 
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
@@ -46,9 +46,9 @@ def _estimates(path: Path, config: StudyConfig) -> dict[str, tuple[list[float], 
         times.append(row.t)
         codes.append(code)
     if problems:
-        raise collect(problems, f"Focus table {path}")
+        raise collect(problems, f"Focus table {path}", kind=InputFileError)
     if not out:
-        raise WithmeError(f"{path}: the focus table has no rows.")
+        raise InputFileError(f"{path}: the focus table has no rows.")
     return dict(out)
 
 
@@ -86,11 +86,13 @@ def evaluate(
 
         if person is None:
             if len(persons) != 1:
-                raise WithmeError(f"{focus}: the table has persons {', '.join(persons)}: "
-                                  "say which one the ELAN coding codes with --person.")
+                raise ConfigurationError(
+                    f"{focus}: the table has persons {', '.join(persons)}: "
+                    "say which one the ELAN coding codes with --person."
+                )
             person = persons[0]
         if person not in estimates:
-            raise WithmeError(f"{focus}: no person {person!r} (persons: {', '.join(persons)}).")
+            raise InputFileError(f"{focus}: no person {person!r} (persons: {', '.join(persons)}).")
         name = tier or config.focus_tier
         intervals = read_elan(coding, [name])[name]
         times, est = estimates[person]
@@ -102,7 +104,7 @@ def evaluate(
                 problems.append(f"{coding}: tier {name!r} at {start:.3f} s: unknown label "
                                 f"{label!r}")
         if problems:
-            raise collect(problems, f"Coding {coding}")
+            raise collect(problems, f"Coding {coding}", kind=InputFileError)
         starts = np.array([a for a, _, _ in intervals])
         for t in times:
             k = int(np.searchsorted(starts, t, side="right")) - 1
@@ -114,8 +116,9 @@ def evaluate(
 
         rows = read_frame_coding(coding)
         if not rows:
-            raise WithmeError(f"{coding}: the coding has a header but no coded frame: nothing "
-                              "to compare.")
+            raise InputFileError(
+                f"{coding}: the coding has a header but no coded frame: nothing to compare."
+            )
         grouped: dict[str, list[tuple[int, float, str]]] = defaultdict(list)
         first_line: dict[tuple[str, int], int] = {}
         for row in rows:
@@ -157,5 +160,5 @@ def evaluate(
                 est_codes.append(est[k])
             pairs[who or coded] = (ref_codes, est_codes)
         if problems:
-            raise collect(problems, f"Coding {coding} against {focus}")
+            raise collect(problems, f"Coding {coding} against {focus}", kind=InputFileError)
     return [compare_codes(p, r, e, config.targets) for p, (r, e) in sorted(pairs.items())]

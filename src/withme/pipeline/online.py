@@ -51,7 +51,7 @@ from withme.data.cells import PERSON_PREFIX  # name prefix of a person without a
 from withme.data.config import StudyConfig
 from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE, MAX_HOLD
-from withme.errors import WithmeError, WithmeWarning, collect
+from withme.errors import ConfigurationError, WithmeError, WithmeWarning, collect
 from withme.geometry.scene import Scene, SceneView, Sphere
 from withme.people.identity import Appearance, PersonTracker
 from withme.withmeness.expected import OnlineExpectedWithmeness
@@ -114,7 +114,11 @@ def target_map(scene: Scene, config: StudyConfig) -> dict[str, tuple[str, ...]]:
         else:
             out[role] = meaning
     if problems:
-        raise collect(problems, f"Scene {scene.source} does not fit configuration {config.source}")
+        raise collect(
+            problems,
+            f"Scene {scene.source} does not fit configuration {config.source}",
+            kind=ConfigurationError,
+        )
     return out
 
 

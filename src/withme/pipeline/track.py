@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from withme.data.config import StudyConfig
 from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
-from withme.errors import WithmeError, WithmeWarning
+from withme.errors import ConfigurationError, InputFileError, WithmeError, WithmeWarning
 from withme.geometry.scene import Scene
 from withme.io.configfile import check_config
 from withme.pipeline.online import OnlineCore, TrackFrame
@@ -202,8 +202,10 @@ def make_estimator(method: str | None, camera: Any, max_people: int,
 
     if iris:
         if method not in (None, "mesh"):
-            raise WithmeError(f"The eyes (--eyes) need the iris points of the head-pose "
-                              f"method 'mesh', not {method!r} (--method mesh).")
+            raise ConfigurationError(
+                f"The eyes (--eyes) need the iris points of the head-pose "
+                f"method 'mesh', not {method!r} (--method mesh)."
+            )
         return create_estimator("mesh", camera, max_faces=max_people, iris=True)
     # None: the best method that can run here (mesh, else paper with a warning)
     return create_estimator(method, camera, max_faces=max_people)
@@ -358,7 +360,7 @@ def run_tracker(
         if bar is not None:
             bar.close()
     if summary.frames == 0:
-        raise WithmeError(f"{name}: no frame could be read.")
+        raise InputFileError(f"{name}: no frame could be read.")
     summary.out_dir = None if out_dir is None else Path(out_dir)
     summary.annotated = Path(annotate) if annotate is not None else None
     summary.files = session.files if session is not None else []

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.defaults import DEFAULT_MAX_FACES
-from withme.errors import WithmeError, require_module
+from withme.errors import ConfigurationError, WithmeError, require_module
 from withme.geometry.camera import CameraIntrinsics
 from withme.pose.solve import Fit
 from withme.pose.tracking import Box, IdAssigner, Track
@@ -132,7 +132,7 @@ class PoseEstimator:
     ) -> None:
         require_module("cv2", "pose")
         if max_faces < 1:
-            raise WithmeError(f"Expected 'max_faces' of at least 1, but got {max_faces}.")
+            raise ConfigurationError(f"Expected 'max_faces' of at least 1, but got {max_faces}.")
         self.camera = camera
         self.max_faces = int(max_faces)
         self.smoothing = bool(smoothing)

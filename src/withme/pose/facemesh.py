@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from withme.errors import WithmeError, last_line
+from withme.errors import BackendUnavailable, ConfigurationError, last_line
 
 FloatArray = NDArray[np.float64]
 
@@ -203,7 +203,7 @@ class Network:
 
     def __init__(self, path: Path, runtime: str | None = None) -> None:
         if runtime not in (None, *RUNTIMES):
-            raise WithmeError(
+            raise ConfigurationError(
                 f"Unknown TFLite runtime {runtime!r}; expected one of {', '.join(RUNTIMES)}."
             )
         self.path = path
@@ -214,7 +214,7 @@ class Network:
                 from ai_edge_litert.interpreter import Interpreter
             except ImportError:
                 if runtime == "litert":
-                    raise WithmeError(
+                    raise BackendUnavailable(
                         "The TFLite runtime 'litert' needs the Python package "
                         "'ai-edge-litert': pip install 'withme[pose]'"
                     ) from None
@@ -252,7 +252,7 @@ class Network:
                 interp.invoke()
         except (ValueError, RuntimeError) as exc:
             msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc)
-            raise WithmeError(f"{path}: not a readable TFLite model ({msg}).") from None
+            raise BackendUnavailable(f"{path}: not a readable TFLite model ({msg}).") from None
         return interp, inp["index"], [o["index"] for o in interp.get_output_details()]
 
     def _load_opencv(self) -> tuple[Any, Any]:
@@ -260,14 +260,14 @@ class Network:
 
         path = self.path
         if not hasattr(cv2.dnn, "readNetFromTFLite"):
-            raise WithmeError(
+            raise BackendUnavailable(
                 f"OpenCV {cv2.__version__} cannot read TFLite models; install "
                 "'ai-edge-litert' or opencv-python-headless >= 5.1: pip install 'withme[pose]'"
             )
         try:
             net = cv2.dnn.readNetFromTFLite(str(path))
         except cv2.error as exc:
-            raise WithmeError(
+            raise BackendUnavailable(
                 f"{path}: OpenCV {cv2.__version__} cannot load this TFLite model "
                 f"({last_line(exc)})."
             ) from None

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.defaults import DEFAULT_MAX_FACES
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 from withme.geometry.camera import CameraIntrinsics
 from withme.pose.base import Candidate, PoseEstimator, StageTimes, box_of, to_rgb
 from withme.pose.facemesh import DETECTOR_SIZE, NMS_IOU, Detection, FaceLandmarker, Roi
@@ -128,14 +128,14 @@ class MeshEstimator(PoseEstimator):
             ("min_face_check", min_face_check),
         ):
             if not 0.0 <= v <= 1.0:
-                raise WithmeError(f"Expected '{name}' between 0 and 1, but got {v}.")
+                raise ConfigurationError(f"Expected '{name}' between 0 and 1, but got {v}.")
         for name, n in (
             ("mesh_every", mesh_every),
             ("detect_every", detect_every),
             ("search_every", search_every),
         ):
             if n < 1:
-                raise WithmeError(f"Expected '{name}' of at least 1, but got {n}.")
+                raise ConfigurationError(f"Expected '{name}' of at least 1, but got {n}.")
         nets = load_face_networks(bool(iris), runtime)
         self.detector, self.near_detector, self.landmarker, self.iris_net = nets
         self.detector.min_score = float(min_detection_confidence)
@@ -143,7 +143,7 @@ class MeshEstimator(PoseEstimator):
         self.min_presence = (float(min_tracking_confidence), float(min_presence_still))
         self.min_face_check = float(min_face_check)
         if mesh_interval < 0:
-            raise WithmeError(f"Expected 'mesh_interval' >= 0 s, but got {mesh_interval}.")
+            raise ConfigurationError(f"Expected 'mesh_interval' >= 0 s, but got {mesh_interval}.")
         self.mesh_every = int(mesh_every)
         self.mesh_interval = float(mesh_interval)
         self._key_t = -np.inf

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.defaults import DEFAULT_MAX_FACES
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 from withme.geometry.camera import CameraIntrinsics
 from withme.pose.base import Candidate, PoseEstimator, StageTimes, box_of, to_gray, to_rgb
 from withme.pose.headmodel import model_points_from_68
@@ -49,9 +49,11 @@ class PaperEstimator(PoseEstimator):
         self.upsample = int(upsample)
         for name, v in (("redetect_every", redetect_every), ("search_every", search_every)):
             if v < 1:
-                raise WithmeError(f"Expected {name!r} of at least 1, but got {v}.")
+                raise ConfigurationError(f"Expected {name!r} of at least 1, but got {v}.")
         if detect_width is not None and detect_width < 80:
-            raise WithmeError(f"Expected 'detect_width' of at least 80, but got {detect_width}.")
+            raise ConfigurationError(
+                f"Expected 'detect_width' of at least 80, but got {detect_width}."
+            )
         self.detect_width = None if detect_width is None else int(detect_width)
         self.redetect_every = int(redetect_every)
         self.search_every = int(search_every)

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from withme.errors import WithmeError, WithmeWarning
+from withme.errors import BackendUnavailable, ConfigurationError, WithmeWarning
 
 if TYPE_CHECKING:
     from withme.geometry.camera import CameraIntrinsics
@@ -55,9 +55,11 @@ def register_estimator(
     registration order when none is named. Registering a taken name is an error unless
     ``replace``."""
     if not name or not name.replace("-", "").replace("_", "").isalnum():
-        raise WithmeError(f"Expected a method name of letters, digits, '-' or '_', got {name!r}.")
+        raise ConfigurationError(
+            f"Expected a method name of letters, digits, '-' or '_', got {name!r}."
+        )
     if name in _REGISTRY and not replace:
-        raise WithmeError(f"The head-pose method {name!r} is already registered.")
+        raise ConfigurationError(f"The head-pose method {name!r} is already registered.")
     _REGISTRY[name] = _Entry(name, estimator, summary, available)
 
 
@@ -85,13 +87,13 @@ def best_method() -> str:
         if why is None:
             return name
         reasons.append(f"{name}: {why}")
-    raise WithmeError("No head-pose method can run here (" + "; ".join(reasons) + ").")
+    raise BackendUnavailable("No head-pose method can run here (" + "; ".join(reasons) + ").")
 
 
 def _entry(name: str) -> _Entry:
     entry = _REGISTRY.get(name)
     if entry is None:
-        raise WithmeError(
+        raise ConfigurationError(
             f"Unknown head-pose method {name!r}; expected one of {', '.join(_REGISTRY)}."
         )
     return entry
@@ -116,9 +118,9 @@ def create_estimator(
     entry = _entry(method)
     why = unavailable_reason(method)
     if why is not None:
-        raise WithmeError(f"The head-pose method {method!r} cannot run here: {why}")
+        raise BackendUnavailable(f"The head-pose method {method!r} cannot run here: {why}")
     cls = entry.load()
     try:
         return cls(camera=camera, **options)
     except TypeError as exc:
-        raise WithmeError(f"Invalid option for method {method!r}: {exc}.") from None
+        raise ConfigurationError(f"Invalid option for method {method!r}: {exc}.") from None

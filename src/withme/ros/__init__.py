@@ -11,10 +11,10 @@ def require_rospy() -> None:
     """A clear error when rospy cannot be imported (it is not on PyPI)."""
     import importlib.util
 
-    from withme.errors import WithmeError
+    from withme.errors import BackendUnavailable
 
     if importlib.util.find_spec("rospy") is None:
-        raise WithmeError(
+        raise BackendUnavailable(
             "This command needs rospy (ROS 1), which comes from Debian's python3-rospy and "
             "imports only in Debian's python3: run `make ros` and use .venv-ros/bin/withme "
             "(see docs/ros.md, 'Setup')."

@@ -13,7 +13,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from withme.errors import WithmeError
+from withme.errors import BackendUnavailable, WithmeError
 from withme.io.rosmsg import Message, Time, definition
 
 #: The message packages withme carries that Debian has not (the others are Debian's).
@@ -56,7 +56,7 @@ def _generate(msgtype: str) -> Any:
     for dep in _dependencies(text):
         std = _standard(dep)
         if std is None:
-            raise WithmeError(f"{msgtype}: depends on {dep}, which is not installed.")
+            raise BackendUnavailable(f"{msgtype}: depends on {dep}, which is not installed.")
         parts.append(f"{_SEPARATOR}\nMSG: {dep}\n{std._full_text}")
     classes = genpy.dynamic.generate_dynamic(msgtype, "\n".join(parts))
     return classes[msgtype]
@@ -128,7 +128,7 @@ def install_packages(target: str | Path) -> list[Path]:
         for dep in _dependencies(text):
             std = _standard(dep)
             if std is None:
-                raise WithmeError(f"{msgtype}: depends on {dep}, which is not installed.")
+                raise BackendUnavailable(f"{msgtype}: depends on {dep}, which is not installed.")
             context.register(dep, genmsg.msg_loader.load_msg_from_string(
                 context, std._full_text, dep))
         spec = genmsg.msg_loader.load_msg_from_string(context, text, msgtype)

@@ -14,8 +14,10 @@ def require_cyclonedds() -> None:
     """A clear error when Cyclone DDS's Python binding is missing."""
     import importlib.util
 
-    from withme.errors import WithmeError
+    from withme.errors import BackendUnavailable
 
     if importlib.util.find_spec("cyclonedds") is None:
-        raise WithmeError("ROS 2 output needs Cyclone DDS's Python binding: pip install "
-                          "'withme[ros2]' (the cyclonedds package).")
+        raise BackendUnavailable(
+            "ROS 2 output needs Cyclone DDS's Python binding: pip install "
+            "'withme[ros2]' (the cyclonedds package)."
+        )

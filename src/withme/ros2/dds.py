@@ -22,7 +22,7 @@ import types
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError, WithmeError
 from withme.io.rosmsg import (
     FOCUS_TOPIC,
     TRACKED_TOPIC,
@@ -156,9 +156,9 @@ def participant(domain: int | None = None) -> Any:
         try:
             domain = int(raw)
         except ValueError:
-            raise WithmeError(f"ROS_DOMAIN_ID: expected an integer, got {raw!r}.") from None
+            raise ConfigurationError(f"ROS_DOMAIN_ID: expected an integer, got {raw!r}.") from None
     if not 0 <= domain <= 232:
-        raise WithmeError(f"ROS 2 domain id {domain}: expected 0 to 232.")
+        raise ConfigurationError(f"ROS 2 domain id {domain}: expected 0 to 232.")
     return DomainParticipant(domain)
 
 

@@ -125,10 +125,10 @@ def astronaut_rgb() -> NDArray[np.uint8]:
     512x512 RGB), the face of the built-in videos."""
     import importlib.util
 
-    from withme.errors import WithmeError
+    from withme.errors import BackendUnavailable
 
     if importlib.util.find_spec("skimage") is None:
-        raise WithmeError(
+        raise BackendUnavailable(
             "The built-in demo video is made from a photo that scikit-image ships, and "
             "scikit-image is not installed: pip install scikit-image (the 'demo' extra "
             "brings it on Python < 3.15; it had no wheel for Python 3.15 when this was "

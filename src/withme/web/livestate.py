@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError, WithmeError
 
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
@@ -165,9 +165,9 @@ class AlertSettings:
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.below <= 1.0:
-            raise WithmeError(f"--alert-below: expected a W from 0 to 1, got {self.below}.")
+            raise ConfigurationError(f"--alert-below: expected a W from 0 to 1, got {self.below}.")
         if not self.after >= 0.0:
-            raise WithmeError(f"--alert-after: expected seconds >= 0, got {self.after}.")
+            raise ConfigurationError(f"--alert-after: expected seconds >= 0, got {self.after}.")
 
 
 class LiveView:

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 from urllib.parse import quote
 
-from withme.errors import WithmeError
+from withme.errors import InputFileError
 
 if TYPE_CHECKING:
     from withme.data.config import StudyConfig
@@ -92,14 +92,16 @@ def _read_w(path: Path) -> dict[str, list[tuple[float, float | None]]]:
     with path.open(encoding="utf-8", newline="") as f:
         reader = csv.DictReader(f)
         if reader.fieldnames is None or not {"t", "person", "w"} <= set(reader.fieldnames):
-            raise WithmeError(f"{path}:1: expected the header 't,person,phase,w,...'.")
+            raise InputFileError(f"{path}:1: expected the header 't,person,phase,w,...'.")
         for line, row in enumerate(reader, start=2):
             try:
                 t = float(row["t"])
                 w = float(row["w"]) if row["w"] not in ("", None) else math.nan
             except (TypeError, ValueError):
-                raise WithmeError(f"{path}:{line}: expected numbers in t and w, got "
-                                  f"{row.get('t')!r}, {row.get('w')!r}.") from None
+                raise InputFileError(
+                    f"{path}:{line}: expected numbers in t and w, got "
+                    f"{row.get('t')!r}, {row.get('w')!r}."
+                ) from None
             out[row["person"]].append((t, None if math.isnan(w) else round(w, 4)))
     return out
 
@@ -122,7 +124,7 @@ def read_coding(path: Path, persons: list[str], config: StudyConfig | None,
     export (one subject per person)."""
     suffix = path.suffix.lower()
     if not path.is_file():
-        raise WithmeError(f"{path}: no such coding file.")
+        raise InputFileError(f"{path}: no such coding file.")
     if suffix == ".eaf":
         from withme.io.elan import elan_tier_names, read_elan
 
@@ -135,15 +137,18 @@ def read_coding(path: Path, persons: list[str], config: StudyConfig | None,
             name = tier or (config.focus_tier if config is not None else "Attention focus")
             who = person or (persons[0] if len(persons) == 1 else None)
             if who is None:
-                raise WithmeError(f"{path}: no tier named like a person of the session "
-                                  f"({', '.join(persons)}): say which person tier {name!r} "
-                                  "codes with --person.")
+                raise InputFileError(
+                    f"{path}: no tier named like a person of the session "
+                    f"({', '.join(persons)}): say which person tier {name!r} "
+                    "codes with --person."
+                )
             by_person = {who: name}
         data = read_elan(path, sorted(set(by_person.values())))
         return {p: [(a, b, str(lab)) for a, b, lab in data[t]] for p, t in by_person.items()}
     if suffix not in (".csv", ".tsv"):
-        raise WithmeError(f"{path}: expected an ELAN .eaf file, a BORIS export or a "
-                          "frame,t,person,vfoa CSV.")
+        raise InputFileError(
+            f"{path}: expected an ELAN .eaf file, a BORIS export or a frame,t,person,vfoa CSV."
+        )
     with path.open(encoding="utf-8", newline="") as f:
         head = f.readline().strip().lstrip("\ufeff")
     if head.split(",")[:4] == ["frame", "t", "person", "vfoa"]:
@@ -195,10 +200,10 @@ def review_data(folder: str | Path, coding: str | Path | None = None,
     root = Path(folder)
     focus_path = root / "focus.csv"
     if not focus_path.is_file():
-        raise WithmeError(f"{root}: not a session folder (no focus.csv).")
+        raise InputFileError(f"{root}: not a session folder (no focus.csv).")
     rows = read_focus_table(focus_path)
     if not rows:
-        raise WithmeError(f"{focus_path}: the focus table has no rows.")
+        raise InputFileError(f"{focus_path}: the focus table has no rows.")
     times = sorted({r.t for r in rows})
     duration = times[-1] + _frame_step(times)
     estimates: dict[str, list[tuple[float, tuple[str, ...] | None]]] = defaultdict(list)
@@ -214,8 +219,10 @@ def review_data(folder: str | Path, coding: str | Path | None = None,
     coded = {} if coding is None else read_coding(Path(coding), persons, config, tier, person)
     unknown = sorted(set(coded) - set(persons))
     if unknown:
-        raise WithmeError(f"{coding}: persons {', '.join(unknown)} are not in the session "
-                          f"(persons: {', '.join(persons)}).")
+        raise InputFileError(
+            f"{coding}: persons {', '.join(unknown)} are not in the session "
+            f"(persons: {', '.join(persons)})."
+        )
     out_persons = []
     for name in persons:
         points = estimates[name]

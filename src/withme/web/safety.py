@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qs
 
-from withme.errors import WithmeError
+from withme.errors import ConfigurationError
 
 #: The address served on when ``--serve`` names only a port.
 DEFAULT_HOST = "127.0.0.1"
@@ -72,12 +72,16 @@ def serve_settings(text: str, token: str | None = None, option: str = "--serve")
     elif ":" in text:
         host, _, port_text = text.rpartition(":")
     if not port_text.isdigit() or not 0 <= int(port_text) <= 65535:
-        raise WithmeError(f"{option} {text!r}: expected [HOST:]PORT with a port from 0 to 65535.")
+        raise ConfigurationError(
+            f"{option} {text!r}: expected [HOST:]PORT with a port from 0 to 65535."
+        )
     if not host:
-        raise WithmeError(f"{option} {text!r}: the host is empty.")
+        raise ConfigurationError(f"{option} {text!r}: the host is empty.")
     if token is not None and (len(token) < 8 or not re.fullmatch(r"[A-Za-z0-9_\-.~]+", token)):
-        raise WithmeError("--token: expected at least 8 characters of A-Z, a-z, 0-9, _-.~ "
-                          "(it is sent in the address).")
+        raise ConfigurationError(
+            "--token: expected at least 8 characters of A-Z, a-z, 0-9, _-.~ "
+            "(it is sent in the address)."
+        )
     generated = False
     if token is None and not is_loopback(host):
         token, generated = secrets.token_urlsafe(16), True

@@ -14,7 +14,7 @@ import threading
 import time
 from typing import Any
 
-from withme.errors import WithmeError
+from withme.errors import BackendUnavailable, ConfigurationError
 from withme.web.safety import Guard, ServeSettings
 
 #: Seconds to wait for the server to listen, and for open streams to close on stop.
@@ -28,8 +28,9 @@ def require_live() -> None:
         import starlette  # noqa: F401
         import uvicorn  # noqa: F401
     except ImportError as exc:
-        raise WithmeError(f"--serve needs the 'live' extra ({exc.name} is missing): "
-                          "pip install 'withme[live]'.") from None
+        raise BackendUnavailable(
+            f"--serve needs the 'live' extra ({exc.name} is missing): pip install 'withme[live]'."
+        ) from None
 
 
 class BackgroundServer:
@@ -62,8 +63,10 @@ class BackgroundServer:
         while not self._server.started:
             if not self._thread.is_alive() or time.monotonic() > deadline:
                 self.stop()
-                raise WithmeError(f"Cannot serve on {self.settings.host}:{self.settings.port} "
-                                  "(address in use, or not an address of this machine?).")
+                raise ConfigurationError(
+                    f"Cannot serve on {self.settings.host}:{self.settings.port} "
+                    "(address in use, or not an address of this machine?)."
+                )
             time.sleep(0.01)
         for server in getattr(self._server, "servers", []):
             for sock in server.sockets:

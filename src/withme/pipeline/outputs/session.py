@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from withme.data.cells import person_key
-from withme.errors import WithmeWarning
+from withme.errors import OutputError, WithmeWarning
 from withme.io.files import ClosingWriter, make_folder
 
 if TYPE_CHECKING:
@@ -68,7 +68,6 @@ def _keep_killed_run(out: Path, lock: FolderLock) -> Path:
     """Rename the folder of a killed run (whose stale lock ``lock`` has just taken over) to
     ``<out>.killed-<pid>`` (``-2``, ``-3``... if taken) and release that lock there; the
     caller makes ``out`` again. Its files are the killed run's data, never overwritten."""
-    from withme.errors import WithmeError
 
     base = out.with_name(f"{out.name}.killed-{lock.stale_pid}")
     kept, n = base, 1
@@ -79,10 +78,11 @@ def _keep_killed_run(out: Path, lock: FolderLock) -> Path:
         os.rename(out, kept)
     except OSError as exc:
         lock.release()
-        raise WithmeError(f"{out}: the run of pid {lock.stale_pid} was killed and left its "
-                          f"files here; they cannot be moved to {kept} "
-                          f"({exc.strerror or exc}): move them, or give another folder."
-                          ) from None
+        raise OutputError(
+            f"{out}: the run of pid {lock.stale_pid} was killed and left its "
+            f"files here; they cannot be moved to {kept} "
+            f"({exc.strerror or exc}): move them, or give another folder."
+        ) from None
     lock.path = kept / lock.path.name  # the lock file moved with its folder
     lock.release()
     return kept
