@@ -179,3 +179,18 @@ def test_dask_nonsense_is_a_clean_error(tmp_path: Path,
     assert main(["batch", str(manifest), "--out", str(tmp_path / "out"), "--dask",
                  "nonsense", "--quiet"]) == 2
     assert "--dask 'nonsense' is not a scheduler address" in capsys.readouterr().err
+
+
+def test_the_batch_section_escapes_what_the_manifest_and_errors_say() -> None:
+    from withme.batch.study import Failure, batch_section
+    from withme.io.manifest import SessionSpec
+
+    spec = SessionSpec("<b>s1</b>", Path("v.mp4"), "hri2016", extra={"group": "a&b"})
+    text = batch_section([spec], {"<b>s1</b>": "failed"}, ["group"],
+                         [Failure("<b>s1</b>", "track", "v.mp4: <script>x</script>", "input")])
+    assert "<b>" not in text and "<script>" not in text
+    assert "<td>&lt;b&gt;s1&lt;/b&gt;</td><td>a&amp;b</td><td>failed</td>" in text
+    assert ("<td>&lt;b&gt;s1&lt;/b&gt;</td><td>track</td><td>input</td>"
+            "<td><pre>v.mp4: &lt;script&gt;x&lt;/script&gt;</pre></td>") in text
+    assert text.startswith('<h2 id="batch">Batch</h2>\n<p>1 session(s) in the manifest, 1 failed.')
+    assert batch_section([spec], {}, ["group"], []).endswith("</tbody></table>")  # no failures

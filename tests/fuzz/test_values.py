@@ -180,8 +180,8 @@ def test_formats_and_encodings_give_the_same_numbers(tmp_path: Path) -> None:
 
 
 def _agree_and_export(root: Path, rng: random.Random) -> str:
-    from withme.cli.export_elan import export_elan
     from withme.pipeline.agree import agree
+    from withme.pipeline.export_elan import export_elan
 
     coding, phases, log = random_session(rng)
     folders = _write_variants(root, rng, coding, phases, log)

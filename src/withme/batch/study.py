@@ -12,7 +12,6 @@ after ``session`` in the summary that :func:`~withme.io.tables.write_summary` wr
 from __future__ import annotations
 
 import csv
-import html
 import re
 import warnings
 from collections.abc import Mapping, Sequence
@@ -97,30 +96,12 @@ def batch_section(specs: Sequence[SessionSpec], status: Mapping[str, str],
                   free: Sequence[str], failures: Sequence[Failure]) -> str:
     """The report's "Batch" section: every session with its free columns and status, then
     the failures with their messages."""
-    e = html.escape
-    head = "".join(f"<th>{e(c)}</th>" for c in ("session", *free, "status"))
-    rows = "".join(
-        "<tr>" + "".join(f"<td>{e(v)}</td>" for v in
-                         (s.name, *(s.extra.get(c, "") for c in free), status.get(s.name, "")))
-        + "</tr>"
-        for s in specs
-    )
-    parts = [
-        '<h2 id="batch">Batch</h2>',
-        f"<p>{len(specs)} session(s) in the manifest, {len(failures)} failed.</p>",
-        f'<table class="batch"><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>',
-    ]
-    if failures:
-        items = "".join(
-            f"<tr><td>{e(x.session)}</td><td>{e(x.stage)}</td><td>{e(x.kind)}</td>"
-            f"<td><pre>{e(x.error)}</pre></td></tr>" for x in failures
-        )
-        parts += [
-            '<h3 id="failures">Failures (also in <code>failures.csv</code>)</h3>',
-            '<table class="failures"><thead><tr><th>session</th><th>stage</th><th>kind</th>'
-            f"<th>error</th></tr></thead><tbody>{items}</tbody></table>",
-        ]
-    return "\n".join(parts)
+    from withme.report.html import batch_section as render
+
+    columns = ("session", *free, "status")
+    rows = [(s.name, *(s.extra.get(c, "") for c in free), status.get(s.name, ""))
+            for s in specs]
+    return render(columns, rows, failures)
 
 
 def _insert_section(report: Path, section: str) -> None:

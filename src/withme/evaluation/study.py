@@ -329,16 +329,13 @@ def analyze_session(
 
 #: The text of *other* and *unknown* in withme's tables (an explicit value, not an empty
 #: cell that CSV readers such as pandas would take for a missing value): withme.data.cells.
-from withme.data.cells import NO_PHASE_TEXT, OTHER_TEXT, UNKNOWN_TEXT  # noqa: E402
+from withme.data.cells import NO_PHASE_TEXT, format_targets  # noqa: E402
 
 
 def label_of(focus: FocusTimeline, code: int) -> str:
     """A focus code as written in tables: targets in vocabulary order joined by ``|``,
     ``other``, or ``?`` (unknown)."""
-    names = focus.names(code)
-    if names is None:
-        return UNKNOWN_TEXT
-    return "|".join(names) if names else OTHER_TEXT
+    return format_targets(focus.names(code))
 
 
 def _lookup(codes: np.ndarray, label: Callable[[int], str]) -> list[object]:

@@ -266,6 +266,17 @@ def _environment() -> Environment:
     return env
 
 
+def batch_section(columns: Sequence[str], rows: Sequence[Sequence[str]],
+                  failures: Sequence[Any]) -> str:
+    """The "Batch" section of a study's report (``withme batch``): a table of every session
+    (``columns`` and one row of cells per session), then the failures (objects with
+    ``session``, ``stage``, ``kind`` and ``error``) when there are any; from the template
+    ``batch.html``, autoescaped."""
+    text = _environment().get_template("batch.html").render(
+        columns=columns, rows=rows, failures=failures)
+    return text.rstrip("\n")
+
+
 def write_report(
     results: Sequence[SessionResult],
     summary: StudySummary,
