@@ -33,3 +33,19 @@ def test_file_errors(tmp_path: Path) -> None:
     bad.write_text("[targets\nA = 1", encoding="utf-8")
     with pytest.raises(WithmeError, match=r"Invalid TOML in .*study.toml"):
         read_config(bad)
+
+
+def test_load_study_is_the_one_lookup_of_scene_configuration_and_camera(tmp_path: Path) -> None:
+    from withme.errors import ConfigurationError
+    from withme.io.configfile import load_study
+
+    camera = tmp_path / "camera.yaml"
+    camera.write_text("image_width: 640\nimage_height: 480\ncamera_matrix:\n  rows: 3\n"
+                      "  cols: 3\n  data: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n")
+    scene, config, cam = load_study("hri2016", "hri2016", None, camera)
+    assert "Tablet" in scene.targets and config is not None and config.name == "hri2016"
+    assert cam is not None and (cam.fx, cam.width) == (500.0, 640)
+    scene, config, cam = load_study("hri2016")
+    assert config is None and cam is None
+    with pytest.raises(ConfigurationError, match="either a preset or a config, not both"):
+        load_study("hri2016", "hri2016", tmp_path / "c.toml")

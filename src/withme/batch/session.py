@@ -183,22 +183,14 @@ def run_session(task: SessionTask) -> SessionOutcome:
 
 
 def _run(task: SessionTask, progress: _Progress) -> tuple[int, int]:
-    from withme.io.camerafile import read_camera_info
-    from withme.io.configfile import check_config
-    from withme.io.scenefile import load_scene
+    from withme.io.configfile import load_study
     from withme.io.video import open_source
 
     spec = task.spec
     if task.folder.exists():
         shutil.rmtree(task.folder)  # a session cut off midway is redone from the start
     task.folder.mkdir(parents=True)
-    scene = load_scene(spec.scene)
-    config = None
-    if spec.preset is not None:
-        config = check_config(spec.preset)
-    elif spec.config is not None:
-        config = check_config(spec.config)
-    camera = read_camera_info(spec.camera) if spec.camera is not None else None
+    scene, config, camera = load_study(spec.scene, spec.preset, spec.config, spec.camera)
     # one decoder thread: a worker has its core, FFmpeg's threads only cost hand-overs
     source = open_source(spec.video, spec.fps).at_rate(task.settings.rate)
     source = source.with_decoder_threads(1)  # used by video files only

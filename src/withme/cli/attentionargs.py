@@ -37,17 +37,11 @@ def study_from_args(args: argparse.Namespace) -> tuple[Any, Any]:
     """``(scene, configuration or None)`` of ``--scene`` and ``--preset`` / ``--config``;
     the ``--tolerance`` names, where the command has them, checked against the scene (see
     :func:`check_tolerance_names`)."""
-    from withme.io.configfile import check_config
-    from withme.io.scenefile import load_scene
+    from withme.io.configfile import load_study
 
-    scene = load_scene(args.scene)
+    scene, config, _ = load_study(args.scene, args.preset, args.config)
     if getattr(args, "tolerance", None):
         check_tolerance_names(args, scene)
-    config = None
-    if args.preset is not None:
-        config = check_config(args.preset)
-    elif args.config is not None:
-        config = check_config(args.config)
     return scene, config
 
 

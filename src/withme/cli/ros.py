@@ -11,7 +11,6 @@ one down); ``--anonymous`` gives it a unique name instead.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
@@ -232,9 +231,7 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     from withme.attention.cone import check_fov
     from withme.data.phases import PhaseFeed
     from withme.errors import ConfigurationError
-    from withme.io.camerafile import read_camera_info
-    from withme.io.configfile import check_config
-    from withme.io.scenefile import load_scene
+    from withme.io.configfile import load_study
     from withme.people.appearance import ShotCutDetector, default_appearance
     from withme.pipeline.online import OnlineCore
     from withme.pipeline.track import make_estimator
@@ -245,11 +242,8 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
             "withme ros needs a scene: --scene FILE|NAME or the parameter ~scene."
         )
     fov = check_fov(s["fov"])
-    scene = load_scene(str(s["scene"]))
-    if s["preset"] and s["config"]:
-        raise ConfigurationError("Give either a preset or a config, not both.")
-    config = check_config(s["preset"] or Path(s["config"])) if (s["preset"] or s["config"]) \
-        else None
+    scene, config, camera = load_study(str(s["scene"]), s["preset"] or None,
+                                       s["config"] or None, s["camera_info"] or None)
     tf_targets = s["tf_targets"]
     if not isinstance(tf_targets, dict) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in tf_targets.items()
@@ -262,7 +256,6 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
         tf_frame = getattr(scene.frames[name], "tf_frame", None)
         if tf_frame and name not in tf_frames:
             tf_frames[name] = tf_frame
-    camera = read_camera_info(s["camera_info"]) if s["camera_info"] else None
     max_people = int(s["max_people"])
     estimator = make_estimator(s["method"], camera, max_people)
     from withme.attention.registry import model_names, model_spec
