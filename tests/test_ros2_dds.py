@@ -72,7 +72,8 @@ def test_focus_and_withmeness_read_back_by_another_participant(tmp_path: Path) -
     assert ["rt/withme/focus", "withme_msgs::msg::dds_::Focus_"] in got["writers"]
     assert ["rt/withme/withmeness", "withme_msgs::msg::dds_::WithMeness_"] in got["writers"]
     assert ["rt/humans/faces/tracked", "hri_msgs::msg::dds_::IdsList_"] in got["writers"]
-    for topic in ("/withme/focus", "/withme/withmeness", "/humans/faces/tracked"):
+    for topic in ("/withme/focus", "/withme/withmeness", "/humans/faces/tracked",
+                  "/humans/persons/tracked", "/humans/persons/known"):
         samples = got["samples"][topic]
         expected = [m.fields for m in sent if m.topic == topic]
         assert len(samples) == len(expected) == FRAMES, topic
@@ -91,8 +92,67 @@ def test_focus_and_withmeness_read_back_by_another_participant(tmp_path: Path) -
                 else:
                     assert s[key] == value, (topic, key)
     focus = got["samples"]["/withme/focus"]
-    assert all(f["known"] and f["person"] == "1" for f in focus)  # the core's ids: one face
+    # the person by the tables' key; their face by the core's id, linked by face_id
+    assert all(f["known"] and f["person"] == "person_1" for f in focus)
     assert {tuple(f["targets"]) for f in focus} >= {("Robot",)}
+    samples = got["samples"]
+    assert [s["ids"] for s in samples["/humans/persons/tracked"]] == [["person_1"]] * FRAMES
+    assert [s["ids"] for s in samples["/humans/faces/tracked"]] == [["1"]] * FRAMES
+    assert samples["/humans/persons/person_1/face_id"] == [{"data": "1"}]
+    assert samples["/humans/persons/person_1/anonymous"] == [{"data": True}]
+    assert ["rt/humans/persons/person_1/face_id", "std_msgs::msg::dds_::String_"] in \
+        got["writers"]
+
+
+def test_a_person_who_leaves_has_their_topics_taken_down() -> None:
+    """A person out of view: their face_id's writer is deleted (a reader no longer matches
+    it); back in view: written again."""
+    import time
+    from types import SimpleNamespace
+
+    import numpy as np
+    from cyclonedds.sub import DataReader
+    from cyclonedds.topic import Topic
+
+    from withme.ros2.dds import Ros2Publisher, dds_topic, dds_type, latched_qos
+
+    pose = SimpleNamespace(rotation=np.eye(3), translation=np.array([0.0, 0.0, 0.5]))
+    update = SimpleNamespace(phase="", w=float("nan"), d_w=0.0, d_e=0.0)
+
+    def frame(t: float, in_view: bool) -> SimpleNamespace:
+        person = SimpleNamespace(person=3, pose=pose if in_view else None, update=update,
+                                 focus=None, targets=() if in_view else None)
+        return SimpleNamespace(t=t, persons=[person])
+
+    pub = Ros2Publisher(1.0, domain=random.Random().randrange(100, 230), ids=lambda p: "abcde")
+    topic = "/humans/persons/person_3/face_id"
+    qos = latched_qos()
+    reader = DataReader(pub.participant, Topic(pub.participant, dds_topic(topic),
+                                               dds_type("std_msgs/String"), qos=qos), qos=qos)
+
+    def matched() -> int:
+        end = time.monotonic() + 5
+        n = len(reader.get_matched_publications())
+        while time.monotonic() < end and n != (topic in pub.person_writers):
+            time.sleep(0.05)
+            n = len(reader.get_matched_publications())
+        return n
+
+    pub.write(frame(0.0, True))
+    assert matched() == 1
+    end = time.monotonic() + 5
+    got: list = []
+    while not got and time.monotonic() < end:
+        got = [s.data for s in reader.take(10)]
+        time.sleep(0.02)
+    assert got == ["abcde"]
+    assert [m.fields["ids"] for m in pub.messages(frame(0.1, False))
+            if m.topic.startswith("/humans/persons/")] == [[], ["person_3"]]  # known, not seen
+    pub.write(frame(0.1, False))
+    assert topic not in pub.person_writers and matched() == 0
+    pub.write(frame(0.2, True))
+    assert matched() == 1
+    pub.close()
 
 
 def test_track_ros2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -109,11 +109,18 @@ def test_bag_gives_the_focus_of_the_video_and_bag_out_round_trips(
         assert [t.child_frame_id for t in tf.transforms] == ["face_1", "gaze_1"]
         assert tf.transforms[0].header.frame_id == OPTICAL
         assert _stamp(tf.transforms[0]) == ts
-        assert focus.person == "1" and focus.known
+        assert focus.person == "person_1" and focus.known  # the key of focus.csv
+        assert w.person == row[1] == "person_1"
         assert "|".join(focus.targets) == row[2]
         assert w.phase == read_phase_cell(wrow[2])  # no phase: "-" in the table, "" on the bus
         assert (math.isnan(w.w) and wrow[3] == "") or f"{w.w:.6f}" == wrow[3]
     assert [ids.ids for _, ids in got["/humans/faces/tracked"]] == [["1"]] * 72
+    # REP-155's person: the tables' key, linked once (latched) to its face id
+    assert [ids.ids for _, ids in got["/humans/persons/tracked"]] == [["person_1"]] * 72
+    assert [ids.ids for _, ids in got["/humans/persons/known"]] == [["person_1"]] * 72
+    assert [(ts, m.data) for ts, m in got["/humans/persons/person_1/face_id"]] == [
+        (stamps[0], "1")]
+    assert [m.data for _, m in got["/humans/persons/person_1/anonymous"]] == [True]
     roi = got["/humans/faces/1/roi"][0][1]
     assert 0 < roi.xmin < roi.xmax < 1 and 0 < roi.ymin < roi.ymax < 1
     phase_msgs = [(ts, m.data) for ts, m in got["/withme/phase"]]

@@ -15,7 +15,9 @@ before it yields each image.
 
 Out: :class:`BagWriter` is a frame sink (``write(frame)``, ``close()``) that writes withme's
 results (:func:`withme.io.rosmsg.frame_messages`: face and gaze TF, tracked faces, their
-regions, focus, W, phase changes, and the description) as a bag, ROS 1 (``OUT.bag``) or ROS 2
+regions, tracked and known persons, focus, W, phase changes, and the description; each
+person's ``face_id`` and ``anonymous`` when they come in view, :class:`withme.io.rosmsg.
+PersonLinks`) as a bag, ROS 1 (``OUT.bag``) or ROS 2
 (``sqlite3`` or ``mcap``), each message stamped with its image's stamp. A bag is complete
 once closed (the command closes it also on an error or Ctrl-C).
 """
@@ -448,6 +450,9 @@ class BagWriter:
         self.image_size = image_size
         self.describe = describe
         self.frames = 0
+        from withme.io.rosmsg import PersonLinks
+
+        self.person_links = PersonLinks()
 
     def write(self, frame: Any) -> None:
         from withme.io.rosmsg import frame_messages
@@ -459,6 +464,8 @@ class BagWriter:
         size = self.image_size(frame) if self.image_size is not None else None
         if size is None:
             size = getattr(frame, "image_size", None)
+        for message in self.person_links.update(frame, stamp)[0]:
+            self.raw.write(message)
         for message in frame_messages(frame, stamp, frame_id, size, self.window, phases=True):
             self.raw.write(message)
         self.frames += 1

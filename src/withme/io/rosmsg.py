@@ -13,21 +13,39 @@ z along the face's x, x right, y down)                                          
 ``/humans/faces/tracked``                ``hri_msgs/IdsList``                       image
 ``/humans/faces/<id>/roi``               ``hri_msgs/NormalizedRegionOfInterest2D``  person in
                                                                                     view
+``/humans/persons/tracked``              ``hri_msgs/IdsList``                       image
+``/humans/persons/known``                ``hri_msgs/IdsList``                       image
+``/humans/persons/<key>/face_id``        ``std_msgs/String`` (latched)              person
+                                                                                    comes in
+                                                                                    view
+``/humans/persons/<key>/anonymous``      ``std_msgs/Bool`` (latched, true)          person
+                                                                                    comes in
+                                                                                    view
 ``/withme/focus``                        ``withme_msgs/Focus``                      person
 ``/withme/withmeness``                   ``withme_msgs/WithMeness``                 person
 ``/withme/phase`` (bags only)            ``std_msgs/String`` (``phase NAME``)       change
 ``/withme/description`` (latched)        ``std_msgs/String`` (JSON)                 run
 =======================================  =========================================  =========
 
-``<id>`` is the person's id, stable over a session: the core's integer in bags, a short
-random id (unique across nodes, as REP-155 suggests) from the node. ``hri_msgs`` is not packaged
-by Debian: withme carries the two definitions it needs (``withme/msg/hri_msgs``, written from
-REP-155 and the hri_msgs message list; their MD5 sums are those of hri_msgs, so ROS4HRI tools
-subscribe to them) and its own ``withme_msgs`` (a focus and a with-me-ness need fields no
-standard message has: a person, ranked targets, a phase, W over a window). The ROI is
-``NormalizedRegionOfInterest2D``, as the ROS4HRI tools read it (the REP's draft names
-``sensor_msgs/RegionOfInterest``, which has no header: its stamp could not be matched to
-the image).
+Two ids, in REP-155's terms. A *face* ``<id>`` names the face (the TF frames, the face
+topics, ``/humans/faces/tracked``): the core's integer in bags, a short random id (unique
+across nodes, as REP-155 suggests) from the node. A *person* ``<key>`` is the person's key of
+the session folder's tables, ``person_<n>`` (:func:`withme.data.cells.person_key`: the
+tracker's id, stable over the session; a valid ROS name, so usable in topic names), on
+``/humans/persons/...`` and in the ``person`` field of withme's own messages; the latched
+``/humans/persons/<key>/face_id`` links a person to their face, and ``anonymous`` is true
+(REP-155's person not identified across sessions: ``person_1`` of two runs are not the same
+person). A person's topics are advertised when they come in view and taken down when they
+leave it; ``/humans/persons/known`` lists every person of the session so far, in view or
+not (a person out of view still has a focus message, with ``known`` false).
+
+``hri_msgs`` is not packaged by Debian: withme carries the two definitions it needs
+(``withme/msg/hri_msgs``, written from REP-155 and the hri_msgs message list; their MD5 sums
+are those of hri_msgs, so ROS4HRI tools subscribe to them) and its own ``withme_msgs`` (a
+focus and a with-me-ness need fields no standard message has: a person, ranked targets, a
+phase, W over a window). The ROI is ``NormalizedRegionOfInterest2D``, as the ROS4HRI tools
+read it (the REP's draft names ``sensor_msgs/RegionOfInterest``, which has no header: its
+stamp could not be matched to the image).
 
 :func:`frame_messages` gives one frame's messages in a neutral form (:class:`Message`: nested
 dicts, :class:`Time` stamps) that :mod:`withme.ros` turns into rospy messages and
@@ -43,6 +61,7 @@ from dataclasses import dataclass
 from importlib import resources
 from typing import Any
 
+from withme.data.cells import person_key
 from withme.geometry.transforms import OPTICAL_FROM_BODY, Transform
 
 #: The message types withme carries (``package/Name``), in dependency order.
@@ -56,6 +75,8 @@ CARRIED_TYPES: tuple[str, ...] = (
 
 TF_TOPIC = "/tf"
 TRACKED_TOPIC = "/humans/faces/tracked"
+PERSONS_TOPIC = "/humans/persons/tracked"
+KNOWN_TOPIC = "/humans/persons/known"
 FOCUS_TOPIC = "/withme/focus"
 WITHMENESS_TOPIC = "/withme/withmeness"
 PHASE_TOPIC = "/withme/phase"
@@ -68,6 +89,12 @@ FACE_FROM_GAZE = OPTICAL_FROM_BODY.inverse()
 def roi_topic(person: int | str) -> str:
     """``/humans/faces/<id>/roi``."""
     return f"/humans/faces/{person}/roi"
+
+
+def person_topic(key: str, name: str) -> str:
+    """REP-155's per-person topic ``/humans/persons/<key>/<name>`` (``face_id``,
+    ``anonymous``)."""
+    return f"/humans/persons/{key}/{name}"
 
 
 def face_frame(person: int | str) -> str:
@@ -152,17 +179,22 @@ def frame_messages(
     """The messages of one frame of the online core (a ``TrackFrame``: ``persons`` with
     ``person``, ``pose``, ``focus``, ``targets``, ``update``; ``phase_changes``), for the
     image stamped ``stamp_ns`` in ``frame_id`` of ``image_size`` (width, height) pixels.
-    ``phases``: also the phase changes on :data:`PHASE_TOPIC` (bags). ``ids``: the id
+    ``phases``: also the phase changes on :data:`PHASE_TOPIC` (bags). ``ids``: the face id
     published for a person of the core (default: the integer as text; the node gives short
-    random ids, unique across nodes, as REP-155 suggests)."""
+    random ids, unique across nodes, as REP-155 suggests). The persons' own messages are
+    named by their key (:func:`~withme.data.cells.person_key`); the per-person topics come
+    from :class:`PersonLinks`."""
     out: list[Message] = []
     transforms: list[dict[str, Any]] = []
     in_view: list[str] = []
+    persons_in_view: list[str] = []
     for p in frame.persons:
         pid = ids(p.person)
+        key = person_key(p.person)
         u = p.update
         if p.pose is not None:
             in_view.append(pid)
+            persons_in_view.append(key)
             face = face_frame(pid)
             pose = Transform(p.pose.rotation, p.pose.translation)
             transforms.append(transform_fields(stamp_ns, frame_id, face, pose))
@@ -175,7 +207,7 @@ def frame_messages(
         expected = getattr(p, "expected", None)
         out.append(Message(FOCUS_TOPIC, "withme_msgs/Focus", stamp_ns, {
             "header": header(stamp_ns, frame_id),
-            "person": pid,
+            "person": key,
             "known": p.targets is not None,
             "targets": list(p.targets or ()),
             "scene_targets": [] if focus is None else list(focus.targets),
@@ -185,7 +217,7 @@ def frame_messages(
         }))
         out.append(Message(WITHMENESS_TOPIC, "withme_msgs/WithMeness", stamp_ns, {
             "header": header(stamp_ns, frame_id),
-            "person": pid,
+            "person": key,
             "phase": u.phase or "",
             "w": float(u.w),
             "d_w": float(u.d_w),
@@ -193,8 +225,15 @@ def frame_messages(
             "window": float(window),
             "w_expected": math.nan if expected is None else float(expected.w),
         }))
-    out.insert(0, Message(TRACKED_TOPIC, "hri_msgs/IdsList", stamp_ns,
-                          {"header": header(stamp_ns, frame_id), "ids": in_view}))
+    out[0:0] = [
+        Message(TRACKED_TOPIC, "hri_msgs/IdsList", stamp_ns,
+                {"header": header(stamp_ns, frame_id), "ids": in_view}),
+        Message(PERSONS_TOPIC, "hri_msgs/IdsList", stamp_ns,
+                {"header": header(stamp_ns, frame_id), "ids": persons_in_view}),
+        Message(KNOWN_TOPIC, "hri_msgs/IdsList", stamp_ns,
+                {"header": header(stamp_ns, frame_id),
+                 "ids": [person_key(p.person) for p in frame.persons]}),
+    ]
     if transforms:
         out.insert(0, Message(TF_TOPIC, "tf2_msgs/TFMessage", stamp_ns,
                               {"transforms": transforms}))
@@ -203,6 +242,44 @@ def frame_messages(
             out.append(Message(PHASE_TOPIC, "std_msgs/String", stamp_ns,
                                {"data": phase_text(phase)}))
     return out
+
+
+def person_messages(key: str, face_id: str, stamp_ns: int) -> list[Message]:
+    """The latched messages of person ``key`` whose face is ``face_id``: REP-155's
+    ``/humans/persons/<key>/face_id`` and ``anonymous`` (true: see the module docstring)."""
+    return [Message(person_topic(key, "face_id"), "std_msgs/String", stamp_ns,
+                    {"data": face_id}, latched=True),
+            Message(person_topic(key, "anonymous"), "std_msgs/Bool", stamp_ns,
+                    {"data": True}, latched=True)]
+
+
+class PersonLinks:
+    """REP-155's per-person topics over a run's frames: :meth:`update` gives the messages
+    of the persons who came in view (or whose face id changed) and the keys of those who
+    left the view (whose topics :func:`person_topics` the node takes down)."""
+
+    def __init__(self) -> None:
+        #: person key -> face id, of the persons in view at the last frame
+        self.in_view: dict[str, str] = {}
+
+    def update(
+        self, frame: Any, stamp_ns: int, ids: Callable[[int], str] = str
+    ) -> tuple[list[Message], list[str]]:
+        """(messages to publish, keys of the persons who left) after ``frame``."""
+        now = {person_key(p.person): ids(p.person) for p in frame.persons
+               if p.pose is not None}
+        out: list[Message] = []
+        for key, face in now.items():
+            if self.in_view.get(key) != face:
+                out += person_messages(key, face, stamp_ns)
+        left = [key for key in self.in_view if key not in now]
+        self.in_view = now
+        return out, left
+
+
+def person_topics(key: str) -> tuple[str, ...]:
+    """The per-person topics of person ``key`` (taken down when they leave the view)."""
+    return person_topic(key, "face_id"), person_topic(key, "anonymous")
 
 
 def _roi(
@@ -256,6 +333,10 @@ def description_message(
             "tf": ["face_<id>", "gaze_<id>"],
             TRACKED_TOPIC: "hri_msgs/IdsList",
             roi_topic("<id>"): "hri_msgs/NormalizedRegionOfInterest2D",
+            PERSONS_TOPIC: "hri_msgs/IdsList",
+            KNOWN_TOPIC: "hri_msgs/IdsList",
+            person_topic("<key>", "face_id"): "std_msgs/String",
+            person_topic("<key>", "anonymous"): "std_msgs/Bool",
             FOCUS_TOPIC: "withme_msgs/Focus",
             WITHMENESS_TOPIC: "withme_msgs/WithMeness",
         },

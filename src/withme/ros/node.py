@@ -6,7 +6,10 @@ publisher's connection), its ``camera_info`` and a phase topic (``std_msgs/Strin
 of ``withme track --phases -``: ``phase NAME``, ``phase``, or JSON), runs the online core on
 each image and publishes the messages of :func:`withme.io.rosmsg.frame_messages` (TF
 ``face_<id>``/``gaze_<id>``, ``/humans/faces/tracked``, ``/humans/faces/<id>/roi``,
-``/withme/focus``, ``/withme/withmeness``) plus the latched ``/withme/description``. It is
+``/humans/persons/tracked`` and ``known``, ``/withme/focus``, ``/withme/withmeness``), the
+latched ``/humans/persons/<key>/face_id`` and ``anonymous`` of each person in view
+(:class:`withme.io.rosmsg.PersonLinks`: ``<key>`` is the person's key of the session
+folder's tables, ``person_<n>``), plus the latched ``/withme/description``. It is
 one more output of the core: any other frame sink (e.g. the session folder) gets the same
 frames.
 
@@ -61,13 +64,17 @@ from withme.geometry.tf import DEFAULT_TOLERANCE, TfTargets
 from withme.geometry.transforms import Transform
 from withme.io.rosmsg import (
     FOCUS_TOPIC,
+    KNOWN_TOPIC,
+    PERSONS_TOPIC,
     TF_TOPIC,
     TRACKED_TOPIC,
     WITHMENESS_TOPIC,
     Message,
+    PersonLinks,
     description_message,
     frame_messages,
     header,
+    person_topics,
     roi_topic,
 )
 
@@ -251,6 +258,7 @@ class WithmeNode:
         self._ids: dict[int, str] = {}  # the core's person -> the published face id
         self._rng = random.SystemRandom()
         self._in_view: set[str] = set()  # face ids with per-face topics advertised
+        self.person_links = PersonLinks()  # the persons in view, with per-person topics
         self._slot: tuple[Any, float] | None = None  # the latest image and its arrival
         self._slot_cond = threading.Condition()
         self._recent: deque[tuple[float, float]] = deque()  # (done at, latency) for status
@@ -272,6 +280,8 @@ class WithmeNode:
         message_class("hri_msgs/NormalizedRegionOfInterest2D")  # generated before any image
         for topic, msgtype in ((TF_TOPIC, "tf2_msgs/TFMessage"),
                                (TRACKED_TOPIC, "hri_msgs/IdsList"),
+                               (PERSONS_TOPIC, "hri_msgs/IdsList"),
+                               (KNOWN_TOPIC, "hri_msgs/IdsList"),
                                (FOCUS_TOPIC, "withme_msgs/Focus"),
                                (WITHMENESS_TOPIC, "withme_msgs/WithMeness")):
             # advertised now, so that subscribers are connected before the first image
@@ -453,6 +463,9 @@ class WithmeNode:
                 self.counts.bad += 1
                 return
             size = (int(image.shape[1]), int(image.shape[0]))
+            # the persons' links first: a subscriber that sees a person on
+            # /humans/persons/tracked finds their face_id latched
+            self._persons(frame, stamp)
             for message in frame_messages(frame, stamp, header.frame_id, size, self.window,
                                           ids=self.face_id):
                 self._publish(message)
@@ -514,6 +527,17 @@ class WithmeNode:
             for topic in (roi_topic(pid), cropped_topic(pid)):
                 self._unadvertise(topic)
         self._in_view = now
+
+    def _persons(self, frame: Any, stamp: int) -> None:
+        """The latched ``/humans/persons/<key>/face_id`` and ``anonymous`` of each person
+        who came in view; the per-person topics of those who left are unregistered, as the
+        faces' are (REP-155)."""
+        messages, left = self.person_links.update(frame, stamp, self.face_id)
+        for key in left:
+            for topic in person_topics(key):
+                self._unadvertise(topic)
+        for message in messages:
+            self._publish(message)
 
     # -- status ----------------------------------------------------------------------------
     def status_values(self, period: float) -> tuple[int, str, dict[str, str]]:

@@ -2,11 +2,15 @@
 
 :func:`dds_type` makes the IDL class of a message type from its ``.msg`` definition (the
 types withme carries, :data:`withme.io.rosmsg.CARRIED_TYPES`, and the ``std_msgs/Header``
-they use), under ROS 2's DDS name (``pkg::msg::dds_::Name_``; ROS 2's ``Header`` has no
-``seq`` and its stamp is ``builtin_interfaces/Time``). :class:`Ros2Publisher` is a frame
-sink of the online core: each frame's ``/humans/faces/tracked``, ``/withme/focus`` and
-``/withme/withmeness`` (:func:`withme.io.rosmsg.frame_messages`) on ``rt/<topic>``, with
-ROS 2's default QoS (reliable, volatile, keep last 10) and plain CDR.
+they use, and ``std_msgs/String`` and ``Bool``), under ROS 2's DDS name
+(``pkg::msg::dds_::Name_``; ROS 2's ``Header`` has no ``seq`` and its stamp is
+``builtin_interfaces/Time``). :class:`Ros2Publisher` is a frame sink of the online core:
+each frame's ``/humans/faces/tracked``, ``/humans/persons/tracked`` and ``known``,
+``/withme/focus`` and ``/withme/withmeness`` (:func:`withme.io.rosmsg.frame_messages`) on
+``rt/<topic>``, with ROS 2's default QoS (reliable, volatile, keep last 10) and plain CDR;
+and, for each person in view, REP-155's ``/humans/persons/<key>/face_id`` and ``anonymous``
+(:class:`withme.io.rosmsg.PersonLinks`) with the QoS of ROS 2's latched topics (transient
+local, keep last 1), their writers deleted when the person leaves the view.
 
 Network: by default the participant talks on the loopback interface only, without
 multicast (:data:`LOOPBACK_CONFIG`); set ``CYCLONEDDS_URI`` (Cyclone DDS's own setting) to
@@ -25,16 +29,22 @@ from typing import Any
 from withme.errors import WithmeError
 from withme.io.rosmsg import (
     FOCUS_TOPIC,
+    KNOWN_TOPIC,
+    PERSONS_TOPIC,
     TRACKED_TOPIC,
     WITHMENESS_TOPIC,
     Message,
+    PersonLinks,
     Time,
     definition,
     frame_messages,
+    person_topics,
 )
 
-#: The topics :class:`Ros2Publisher` publishes (ROS names; on DDS: ``rt`` + name).
-ROS2_TOPICS = {TRACKED_TOPIC: "hri_msgs/IdsList", FOCUS_TOPIC: "withme_msgs/Focus",
+#: The topics :class:`Ros2Publisher` publishes for every frame (ROS names; on DDS: ``rt`` +
+#: name); the per-person topics come and go with the persons.
+ROS2_TOPICS = {TRACKED_TOPIC: "hri_msgs/IdsList", PERSONS_TOPIC: "hri_msgs/IdsList",
+               KNOWN_TOPIC: "hri_msgs/IdsList", FOCUS_TOPIC: "withme_msgs/Focus",
                WITHMENESS_TOPIC: "withme_msgs/WithMeness"}
 #: Cyclone DDS's configuration when ``CYCLONEDDS_URI`` is not set: loopback, unicast.
 LOOPBACK_CONFIG = (
@@ -95,6 +105,9 @@ def dds_type(msgtype: str) -> Any:
     elif msgtype in ("std_msgs/Header", "Header"):
         cls = _struct(dds_type_name("std_msgs/Header"), [
             ("stamp", dds_type("builtin_interfaces/Time")), ("frame_id", str)])
+    elif msgtype in ("std_msgs/String", "std_msgs/Bool"):
+        data = {"std_msgs/String": str, "std_msgs/Bool": bool}[msgtype]
+        cls = _struct(dds_type_name(msgtype), [("data", data)])
     else:
         try:
             text = definition(msgtype)
@@ -172,9 +185,21 @@ def ros2_qos() -> Any:
                Policy.DataRepresentation(use_cdrv0_representation=True))
 
 
+def latched_qos() -> Any:
+    """The QoS of a ROS 2 latched topic (reliable, transient local, keep last 1), plain
+    CDR: a subscriber that comes later gets the last sample."""
+    from cyclonedds.core import Policy, Qos
+    from cyclonedds.util import duration
+
+    return Qos(Policy.Reliability.Reliable(duration(milliseconds=100)),
+               Policy.Durability.TransientLocal, Policy.History.KeepLast(1),
+               Policy.DataRepresentation(use_cdrv0_representation=True))
+
+
 class Ros2Publisher:
     """A frame sink (``write(frame)``, ``close()``) that publishes each frame's tracked ids,
-    focus and with-me-ness on ROS-2-named DDS topics (see the module docstring).
+    focus and with-me-ness, and the persons' face ids, on ROS-2-named DDS topics (see the
+    module docstring).
 
     ``window``: the W window (s) the messages report; ``frame_id``: the camera's optical
     frame; ``stamp``: a frame's stamp (ns), by default the wall clock at the first frame
@@ -198,6 +223,9 @@ class Ros2Publisher:
             topic: DataWriter(self.participant, Topic(self.participant, dds_topic(topic),
                                                       dds_type(msgtype), qos=qos), qos=qos)
             for topic, msgtype in ROS2_TOPICS.items()}
+        self.person_links = PersonLinks()
+        #: the writers of the per-person topics of the persons in view (ROS topic -> writer)
+        self.person_writers: dict[str, Any] = {}
         self.frames = 0
 
     def stamp_of(self, frame: Any) -> int:
@@ -223,9 +251,31 @@ class Ros2Publisher:
                                           self.window, ids=self.ids) if m.topic in ROS2_TOPICS]
 
     def write(self, frame: Any) -> None:
+        self._persons(frame)
         for m in self.messages(frame):
             self.writers[m.topic].write(sample(m.msgtype, m.fields))
         self.frames += 1
 
+    def _persons(self, frame: Any) -> None:
+        """The per-person topics: written for the persons who came in view, their writers
+        deleted (the topic taken down, as the ROS 1 node unregisters it) for those who
+        left."""
+        from cyclonedds.pub import DataWriter
+        from cyclonedds.topic import Topic
+
+        messages, left = self.person_links.update(frame, self.stamp_of(frame), self.ids)
+        for key in left:
+            for topic in person_topics(key):
+                self.person_writers.pop(topic, None)  # the last reference: DDS deletes it
+        for m in messages:
+            writer = self.person_writers.get(m.topic)
+            if writer is None:
+                qos = latched_qos()
+                writer = DataWriter(self.participant, Topic(
+                    self.participant, dds_topic(m.topic), dds_type(m.msgtype), qos=qos), qos=qos)
+                self.person_writers[m.topic] = writer
+            writer.write(sample(m.msgtype, m.fields))
+
     def close(self) -> None:
         self.writers.clear()
+        self.person_writers.clear()

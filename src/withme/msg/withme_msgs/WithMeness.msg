@@ -1,6 +1,6 @@
 # withme: the with-me-ness of one person over the trailing window, after one image.
 std_msgs/Header header  # stamp and frame_id of the image
-string person           # the person's id (face_<person>)
+string person           # the person's key, person_<n> (as in withme_msgs/Focus)
 string phase            # the phase of the interaction now (empty: none)
 float64 w               # with-me-ness in [0, 1] over the window; NaN: undefined
 float64 d_w             # seconds with the expected focus in the window
