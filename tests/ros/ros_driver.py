@@ -6,11 +6,15 @@ time and, in lockstep, waits for the node's ``/withme/withmeness`` of that image
 before the next one, so that no frame is dropped and the results can be compared with
 ``withme track`` on the same frames. Every message it receives is written to OUT.jsonl.
 
-Plan keys: ``clip``; ``frames`` (how many of the clip); ``topic``; ``compressed``;
+Plan keys: ``clip``; ``video``: ``{"fps": F}`` for the generated two-person video at F
+frames per second instead of the clip (:func:`withme.synthetic.session.two_person_video`);
+``frames`` (how many of the clip); ``topic``; ``compressed``;
 ``encoding``; ``camera_info_from`` (the first frame index with camera_info);
 ``phases`` (lines published before the first frame); ``camera`` (fx, fy, cx, cy of the
-camera_info published; default: withme's uncalibrated default); ``ns``: the node's
-namespace (its topics are subscribed there); ``extra``: a list of steps after the clip:
+camera_info published; default: withme's uncalibrated default) and ``size`` (its width and
+height; default 640x360); ``ns``: the node's namespace (its topics are subscribed there);
+``graph``: after each frame of the clip, record the node's per-person and per-face topics
+on the master; ``extra``: a list of steps after the clip:
 
 - ``{"encoding": E, "count": N, "gap": S}``: N more frames, S seconds apart (not waited
   for with ``"wait": false``);
@@ -23,7 +27,9 @@ namespace (its topics are subscribed there); ``extra``: a list of steps after th
   faster), not waited for; ``"skip_every": K`` leaves every K-th out after the first 3 K;
 - ``{"blank": N}``: N black frames, 0.1 s apart, not waited for.
 
-Every ``/diagnostics`` status and ``/cropped`` image is recorded too.
+Every ``/diagnostics`` status and ``/cropped`` image is recorded too, and REP-155's persons:
+``/humans/persons/tracked`` and ``known``, and each person's latched ``face_id`` and
+``anonymous`` (subscribed to when the person is first tracked).
 """
 
 from __future__ import annotations
@@ -78,6 +84,20 @@ def main() -> int:
     rospy.init_node("withme_test_driver", disable_signals=True)
     ns = plan.get("ns", "")  # the node's namespace
     cropped: dict[str, Any] = {}  # face id -> its /cropped subscriber
+    person_subs: dict[str, list[Any]] = {}  # person key -> its face_id, anonymous subscribers
+
+    def on_persons(m: Any) -> None:
+        from std_msgs.msg import Bool
+
+        record("persons", {"stamp": stamp(m), "ids": list(m.ids)})
+        for key in m.ids:
+            if key not in person_subs:
+                base = f"{ns}/humans/persons/{key}"
+                person_subs[key] = [
+                    rospy.Subscriber(f"{base}/face_id", String, lambda f, key=key: record(
+                        "face_id", {"person": key, "face": f.data})),
+                    rospy.Subscriber(f"{base}/anonymous", Bool, lambda a, key=key: record(
+                        "anonymous", {"person": key, "data": a.data}))]
 
     def on_tracked(m: Any) -> None:
         from sensor_msgs.msg import Image
@@ -100,6 +120,10 @@ def main() -> int:
                              "w": None if m.w != m.w else m.w, "window": m.window})),
         rospy.Subscriber(f"{ns}/humans/faces/tracked", message_class("hri_msgs/IdsList"),
                          on_tracked),
+        rospy.Subscriber(f"{ns}/humans/persons/tracked", message_class("hri_msgs/IdsList"),
+                         on_persons),
+        rospy.Subscriber(f"{ns}/humans/persons/known", message_class("hri_msgs/IdsList"),
+                         lambda m: record("known", {"stamp": stamp(m), "ids": list(m.ids)})),
         rospy.Subscriber("/tf", TFMessage, lambda m: [record("tf", {
             "stamp": int(t.header.stamp.to_nsec()), "parent": t.header.frame_id,
             "child": t.child_frame_id, "xyz": [t.transform.translation.x,
@@ -119,20 +143,27 @@ def main() -> int:
         from withme.geometry.camera import CameraIntrinsics
 
         fx, fy, cx, cy = plan["camera"]
-        intrinsics = CameraIntrinsics(fx, fy, cx, cy, width=640, height=360)
+        width, height = plan.get("size", (640, 360))
+        intrinsics = CameraIntrinsics(fx, fy, cx, cy, width=width, height=height)
     camera = CameraPublisher(plan.get("topic", "/camera/image_raw"),
                              encoding=plan.get("encoding", "bgr8"), frame_id=OPTICAL,
                              compressed=compressed, camera=intrinsics,
                              phase_topic=f"{ns}/withme/phase")
     static = rospy.Publisher("/tf_static", TFMessage, queue_size=1, latch=True)
-    frames = clip_frames(Path(plan["clip"]))[: int(plan.get("frames", 72))]
+    if plan.get("video"):  # the generated two-person video
+        from withme.synthetic.session import two_person_video
+
+        video = two_person_video(fps=float(plan["video"]["fps"]))
+        frames = [image for _, _, image in video.frames()][: int(plan.get("frames", video.n))]
+    else:
+        frames = clip_frames(Path(plan["clip"]))[: int(plan.get("frames", 72))]
     n = len(frames)
     if not camera.wait_for_subscribers(30.0):
         print("driver: the node did not subscribe", file=sys.stderr)
         return 3
     # the node subscribes to our topics and we to its: wait for both directions
     end = time.monotonic() + 30
-    while time.monotonic() < end and any(s.get_num_connections() == 0 for s in subs[:3]):
+    while time.monotonic() < end and any(s.get_num_connections() == 0 for s in subs[:5]):
         time.sleep(0.05)
     static.publish(to_ros(Message("/tf_static", "tf2_msgs/TFMessage", stamp_ns(0), {
         "transforms": [transform_fields(stamp_ns(0), "world", "camera_link", T_WORLD_LINK),
@@ -160,11 +191,19 @@ def main() -> int:
         with cond:  # a bag played again sends the same stamps: one more W of it
             return cond.wait_for(lambda: seen_w.get(ns, 0) > before, timeout=20.0)
 
+    import rosgraph
+
+    master = rosgraph.Master("/withme_test_driver")
     info_from = int(plan.get("camera_info_from", 0))
     for i, image in enumerate(frames):
         if not send(i, image, True, info=i >= info_from):
             print(f"driver: no W for frame {i}", file=sys.stderr)
             return 4
+        if plan.get("graph"):  # the node's per-person and per-face topics now
+            published = [t for t, _ in master.getSystemState()[0]]
+            record("graph", {"stamp": stamp_ns(i), "topics": sorted(
+                t for t in published if t.startswith((f"{ns}/humans/persons/",
+                                                      f"{ns}/humans/faces/")))})
     index = n
     for step in plan.get("extra", []):
         if "replay" in step:  # the clip's first N frames again, with their stamps: a bag

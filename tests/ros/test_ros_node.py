@@ -62,21 +62,22 @@ def test_node_publishes_what_track_gives(ros: Ros, tmp_path: Path, clip: Path,
     stamps = [stamp_ns(i) for i in range(72)]
     focus = {r["stamp"]: r for r in by(got, "focus")}
     w = {r["stamp"]: r for r in by(got, "withmeness")}
-    pid = focus[stamps[0]]["person"]  # a short random id (REP-155), the same throughout
+    tracked = {r["stamp"]: r["ids"] for r in by(got, "tracked")}
+    pid = tracked[stamps[0]][0]  # a short random face id (REP-155), the same throughout
     assert re.fullmatch("[a-z]{5}", pid), pid
     for i, (frow, wrow) in enumerate(zip(reference["focus.csv"], reference["withmeness.csv"],
                                          strict=True)):
         t, person, targets = frow.split(",")[:3]
         assert float(t) == frame_time(i) and person == "person_1"
-        assert focus[stamps[i]]["person"] == pid and focus[stamps[i]]["known"]
+        assert focus[stamps[i]]["person"] == person and focus[stamps[i]]["known"]
         assert ("|".join(focus[stamps[i]]["targets"]) or OTHER_TEXT) == targets, i
         assert focus[stamps[i]]["frame_id"] == OPTICAL
         phase, wv = wrow.split(",")[2:4]
         assert w[stamps[i]]["phase"] == read_phase_cell(phase), i
         assert (w[stamps[i]]["w"] is None and wv == "") or f"{w[stamps[i]]['w']:.6f}" == wv, i
     assert any("Toy" in focus[s]["targets"] for s in stamps)  # TF moved the toy into focus
-    tracked = {r["stamp"]: r["ids"] for r in by(got, "tracked")}
     assert all(tracked[s] == [pid] for s in stamps)
+    assert {r["person"]: r["face"] for r in by(got, "face_id")} == {"person_1": pid}
     tf = {(r["stamp"], r["child"]): r["parent"] for r in by(got, "tf")}
     assert all(tf[(s, f"face_{pid}")] == OPTICAL and tf[(s, f"gaze_{pid}")] == f"face_{pid}"
                for s in stamps)
@@ -113,7 +114,7 @@ def test_compressed_images_and_their_camera_info(ros: Ros, tmp_path: Path,
                  camera=list(calibration))
     focus = {r["stamp"]: "|".join(r["targets"]) for r in by(got, "focus")}
     assert [focus[stamp_ns(i)] for i in range(12)] == [row[0] for row in expected]
-    pid = by(got, "focus")[0]["person"]
+    pid = by(got, "tracked")[0]["ids"][0]
     faces = {r["stamp"]: r["xyz"] for r in by(got, "tf") if r["child"] == f"face_{pid}"}
     for i in range(12):
         assert np.allclose(faces[stamp_ns(i)], expected[i][1], atol=2e-3), i
@@ -182,7 +183,7 @@ def test_master_goes_away_and_comes_back(ros: Ros, tmp_path: Path, clip: Path) -
         "m = rospy.wait_for_message('/withme/focus', message_class('withme_msgs/Focus'), 20)\n"
         "print('got', m.person)\n")])
     assert listener.wait(40) == 0, ros.stderr("listener")[-2000:]
-    assert re.search("got [a-z]{5}", (tmp_path / "listener.out").read_text())
+    assert "got person_1" in (tmp_path / "listener.out").read_text()
     assert driver.wait(60) == 0, ros.stderr("driver")[-2000:]
     assert ros.interrupt("node") == 0
     err = ros.stderr("node")
@@ -192,3 +193,90 @@ def test_master_goes_away_and_comes_back(ros: Ros, tmp_path: Path, clip: Path) -
     w_stamps = {r["stamp"] for r in got if r["kind"] == "withmeness"}
     rows = (tmp_path / "session" / "focus.csv").read_text().splitlines()[1:]
     assert len(rows) == len(w_stamps) >= 60  # nothing written is lost
+
+
+def test_one_person_key_on_the_bus_and_in_the_session_folder(ros: Ros, tmp_path: Path) -> None:
+    """The generated two-person video through the node with ``--out``: the persons on
+    REP-155's ``/humans/persons/tracked`` are the keys of the session folder's focus.csv
+    and pose.csv, frame by frame; each person's latched ``face_id`` is their face on
+    ``/humans/faces/tracked``; withme's focus and W name them by the same key, with the
+    focus of focus.csv; the person who leaves the view has their per-person topics taken
+    down, and up again with the same face when they are back."""
+    pytest.importorskip("skimage")
+    from withme.pose import unavailable_reason
+
+    if unavailable_reason("mesh"):
+        pytest.skip(f"mesh: {unavailable_reason('mesh')}")
+    from withme.synthetic.session import TWO_PERSON_SCENE, two_person_video
+
+    fps = 10.0
+    video = two_person_video(fps=fps)  # the Facilitator (right) is away from 8 to 10 s
+    scene = tmp_path / "scene.toml"  # without its seats: no roles, persons by their key
+    scene.write_text(TWO_PERSON_SCENE.split("[seats.", 1)[0], encoding="utf-8")
+    session = tmp_path / "session"
+    ros.start("node", [sys.executable, "-m", "withme", "ros", "--scene", str(scene),
+                       "--out", str(session)])
+    c = video.camera
+    got = drive(ros, tmp_path, Path("unused"), timeout=400, video={"fps": fps},
+                camera=[c.fx, c.fy, c.cx, c.cy], size=list(video.size), graph=True)
+    assert ros.interrupt("node") == 0
+    assert "Traceback" not in ros.stderr("node")
+
+    stamps = [stamp_ns(i) for i in range(video.n)]
+    stamp_of = {frame_time(i): stamp_ns(i) for i in range(video.n)}
+    with (session / "focus.csv").open(encoding="utf-8") as f:
+        focus_rows = list(csv.DictReader(f))
+    with (session / "pose.csv").open(encoding="utf-8") as f:
+        pose_rows = list(csv.DictReader(f))
+    keys = {r["person"] for r in focus_rows}
+    assert len(keys) == 2 and all(re.fullmatch(r"person_\d+", k) for k in keys), keys
+    assert len({r["t"] for r in focus_rows}) == video.n  # every frame was processed
+
+    # the persons on the bus are the session folder's, frame by frame
+    persons = {r["stamp"]: r["ids"] for r in by(got, "persons")}
+    known = {r["stamp"]: r["ids"] for r in by(got, "known")}
+    faces = {r["stamp"]: r["ids"] for r in by(got, "tracked")}
+    assert set(persons) == set(faces) == set(stamps)
+    assert set().union(*map(set, persons.values())) == keys
+    in_pose: dict[int, set[str]] = {s: set() for s in stamps}
+    for r in pose_rows:
+        in_pose[stamp_of[float(r["t"])]].add(r["person"])
+    assert all(set(persons[s]) == in_pose[s] for s in stamps)
+
+    # each person is linked (latched) to one face id, the one on /humans/faces/tracked
+    links: dict[str, set[str]] = {}
+    for r in by(got, "face_id"):
+        links.setdefault(r["person"], set()).add(r["face"])
+    assert set(links) == keys and all(len(v) == 1 for v in links.values()), links
+    face_of = {k: next(iter(v)) for k, v in links.items()}
+    assert len(set(face_of.values())) == 2
+    assert all(re.fullmatch("[a-z]{5}", f) for f in face_of.values())  # REP-155's short ids
+    assert all(sorted(face_of[k] for k in persons[s]) == sorted(faces[s]) for s in stamps)
+    assert {(r["person"], r["data"]) for r in by(got, "anonymous")} == {(k, True) for k in keys}
+
+    # withme's messages name the persons by the same key, with focus.csv's focus
+    focus = {(r["stamp"], r["person"]): r for r in by(got, "focus")}
+    assert {p for _, p in focus} == {r["person"] for r in by(got, "withmeness")} == keys
+    for row in focus_rows:
+        m = focus[(stamp_of[float(row["t"])], row["person"])]
+        expected = ("|".join(m["targets"]) or OTHER_TEXT) if m["known"] else "?"
+        assert expected == row["targets"], row
+
+    # the one who left: out of tracked, still known, per-person and per-face topics down
+    graph = {r["stamp"]: set(r["topics"]) for r in by(got, "graph")}
+    everyone = sorted(keys)
+    away = [s for s in stamps if len(persons[s]) == 1]
+    assert len(away) >= 10, "nobody left the view"
+    (gone,) = set(keys) - set(persons[away[0]])
+    back = [s for s in stamps if s > away[-1] and gone in persons[s]]
+    assert back, f"{gone} did not come back"
+    for s in away:
+        assert sorted(known[s]) == everyone
+        assert not {f"/humans/persons/{gone}/face_id", f"/humans/persons/{gone}/anonymous",
+                    f"/humans/faces/{face_of[gone]}/roi"} & graph[s], graph[s]
+        (stayed,) = persons[s]
+        assert f"/humans/persons/{stayed}/face_id" in graph[s]
+    assert {f"/humans/persons/{gone}/face_id", f"/humans/persons/{gone}/anonymous"} <= \
+        graph[back[0]]
+    # their latched face id came again from the new publisher, the same face
+    assert sum(r["person"] == gone for r in by(got, "face_id")) >= 2

@@ -223,9 +223,13 @@ def test_two_cameras_a_namespace_and_a_remap(ros: Ros, tmp_path: Path, clip: Pat
         assert pub[topic] == {"/withme"}, topic
     assert {"/robot2/withme", "/withme"} <= pub["/tf"] and \
         {"/robot2/withme", "/withme"} <= pub["/diagnostics"]  # global by convention
-    ids_a = {r["person"] for r in by(got_a, "focus")}
-    ids_b = {r["person"] for r in by(got_b, "focus")}
-    assert len(ids_a) == len(ids_b) == 1 and ids_a != ids_b
+    ids_a = {i for r in by(got_a, "tracked") for i in r["ids"]}
+    ids_b = {i for r in by(got_b, "tracked") for i in r["ids"]}
+    assert len(ids_a) == len(ids_b) == 1 and ids_a != ids_b  # the faces differ
+    # the persons are the keys of each node's own session folder, in its own namespace
+    assert {r["person"] for r in by(got_a, "focus")} == {"person_1"}
+    assert {r["person"] for r in by(got_b, "focus")} == {"person_1"}
+    assert "/robot2/humans/persons/tracked" in pub and "/humans/persons/tracked" in pub
     (pid_a,), (pid_b,) = ids_a, ids_b
     faces_a = {r["child"] for r in by(got_a, "tf")}
     assert f"face_{pid_a}" in faces_a and f"face_{pid_b}" not in faces_a
@@ -238,6 +242,7 @@ def test_two_cameras_a_namespace_and_a_remap(ros: Ros, tmp_path: Path, clip: Pat
     pub_a = {t for t, _ in state_a[0]}
     assert f"/robot2/humans/faces/{pid_a}/roi" not in pub_a
     assert f"/robot2/humans/faces/{pid_a}/cropped" not in pub_a
+    assert "/robot2/humans/persons/person_1/face_id" not in pub_a  # the person's too
     assert "/robot2/humans/faces/tracked" in pub_a
     assert f"/humans/faces/{pid_b}/roi" in pub  # b's face is still in view
 

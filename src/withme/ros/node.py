@@ -464,7 +464,8 @@ class WithmeNode:
                 return
             size = (int(image.shape[1]), int(image.shape[0]))
             # the persons' links first: a subscriber that sees a person on
-            # /humans/persons/tracked finds their face_id latched
+            # /humans/persons/tracked finds their face_id latched, and one that no longer
+            # sees a face or a person on /tracked finds their topics gone
             self._persons(frame, stamp)
             for message in frame_messages(frame, stamp, header.frame_id, size, self.window,
                                           ids=self.face_id):
@@ -497,8 +498,8 @@ class WithmeNode:
         return pid
 
     def _faces(self, frame: Any, image: Any, stamp: int, frame_id: str) -> None:
-        """``/humans/faces/<id>/cropped`` of each face in view (built only for subscribers);
-        the per-face topics of faces that left are unregistered (REP-155)."""
+        """``/humans/faces/<id>/cropped`` of each face in view (built only for subscribers;
+        the per-face topics of faces that left were unregistered by :meth:`_persons`)."""
         from withme.io.rosimage import bgr_to_image
 
         now: set[str] = set()
@@ -523,19 +524,21 @@ class WithmeNode:
             self._publish(Message(topic, "sensor_msgs/Image", stamp, {
                 "header": header(stamp, frame_id), "height": ch, "width": cw,
                 "encoding": "bgr8", "is_bigendian": 0, "step": step, "data": pixels}))
-        for pid in self._in_view - now:
-            for topic in (roi_topic(pid), cropped_topic(pid)):
-                self._unadvertise(topic)
         self._in_view = now
 
     def _persons(self, frame: Any, stamp: int) -> None:
         """The latched ``/humans/persons/<key>/face_id`` and ``anonymous`` of each person
-        who came in view; the per-person topics of those who left are unregistered, as the
-        faces' are (REP-155)."""
+        who came in view; the per-person topics of those who left, and the per-face topics
+        of the faces that left, are unregistered (REP-155)."""
         messages, left = self.person_links.update(frame, stamp, self.face_id)
         for key in left:
             for topic in person_topics(key):
                 self._unadvertise(topic)
+        faces = {self.face_id(p.person) for p in frame.persons if p.pose is not None}
+        for pid in self._in_view - faces:
+            for topic in (roi_topic(pid), cropped_topic(pid)):
+                self._unadvertise(topic)
+        self._in_view &= faces
         for message in messages:
             self._publish(message)
 
