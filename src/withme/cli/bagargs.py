@@ -28,7 +28,8 @@ def add_bag_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--bag-out", type=Path, metavar="OUT",
                        help="also write the results as a bag (OUT.bag: ROS 1; else ROS 2)")
     group.add_argument("--ros2", action="store_true",
-                       help="also publish /humans/faces/tracked, /withme/focus and "
+                       help="also publish /humans/faces/tracked, /humans/persons/tracked "
+                       "and known, each person's face_id and anonymous, /withme/focus and "
                        "/withme/withmeness as ROS 2 topics over DDS (needs withme[ros2]; "
                        "loopback unless CYCLONEDDS_URI says otherwise)")
     group.add_argument("--ros2-domain", type=int, default=None, metavar="N",

@@ -22,13 +22,17 @@ camera (sensor_msgs/Image in bgr8, rgb8, mono8, bgra8, rgba8, yuv422, yuv422_yuy
 sensor_msgs/CompressedImage), their camera_info, and phase changes on a std_msgs/String topic
 (the lines of `withme track --phases -`), and publishes, stamped with each image's stamp:
 TF face_<id> and gaze_<id> (REP-155), /humans/faces/tracked (hri_msgs/IdsList),
-/humans/faces/<id>/roi (hri_msgs/NormalizedRegionOfInterest2D), /withme/focus
-(withme_msgs/Focus) and /withme/withmeness (withme_msgs/WithMeness) per person, and the
-latched /withme/description (std_msgs/String, JSON), and a diagnostic_msgs status on
-/diagnostics once a second. Topic names other than /tf and /diagnostics are relative: they
-follow the node's namespace (__ns:=NS) and remappings (from:=to). Face ids are short random
-ids (REP-155), unique across nodes; /humans/faces/<id>/cropped carries the face's crop, and
-a face's topics are unregistered when it leaves. Scene targets named in --tf-target (or
+/humans/faces/<id>/roi (hri_msgs/NormalizedRegionOfInterest2D), /humans/persons/tracked and
+/humans/persons/known (hri_msgs/IdsList), the latched /humans/persons/<key>/face_id
+(std_msgs/String) and anonymous (std_msgs/Bool), /withme/focus (withme_msgs/Focus) and
+/withme/withmeness (withme_msgs/WithMeness) per person, and the latched
+/withme/description (std_msgs/String, JSON), and a diagnostic_msgs status on /diagnostics
+once a second. Topic names other than /tf and /diagnostics are relative: they follow the
+node's namespace (__ns:=NS) and remappings (from:=to). Face ids are short random ids
+(REP-155), unique across nodes; a person's key is person_<n>, the key of the session
+folder's tables (--out), and face_id links it to the person's face;
+/humans/faces/<id>/cropped carries the face's crop, and a face's and a person's topics are
+unregistered when they leave. Scene targets named in --tf-target (or
 ~tf_targets) follow TF frames, looked up at the image's stamp from its frame_id.
 """
 
