@@ -64,8 +64,10 @@ for i in range(100000):
 
 @pytest.mark.parametrize("suffix", [".mp4", ".mkv"])
 def test_sigkill_leaves_a_playable_file(tmp_path: Path, suffix: str) -> None:
-    """Killed after about 2 s of writing at 20 fps: every frame written more than one
-    fragment (0.5 s) before the kill plays back."""
+    """Killed after about 2 s of writing at 20 fps: the file plays, and it lost at most the
+    fragment in progress and the one whose closing keyframe was still in the encoder (the
+    fragments are 0.5 s of video, not of the wall clock: on a loaded machine the encoder
+    lags the frames handed to it, so a wall-clock bound would fail without a fault)."""
     path = tmp_path / f"killed{suffix}"
     fps = 20.0
     proc = subprocess.Popen([sys.executable, "-c", WRITE_SLOWLY, str(path), str(fps),
@@ -76,10 +78,10 @@ def test_sigkill_leaves_a_playable_file(tmp_path: Path, suffix: str) -> None:
         written.append((time.monotonic(), int(line)))
         if written[-1][0] - written[0][0] > 2.0:
             break
-    killed = time.monotonic()
     proc.send_signal(signal.SIGKILL)
     proc.wait(30)
-    early = [i for at, i in written if at <= killed - FRAGMENT_SECONDS - 0.1]
     played = h.count_frames(path)
-    assert len(early) >= 10
-    assert played >= len(early), (played, len(early), len(written))
+    per_fragment = round(fps * FRAGMENT_SECONDS)
+    assert len(written) >= 2 * per_fragment + 10  # about 2 s of frames were handed over
+    assert played >= len(written) - 2 * per_fragment, (played, len(written))
+    assert played >= 10
