@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from withme import _moved
+from withme._version import __version__
 from withme.errors import WithmeError, WithmeWarning
 
 _moved.install()  # the import paths of withme 0.1 keep working (withme._moved)
@@ -16,7 +17,6 @@ _moved.install()  # the import paths of withme 0.1 keep working (withme._moved)
 if TYPE_CHECKING:
     from withme.io.sessiontables import SessionTables
 
-__version__ = "0.1.0"
 
 __all__ = ["WithmeError", "WithmeWarning", "__version__", "read_session"]
 

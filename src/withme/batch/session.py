@@ -49,7 +49,7 @@ class BatchSettings:
 
     def key_items(self) -> dict[str, Any]:
         """What the session outputs depend on (hashed into each session's key)."""
-        from withme import __version__
+        from withme._version import __version__
 
         return {
             "rate": self.rate,

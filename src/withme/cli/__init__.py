@@ -13,7 +13,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from withme import __version__
+from withme._version import __version__
 from withme.errors import WithmeError, WithmeWarning
 
 #: Sub-command name -> module (imported only when that command runs).

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     import datetime
     import shlex
 
-    from withme import __version__
+    from withme._version import __version__
     from withme.cli.attentionargs import study_from_args
     from withme.errors import ConfigurationError, InputFileError, OutputError
     from withme.fitting.fit import coded_codes, fit_supervised, fit_unsupervised, person_samples

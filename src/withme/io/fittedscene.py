@@ -33,12 +33,27 @@ import re
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from withme.io.files import read_text, write_text_atomic
 
 if TYPE_CHECKING:
-    from withme.fitting.fit import PersonFit
+    from withme.attention.adaptive import PersonGaze
+
+
+class PersonFit(Protocol):
+    """What the writer reads of one person's fit (:class:`withme.fitting.fit.PersonFit`,
+    from the stage above, which this module does not import): the fitted ``gaze``, and per
+    target the offset's standard errors (pan, tilt; degrees) and the frames it used."""
+
+    @property
+    def gaze(self) -> PersonGaze: ...
+
+    @property
+    def offset_sd(self) -> Mapping[str, tuple[float, float]]: ...
+
+    @property
+    def frames(self) -> Mapping[str, float]: ...
 
 _TABLE = re.compile(r"^\s*\[\[?\s*([A-Za-z0-9_.\"' -]+?)\s*\]\]?\s*(#.*)?$")
 

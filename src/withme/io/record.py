@@ -127,7 +127,7 @@ def plain(value: Any) -> Any:
 def write_record(folder: str | Path, record: Mapping[str, Any]) -> Path:
     """Write ``folder/session.json`` atomically (a kill leaves the old file or the new),
     with withme's version first; returns its path."""
-    from withme import __version__
+    from withme._version import __version__
     from withme.io.files import write_text_atomic
 
     path = Path(folder) / RECORD

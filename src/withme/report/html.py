@@ -26,7 +26,7 @@ from typing import Any, NamedTuple
 from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
-from withme import __version__
+from withme._version import __version__
 from withme.data.config import StudyConfig
 from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW
 from withme.evaluation.agreement import Correlation
