@@ -38,6 +38,11 @@ DEFAULT_MAX_FACES: int = 4
 #: Faces followed at once (``withme track --max-people``).
 DEFAULT_MAX_PEOPLE: int = 4
 
+#: Face descriptors (re-identification) computed at most per frame by ``withme track`` and
+#: ``withme ros`` (:class:`~withme.people.identity.PersonTracker`'s ``describe_budget``): one
+#: costs 14-40 ms of CPU, and a cut to four new faces asked for four to eight at once.
+DESCRIBE_BUDGET: int = 1
+
 #: Default largest time difference between a coded frame and its row of the focus table,
 #: seconds (the logs keep times to 0.1 ms; ``withme evaluate-focus --time-tolerance``).
 DEFAULT_TIME_TOLERANCE: float = 0.0005
@@ -68,6 +73,7 @@ __all__ = [
     "DEFAULT_TICK",
     "DEFAULT_TIME_TOLERANCE",
     "DEFAULT_WINDOW",
+    "DESCRIBE_BUDGET",
     "GAZE_SHIFT_THRESHOLD",
     "MAX_HOLD",
 ]

@@ -257,14 +257,15 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     max_people = int(s["max_people"])
     estimator = make_estimator(s["method"], camera, max_people)
     from withme.attention.registry import model_names, model_spec
-    from withme.defaults import DEFAULT_ATTENTION
+    from withme.defaults import DEFAULT_ATTENTION, DESCRIBE_BUDGET
 
     attention = s["attention"] or DEFAULT_ATTENTION
     if model_spec(attention) is None:
         raise WithmeError(f"Unknown attention model {attention!r}; expected one of "
                           f"{', '.join(model_names())}.")
     core = OnlineCore(scene, config, estimator=estimator, max_people=max_people,
-                      appearance=default_appearance(), cuts=ShotCutDetector(), fov=fov,
+                      appearance=default_appearance(), describe_budget=DESCRIBE_BUDGET,
+                      cuts=ShotCutDetector(), fov=fov,
                       use_size=not s["points"], occlusion=bool(s["occlusion"]),
                       phases=PhaseFeed(), attention=attention)
     return core, tf_frames

@@ -19,6 +19,23 @@ not follow, or after a cut. :class:`PersonTracker` turns tracks into **persons**
 At a shot cut (``cut=True``) every link to a track is dropped, so that only appearance can
 carry a person across it: a cut never hands an id to another face by position.
 
+**A budget of descriptors per frame** (``describe_budget``, e.g. 1; ``None``: no bound, each
+new track decided in the frame it starts): a descriptor costs 14-40 ms of CPU, and a cut to
+four new faces, compared with persons out of view whose samples were never described, asked
+for up to eight in one frame. With a budget, a new track whose comparison needs more
+descriptors than the frame has left **waits**: its face is not reported (no person yet) while
+its descriptor and those of the persons it is compared with are computed, at most
+``describe_budget`` a frame (the oldest waiting face first; :meth:`PersonTracker.describe_ahead`
+also works on them between frames), and it gets its person (a match, or a new id) in the
+frame its last one is computed. Faces wait in the order their tracks started, largest first,
+and are decided one after the other, against the persons out of view at that frame; a face
+that needs no descriptor (no sample, or nobody out of view with one) does not wait. A frame
+whose budget is not used describes a pending sample ahead (as :meth:`describe_ahead`), so
+that a later comparison finds the persons described. When no two waiting faces are near the
+same person, the ids and means are those of the unbounded tracker, a few frames later. A
+waiting face whose track ends, or a cut, drops the wait (the face is new again if it is seen
+again).
+
 Only numpy: the appearance model and the cut detector (which need images) are passed in.
 """
 
@@ -72,6 +89,19 @@ class KnownPerson:
     pending: list[Any] = field(default_factory=list)
 
 
+@dataclass
+class WaitingFace:
+    """A face whose track started but whose person is not decided yet (a bounded tracker):
+    its estimator track, its latest pose, its sample (``None``: cannot be described) and its
+    descriptor once computed; ``frames``: the frames it has waited."""
+
+    face_id: int
+    pose: Any
+    sample: Any | None
+    descriptor: FloatArray | None = None
+    frames: int = 0
+
+
 def _centre(pose: Any) -> tuple[tuple[float, float], float]:
     x, y, w, h = (float(v) for v in pose.box)
     return (x + w / 2.0, y + h / 2.0), max(w, h, 1.0)
@@ -83,7 +113,10 @@ class PersonTracker:
     ``max_people``: persons in view at once (more faces are ignored, smallest first);
     ``appearance``: an :class:`Appearance` model or ``None`` (position only);
     ``position_gate`` (box widths) and ``position_memory`` (seconds): re-identification by
-    position without appearance.
+    position without appearance; ``describe_budget``: descriptors computed at most per
+    :meth:`assign` (``None``: no bound; see the module docstring). ``descriptors_computed``
+    counts the descriptors, ``waited`` the frames faces waited for their person (a face not
+    reported in a frame counts once).
     """
 
     def __init__(
@@ -92,9 +125,17 @@ class PersonTracker:
         appearance: Appearance | None = None,
         position_gate: float = 1.5,
         position_memory: float = 3.0,
+        describe_budget: int | None = None,
     ) -> None:
         if not isinstance(max_people, int) or isinstance(max_people, bool) or max_people < 1:
             raise WithmeError(f"Expected at least 1 person at once, but got {max_people!r}.")
+        if describe_budget is not None and (
+            not isinstance(describe_budget, int) or isinstance(describe_budget, bool)
+            or describe_budget < 1
+        ):
+            raise WithmeError(f"Expected a budget of at least 1 descriptor per frame (or None), "
+                              f"but got {describe_budget!r}.")
+        self.describe_budget = describe_budget
         self.max_people = max_people
         self.appearance = appearance
         self.position_gate = float(position_gate)
@@ -103,6 +144,8 @@ class PersonTracker:
         self._next_id = 1
         self._shot = 0
         self.descriptors_computed = 0  # how often the appearance model ran (its cost)
+        self.waiting: list[WaitingFace] = []  # new tracks without a person yet (budget only)
+        self.waited = 0
 
     def assign(
         self,
@@ -118,23 +161,34 @@ class PersonTracker:
         """
         if cut:
             self._shot += 1
+            self.waiting.clear()
             for person in self.known.values():
                 person.face_id = None
                 person.in_view = False
         by_track = {p.face_id: p for p in self.known.values() if p.face_id is not None}
+        waiting = {w.face_id: w for w in self.waiting}
         order = sorted(poses, key=lambda p: -float(p.box[2]) * float(p.box[3]))
         taken: dict[int, Any] = {}
         fresh: list[Any] = []
+        held: set[int] = set()
         for pose in order:
             linked = by_track.get(pose.face_id)
             if linked is not None and linked.id not in taken:
                 taken[linked.id] = pose
+            elif pose.face_id in waiting and pose.face_id not in held:
+                waiting[pose.face_id].pose = pose
+                held.add(pose.face_id)
             else:
                 fresh.append(pose)
-        room = self.max_people - len(taken)
+        room = self.max_people - len(taken) - len(held)
         fresh = fresh[: max(room, 0)]
-        if fresh:
-            self._reidentify(fresh, t, image, taken)
+        if self.describe_budget is None:
+            if fresh:
+                self._reidentify(fresh, t, image, taken)
+        else:
+            self.waiting = [w for w in self.waiting if w.face_id in held]
+            self.waiting += [WaitingFace(p.face_id, p, self._sample(image, p)) for p in fresh]
+            self._decide_waiting(t, taken, self.describe_budget)
         for person in self.known.values():
             person.in_view = person.id in taken
         for pid, pose in taken.items():
@@ -172,11 +226,89 @@ class PersonTracker:
         ids do not change. False when there is nothing to describe."""
         if self.appearance is None:
             return False
+        for face in self.waiting:  # a bounded tracker's waiting faces first
+            if face.sample is not None and face.descriptor is None:
+                face.descriptor = self._describe(face.sample)
+                return True
         for person in self.known.values():
             if person.pending:
                 self._fold(person, self._describe(person.pending.pop(0)))
                 return True
         return False
+
+    def _decide_waiting(self, t: float, taken: dict[int, Any], budget: int) -> None:
+        """Decide the waiting faces whose comparisons are computed, computing at most
+        ``budget`` descriptors (the oldest face's first: its own, then the pending samples
+        of the persons out of view it is compared with); the rest wait. A face that needs
+        no descriptor is decided at once; the others in the order they came. Budget left
+        describes a pending sample ahead."""
+        spent = 0
+        blocked = False
+        still: list[WaitingFace] = []
+        for face in self.waiting:
+            out = [p for p in self.known.values() if p.id not in taken]
+            compare = face.sample is not None and any(
+                p.descriptor is not None or p.pending for p in out)
+            if compare:
+                if blocked:
+                    still.append(face)
+                    continue
+                if face.descriptor is None and spent < budget:
+                    face.descriptor = self._describe(face.sample)
+                    spent += 1
+                for person in out:
+                    while person.pending and spent < budget:
+                        self._fold(person, self._describe(person.pending.pop(0)))
+                        spent += 1
+                if face.descriptor is None or any(p.pending for p in out):
+                    blocked = True
+                    still.append(face)
+                    continue
+            self._decide(face, out, t, taken)
+        for face in still:
+            face.frames += 1
+        self.waited += len(still)
+        self.waiting = still
+        while spent < budget and self.describe_ahead():
+            spent += 1
+
+    def _decide(self, face: WaitingFace, out: list[KnownPerson], t: float,
+                taken: dict[int, Any]) -> None:
+        """A waiting face's person: the nearest of the persons ``out`` of view (by
+        appearance, as :meth:`_reidentify`; by position for a face without a sample, from
+        persons without a descriptor), else a new person."""
+        centre, width = _centre(face.pose)
+        best: tuple[float, int] | None = None
+        for person in out:
+            has_ref = person.descriptor is not None or bool(person.pending)
+            cost: float | None = None
+            if face.descriptor is not None and person.descriptor is not None:
+                assert self.appearance is not None
+                dist = float(np.linalg.norm(face.descriptor - person.descriptor))
+                if dist < self.appearance.threshold:
+                    cost = dist / self.appearance.threshold
+            elif face.sample is None and not has_ref:
+                recent = t - person.last_t <= self.position_memory
+                if person.after_cut != self._shot or not recent:
+                    continue
+                gap = math.dist(centre, person.centre) / max(width, person.width)
+                if gap < self.position_gate:
+                    cost = gap / self.position_gate
+            if cost is not None and (best is None or cost < best[0]):
+                best = (cost, person.id)
+        if best is not None:
+            pid = best[1]
+        else:
+            pid = self._next_id
+            self._next_id += 1
+            self.known[pid] = KnownPerson(pid, float(t), centre, width, face.face_id)
+        taken[pid] = face.pose
+        person = self.known[pid]
+        if face.descriptor is not None:
+            self._reference(person)  # earlier samples first
+            self._fold(person, face.descriptor)
+        elif face.sample is not None:
+            person.pending.append(face.sample)
 
     def _reidentify(self, fresh: list[Any], t: float, image: Any, taken: dict[int, Any]) -> None:
         """Match new tracks to known persons out of view; the rest become new persons.

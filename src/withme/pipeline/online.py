@@ -247,7 +247,9 @@ class OnlineCore:
     configuration). ``estimator``: any object with ``estimate(frame_bgr, t) ->
     list[HeadPose]``, used by :meth:`process` (:meth:`step` takes poses). ``persons``: the
     :class:`~withme.people.identity.PersonTracker` (default: ``max_people`` at once,
-    ``appearance`` for re-identification); ``cuts``: an object with ``is_cut(image) ->
+    ``appearance`` for re-identification, at most ``describe_budget`` face descriptors a frame,
+    ``None``: no bound; ``withme track`` and ``withme ros`` give
+    :data:`~withme.defaults.DESCRIBE_BUDGET`); ``cuts``: an object with ``is_cut(image) ->
     bool`` (shot cuts, see :mod:`withme.people.appearance`), or ``None``. ``fov`` (degrees),
     ``use_size`` and ``occlusion`` are the options of
     :class:`~withme.attention.cone.AttentionField`; ``attention``: the attention model
@@ -265,6 +267,7 @@ class OnlineCore:
         max_people: int = DEFAULT_MAX_PEOPLE,
         appearance: Appearance | None = None,
         persons: PersonTracker | None = None,
+        describe_budget: int | None = None,
         cuts: Any = None,
         fov: float = DEFAULT_FOV,
         use_size: bool = True,
@@ -288,7 +291,8 @@ class OnlineCore:
         self.max_hold = float(max_hold)
         self.phases = phases or PhaseFeed()
         self.estimator = estimator
-        self.persons = persons or PersonTracker(max_people, appearance)
+        self.persons = persons or PersonTracker(max_people, appearance,
+                                                describe_budget=describe_budget)
         self.cuts = cuts
         self._online: dict[int, OnlineWithmeness] = {}
         self._online_expected: dict[int, OnlineExpectedWithmeness] = {}  # probabilistic model

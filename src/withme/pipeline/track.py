@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from withme.data.config import StudyConfig
 from withme.data.phases import PhaseFeed
-from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE
+from withme.defaults import DEFAULT_FOV, DEFAULT_MAX_PEOPLE, DESCRIBE_BUDGET
 from withme.errors import WithmeError, WithmeWarning
 from withme.geometry.scene import Scene
 from withme.io.configfile import check_config
@@ -247,6 +247,7 @@ def run_tracker(
     estimator: Any = None,
     max_people: int = DEFAULT_MAX_PEOPLE,
     appearance: Any = "auto",
+    describe_budget: int | None = DESCRIBE_BUDGET,
     cuts: Any = "auto",
     show: bool = False,
     progress: bool | None = None,
@@ -270,10 +271,12 @@ def run_tracker(
     one JSON object per frame; ``show``: a live window when a display exists; ``sinks``:
     more outputs. ``max_people``: faces followed at once; ``appearance``: the
     re-identification model (``"auto"``: dlib's face descriptor when dlib is installed,
-    ``None``: position only); ``cuts``: the shot-cut detector (``"auto"``:
-    :class:`withme.people.appearance.ShotCutDetector`, ``None``: none). ``realtime``: play the
-    source at its own frame rate (:func:`paced`). ``attention``: the attention model (see
-    :class:`~withme.pipeline.online.OnlineCore`). Returns a :class:`TrackSummary`.
+    ``None``: position only), computing at most ``describe_budget`` face descriptors a frame
+    (``None``: no bound; see :mod:`withme.people.identity`); ``cuts``: the shot-cut detector
+    (``"auto"``: :class:`withme.people.appearance.ShotCutDetector`, ``None``: none).
+    ``realtime``: play the source at its own frame rate (:func:`paced`). ``attention``: the
+    attention model (see :class:`~withme.pipeline.online.OnlineCore`). Returns a
+    :class:`TrackSummary`.
     """
     from withme.io.scenefile import check_scene
 
@@ -301,8 +304,9 @@ def run_tracker(
         estimator = make_estimator(method, camera, max_people,
                                    iris=bool(getattr(attention, "eyes", False)))
     core = OnlineCore(scene_obj, config_obj, estimator=estimator, max_people=max_people,
-                      appearance=appearance, cuts=cuts, fov=fov, use_size=use_size,
-                      occlusion=occlusion, phases=feed, attention=attention)
+                      appearance=appearance, describe_budget=describe_budget, cuts=cuts,
+                      fov=fov, use_size=use_size, occlusion=occlusion, phases=feed,
+                      attention=attention)
     if intervals and not {p for _, _, p in intervals} & set(core.config.phases):
         warnings.warn("none of the given phases is in the configuration: W stays undefined",
                       WithmeWarning, stacklevel=2)
