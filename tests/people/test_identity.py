@@ -148,6 +148,100 @@ def test_describing_ahead_changes_no_id_nor_mean() -> None:
     assert max(ahead[2]) < max(lazy[2])  # the frames that compare describe less
 
 
+def four_faces_after_a_cut(budget: int | None, ahead: bool = False) -> tuple[
+        PersonTracker, list[list[int]], list[int], list[dict[int, int]]]:
+    """Four people seen together (nothing described: nobody was out of view), then a cut
+    to the four of them in other places with new tracks, then frames of those tracks:
+    each frame's person ids, descriptors computed in it, and face -> person."""
+    colours = [(0, 0, 200), (200, 0, 0), (0, 200, 0), (200, 200, 0)]
+    tracker = PersonTracker(max_people=4, appearance=MeanColour(), describe_budget=budget)
+    ids, in_frame, faces = [], [], []
+    for k in range(12):
+        if k < 4:
+            poses = [face(i, 20 + 150 * i, 60.0 - i) for i in range(4)]
+        else:  # after the cut, the order in the image is reversed, new tracks 10-13
+            poses = [face(10 + i, 20 + 150 * (3 - i), 60.0 - i) for i in range(4)]
+        image = image_with(*zip(poses, colours, strict=True))
+        before = tracker.descriptors_computed
+        got = tracker.assign(poses, 0.1 * k, image, cut=k == 4)
+        in_frame.append(tracker.descriptors_computed - before)
+        ids.append([pid for pid, _ in got])
+        faces.append({int(p.face_id): pid for pid, p in got})
+        while ahead and tracker.describe_ahead():
+            pass
+    return tracker, ids, in_frame, faces
+
+
+def test_a_budget_bounds_the_descriptors_of_a_frame() -> None:
+    """A cut to four new faces compared with four persons never described asks for eight
+    descriptors in one frame; with a budget of one a frame, no frame computes more than
+    one, the faces wait (unreported) and get their persons later, largest first, and once
+    all are computed the ids and the means are the unbounded tracker's."""
+    free, _, free_in_frame, free_faces = four_faces_after_a_cut(None)
+    assert free_in_frame[4] == 8 and max(free_in_frame) == 8
+    assert free_faces[4] == {10: 1, 11: 2, 12: 3, 13: 4}  # re-identified across the cut
+    bounded, ids, in_frame, faces = four_faces_after_a_cut(1)
+    assert max(in_frame) == 1
+    # frames 0-3: nothing to compare, the budget describes the pending samples ahead
+    assert in_frame[:4] == [1, 1, 1, 1] and ids[0] == [1, 2, 3, 4]
+    # after the cut: each frame one descriptor, the largest face decided first
+    assert faces[4] == {10: 1} and faces[5] == {10: 1, 11: 2}
+    assert faces[6] == {10: 1, 11: 2, 12: 3} and faces[7] == free_faces[7]
+    assert faces[8:] == free_faces[8:]
+    assert bounded.waited == 3 + 2 + 1 and free.waited == 0
+    assert bounded.descriptors_computed == free.descriptors_computed == 8
+    assert sorted(bounded.known) == sorted(free.known) == [1, 2, 3, 4]
+    for pid, person in free.known.items():
+        assert person.descriptor is not None and bounded.known[pid].samples == person.samples
+        np.testing.assert_allclose(bounded.known[pid].descriptor, person.descriptor)
+    # a budget of two: two faces a frame
+    _, _, in_frame2, faces2 = four_faces_after_a_cut(2)
+    assert max(in_frame2) == 2 and faces2[4] == {10: 1, 11: 2} and faces2[5] == free_faces[5]
+
+
+def test_waiting_faces_are_described_between_frames() -> None:
+    """describe_ahead (the ROS node's idle time) works on the waiting faces first: then
+    the faces of a cut wait one frame less each, with the same ids."""
+    _, _, _, free_faces = four_faces_after_a_cut(None)
+    bounded, _, in_frame, faces = four_faces_after_a_cut(1, ahead=True)
+    assert max(in_frame) <= 1 and faces[4] == {10: 1} and faces[5] == free_faces[5]
+    assert bounded.waited == 3
+
+
+def test_a_waiting_face_whose_track_ends_is_dropped() -> None:
+    """A waiting face that is gone in the next frame gets no person; a cut drops every
+    wait; a face that needs no descriptor (nobody out of view) never waits."""
+    red, blue, green = (0, 0, 200), (200, 0, 0), (0, 200, 0)
+    tracker = PersonTracker(appearance=MeanColour(), describe_budget=1)
+    a, b = face(0, 100), face(1, 400)
+    assert [pid for pid, _ in tracker.assign([a, b], 0.0, image_with((a, red), (b, blue)))
+            ] == [1, 2]  # nobody out of view: no wait
+    assert tracker.waiting == [] and tracker.descriptors_computed == 1  # one described ahead
+    c, d = face(5, 100), face(6, 400)  # a cut: two new tracks, two persons to compare with
+    got = tracker.assign([c, d], 0.1, image_with((c, green), (d, blue)), cut=True)
+    assert [p.face_id for _, p in got] == [] and [w.face_id for w in tracker.waiting] == [5, 6]
+    got = tracker.assign([d], 0.2, image_with((d, blue)))  # face 5 (green) is gone
+    assert [w.face_id for w in tracker.waiting] == [6]  # its own descriptor, then blue's
+    for k in range(3):
+        got = tracker.assign([d], 0.3 + 0.1 * k, image_with((d, blue)))
+    assert dict((p.face_id, pid) for pid, p in got) == {6: 2} and tracker.waiting == []
+    assert sorted(tracker.known) == [1, 2]  # green never got a person
+    e, f = face(9, 100), face(10, 250)  # two strangers: one descriptor each
+    yellow = (0, 200, 200)
+    got = tracker.assign([d, e, f], 0.7, image_with((d, blue), (e, green), (f, yellow)))
+    assert dict((p.face_id, pid) for pid, p in got) == {6: 2, 9: 3}  # e: one descriptor
+    assert [w.face_id for w in tracker.waiting] == [10]  # f waits for the next frame's
+    assert tracker.describe_ahead() and tracker.waiting[0].descriptor is not None
+    got = tracker.assign([e, f], 0.8, image_with((e, green), (f, yellow)), cut=True)
+    assert dict((p.face_id, pid) for pid, p in got) == {9: 3}  # by appearance, at once
+    # the cut dropped f's wait (and its descriptor): it waits again, as a new track
+    assert [w.face_id for w in tracker.waiting] == [10] and tracker.waiting[0].descriptor is None
+    got = tracker.assign([e, f], 0.9, image_with((e, green), (f, yellow)))
+    assert dict((p.face_id, pid) for pid, p in got) == {9: 3, 10: 4}
+    with pytest.raises(WithmeError, match="budget of at least 1"):
+        PersonTracker(describe_budget=0)
+
+
 def test_max_people_keeps_the_largest() -> None:
     tracker = PersonTracker(max_people=2)
     got = tracker.assign([face(0, 0, 20.0), face(1, 200, 80.0), face(2, 400, 50.0)], 0.0)
