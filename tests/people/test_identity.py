@@ -150,20 +150,20 @@ def test_describing_ahead_changes_no_id_nor_mean() -> None:
 
 def four_faces_after_a_cut(budget: int | None, ahead: bool = False) -> tuple[
         PersonTracker, list[list[int]], list[int], list[dict[int, int]]]:
-    """Four people seen together (nothing described: nobody was out of view), then a cut
-    to the four of them in other places with new tracks, then frames of those tracks:
-    each frame's person ids, descriptors computed in it, and face -> person."""
+    """Four people seen together for five frames (nothing to compare: nobody was out of
+    view), then a cut to the four of them in other places with new tracks, then frames of
+    those tracks: each frame's person ids, descriptors computed in it, and face -> person."""
     colours = [(0, 0, 200), (200, 0, 0), (0, 200, 0), (200, 200, 0)]
     tracker = PersonTracker(max_people=4, appearance=MeanColour(), describe_budget=budget)
     ids, in_frame, faces = [], [], []
     for k in range(12):
-        if k < 4:
+        if k < 5:
             poses = [face(i, 20 + 150 * i, 60.0 - i) for i in range(4)]
         else:  # after the cut, the order in the image is reversed, new tracks 10-13
             poses = [face(10 + i, 20 + 150 * (3 - i), 60.0 - i) for i in range(4)]
         image = image_with(*zip(poses, colours, strict=True))
         before = tracker.descriptors_computed
-        got = tracker.assign(poses, 0.1 * k, image, cut=k == 4)
+        got = tracker.assign(poses, 0.1 * k, image, cut=k == 5)
         in_frame.append(tracker.descriptors_computed - before)
         ids.append([pid for pid, _ in got])
         faces.append({int(p.face_id): pid for pid, p in got})
@@ -178,16 +178,17 @@ def test_a_budget_bounds_the_descriptors_of_a_frame() -> None:
     one, the faces wait (unreported) and get their persons later, largest first, and once
     all are computed the ids and the means are the unbounded tracker's."""
     free, _, free_in_frame, free_faces = four_faces_after_a_cut(None)
-    assert free_in_frame[4] == 8 and max(free_in_frame) == 8
-    assert free_faces[4] == {10: 1, 11: 2, 12: 3, 13: 4}  # re-identified across the cut
+    assert free_in_frame[5] == 8 and max(free_in_frame) == 8
+    assert free_faces[5] == {10: 1, 11: 2, 12: 3, 13: 4}  # re-identified across the cut
     bounded, ids, in_frame, faces = four_faces_after_a_cut(1)
     assert max(in_frame) == 1
-    # frames 0-3: nothing to compare, the budget describes the pending samples ahead
-    assert in_frame[:4] == [1, 1, 1, 1] and ids[0] == [1, 2, 3, 4]
+    # frames 0-4: nothing to compare; after the first (where the tracks start), the
+    # budget describes the pending samples ahead
+    assert in_frame[:5] == [0, 1, 1, 1, 1] and ids[0] == [1, 2, 3, 4]
     # after the cut: each frame one descriptor, the largest face decided first
-    assert faces[4] == {10: 1} and faces[5] == {10: 1, 11: 2}
-    assert faces[6] == {10: 1, 11: 2, 12: 3} and faces[7] == free_faces[7]
-    assert faces[8:] == free_faces[8:]
+    assert faces[5] == {10: 1} and faces[6] == {10: 1, 11: 2}
+    assert faces[7] == {10: 1, 11: 2, 12: 3} and faces[8] == free_faces[8]
+    assert faces[9:] == free_faces[9:]
     assert bounded.waited == 3 + 2 + 1 and free.waited == 0
     assert bounded.descriptors_computed == free.descriptors_computed == 8
     assert sorted(bounded.known) == sorted(free.known) == [1, 2, 3, 4]
@@ -196,7 +197,7 @@ def test_a_budget_bounds_the_descriptors_of_a_frame() -> None:
         np.testing.assert_allclose(bounded.known[pid].descriptor, person.descriptor)
     # a budget of two: two faces a frame
     _, _, in_frame2, faces2 = four_faces_after_a_cut(2)
-    assert max(in_frame2) == 2 and faces2[4] == {10: 1, 11: 2} and faces2[5] == free_faces[5]
+    assert max(in_frame2) == 2 and faces2[5] == {10: 1, 11: 2} and faces2[6] == free_faces[6]
 
 
 def test_waiting_faces_are_described_between_frames() -> None:
@@ -204,7 +205,7 @@ def test_waiting_faces_are_described_between_frames() -> None:
     the faces of a cut wait one frame less each, with the same ids."""
     _, _, _, free_faces = four_faces_after_a_cut(None)
     bounded, _, in_frame, faces = four_faces_after_a_cut(1, ahead=True)
-    assert max(in_frame) <= 1 and faces[4] == {10: 1} and faces[5] == free_faces[5]
+    assert max(in_frame) <= 1 and faces[5] == {10: 1} and faces[6] == free_faces[6]
     assert bounded.waited == 3
 
 
@@ -216,7 +217,7 @@ def test_a_waiting_face_whose_track_ends_is_dropped() -> None:
     a, b = face(0, 100), face(1, 400)
     assert [pid for pid, _ in tracker.assign([a, b], 0.0, image_with((a, red), (b, blue)))
             ] == [1, 2]  # nobody out of view: no wait
-    assert tracker.waiting == [] and tracker.descriptors_computed == 1  # one described ahead
+    assert tracker.waiting == [] and tracker.descriptors_computed == 0
     c, d = face(5, 100), face(6, 400)  # a cut: two new tracks, two persons to compare with
     got = tracker.assign([c, d], 0.1, image_with((c, green), (d, blue)), cut=True)
     assert [p.face_id for _, p in got] == [] and [w.face_id for w in tracker.waiting] == [5, 6]

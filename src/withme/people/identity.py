@@ -30,11 +30,11 @@ also works on them between frames), and it gets its person (a match, or a new id
 frame its last one is computed. Faces wait in the order their tracks started, largest first,
 and are decided one after the other, against the persons out of view at that frame; a face
 that needs no descriptor (no sample, or nobody out of view with one) does not wait. A frame
-whose budget is not used describes a pending sample ahead (as :meth:`describe_ahead`), so
-that a later comparison finds the persons described. When no two waiting faces are near the
-same person, the ids and means are those of the unbounded tracker, a few frames later. A
-waiting face whose track ends, or a cut, drops the wait (the face is new again if it is seen
-again).
+where no track starts and whose budget is not used describes a pending sample ahead (as
+:meth:`describe_ahead`), so that a later comparison finds the persons described. When no
+two waiting faces are near the same person, the ids and means are those of the unbounded
+tracker, a few frames later. A waiting face whose track ends, or a cut, drops the wait (the
+face is new again if it is seen again).
 
 Only numpy: the appearance model and the cut detector (which need images) are passed in.
 """
@@ -188,7 +188,7 @@ class PersonTracker:
         else:
             self.waiting = [w for w in self.waiting if w.face_id in held]
             self.waiting += [WaitingFace(p.face_id, p, self._sample(image, p)) for p in fresh]
-            self._decide_waiting(t, taken, self.describe_budget)
+            self._decide_waiting(t, taken, self.describe_budget, ahead=not fresh)
         for person in self.known.values():
             person.in_view = person.id in taken
         for pid, pose in taken.items():
@@ -236,12 +236,15 @@ class PersonTracker:
                 return True
         return False
 
-    def _decide_waiting(self, t: float, taken: dict[int, Any], budget: int) -> None:
+    def _decide_waiting(
+        self, t: float, taken: dict[int, Any], budget: int, ahead: bool = True
+    ) -> None:
         """Decide the waiting faces whose comparisons are computed, computing at most
         ``budget`` descriptors (the oldest face's first: its own, then the pending samples
         of the persons out of view it is compared with); the rest wait. A face that needs
         no descriptor is decided at once; the others in the order they came. Budget left
-        describes a pending sample ahead."""
+        describes a pending sample ahead when ``ahead`` (not in a frame where a track
+        starts: its detection and landmarks cost most already)."""
         spent = 0
         blocked = False
         still: list[WaitingFace] = []
@@ -269,7 +272,7 @@ class PersonTracker:
             face.frames += 1
         self.waited += len(still)
         self.waiting = still
-        while spent < budget and self.describe_ahead():
+        while ahead and spent < budget and self.describe_ahead():
             spent += 1
 
     def _decide(self, face: WaitingFace, out: list[KnownPerson], t: float,
