@@ -17,7 +17,7 @@ appearance (dlib's descriptor, once per face described), and the rest of the ste
 tracking, focus, the attention model, W). Prints the load average; per-frame wall and CPU
 time (median, p99, max, frames over 100 ms) before and after; what the budget changes in the
 results (frames with a face reported, faces reported, person ids created, faces whose person
-differs, frames faces waited for their person); a table of the stages after (milliseconds
+or pose differs, frames faces waited for their person); a table of the stages after (milliseconds
 per frame: median, p99, max, and the share of all time); and the slowest frames of each with
 their breakdown and the number of faces. ``--ahead``: the pending face samples described
 between frames (as the node does while no image waits). Pin it to one core to see the
@@ -129,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     clocks = {run: instrument(core) for run, core in cores.items()}
     rows: dict[str, list[Row]] = {"before": [], "after": []}
     persons: dict[str, list[dict[int, int]]] = {"before": [], "after": []}
+    poses: dict[str, list[dict[int, Any]]] = {"before": [], "after": []}
     for index, t, image in open_source(args.video):
         if args.frames and index >= args.frames:
             break
@@ -141,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
             seen = {int(p.pose.face_id): p.person for p in frame.persons if p.pose is not None}
             rows[run].append((index, wall, cpu, stages, calls, len(seen)))
             persons[run].append(seen)
+            poses[run].append({int(p.pose.face_id): np.concatenate(
+                [np.ravel(p.pose.rotation), np.ravel(p.pose.translation)])
+                for p in frame.persons if p.pose is not None})
             while args.ahead and core.persons.describe_ahead():
                 pass
             clock.take()  # the time between frames is not the frame's
@@ -170,7 +174,10 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for name, a, b in lines:
         print(f"  {name:28s} {a:8d} {b:8d}")
+    moved = sum(1 for a, b in zip(poses["before"], poses["after"], strict=True)
+                for fid, v in b.items() if fid in a and not np.array_equal(a[fid], v))
     print(f"  {'faces whose person differs':28s} {'':8s} {same:8d}")
+    print(f"  {'faces whose pose differs':28s} {'':8s} {moved:8d}")
     r = rows["after"][5:]
     totals = np.array([x[1] for x in r])
     names = ["head pose (all)", "detection", "face mesh", "person tracking (all)",
