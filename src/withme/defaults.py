@@ -40,7 +40,7 @@ DEFAULT_MAX_PEOPLE: int = 4
 
 #: Face descriptors (re-identification) computed at most per frame by ``withme track`` and
 #: ``withme ros`` (:class:`~withme.people.identity.PersonTracker`'s ``describe_budget``): one
-#: costs 14-40 ms of CPU, and a cut to four new faces asked for four to eight at once.
+#: costs 14-40 ms of CPU, and a cut to four new faces asks for four to eight at once.
 DESCRIBE_BUDGET: int = 1
 
 #: Default largest time difference between a coded frame and its row of the focus table,
