@@ -50,10 +50,12 @@ def image_with(*faces: tuple[HeadPose, tuple[int, int, int]]) -> np.ndarray:
     return img
 
 
-def test_ids_by_track_then_position() -> None:
+@pytest.mark.parametrize("budget", [None, 1])
+def test_ids_by_track_then_position(budget: int | None) -> None:
     """A face keeps its person while its track lasts; one that leaves for 2 s and comes
-    back near where it was gets its id back; a new face gets a new id, never reused."""
-    tracker = PersonTracker(max_people=4)
+    back near where it was gets its id back; a new face gets a new id, never reused. A
+    budget of descriptors changes nothing without an appearance model."""
+    tracker = PersonTracker(max_people=4, describe_budget=budget)
     t = 0.0
     for _ in range(10):  # two faces, tracks 0 and 1
         got = dict(tracker.assign([face(0, 100), face(1, 400)], t))

@@ -182,7 +182,7 @@ class PersonTracker:
                 fresh.append(pose)
         room = self.max_people - len(taken) - len(held)
         fresh = fresh[: max(room, 0)]
-        if self.describe_budget is None:
+        if self.describe_budget is None or self.appearance is None:  # no descriptor to bound
             if fresh:
                 self._reidentify(fresh, t, image, taken)
         else:
