@@ -1,26 +1,37 @@
-"""The live view's cost: frame-to-page latency and the pipeline's per-frame cost with 0, 1
-and 3 pages open.
+"""The live view's cost: the pipeline's per-frame cost with 0, 1 and 3 pages open, and the
+frame-to-page latency.
 
-Usage: python benchmarks/live_view.py [--frames N] [--browsers 0,1,3]
+Usage: python benchmarks/live_view.py [--frames N] [--browsers 0,1,3] [--repeat R]
 
 The generated two-person video (:func:`withme.synthetic.session.two_person_video`, 10 frames/s,
 rendered once, in memory) is played at its own rate (:func:`withme.pipeline.track.paced`) through
 the real pipeline (the default head-pose estimator, persons, attention, W) into a
 :class:`~withme.web.livestate.LiveView` served on 127.0.0.1 (:func:`withme.web.liveapp.
-serve_live`), once per number of pages. A page is a separate process (this script with
-``--client``) that reads what the browser reads: the MJPEG image stream and the
-server-sent state events, for as long as the run lasts. Per frame, the pipeline's cost is
-the wall time from the frame's release by the source to the end of its sinks (pacing
-sleeps excluded), and the CPU time of the pipeline's thread in that span (the work it did,
-whatever else ran on the machine: on shared cores the wall time also holds the waits for
-a core, which the pages' own processes lengthen); the latency is the time from the frame's
-arrival in the sink to the image's last byte at the page (``X-Frame-Time`` to receipt, one
-clock: one machine).
+serve_live`). A page is a separate process (this script with ``--client``) that reads what
+the browser reads: the MJPEG image stream and the server-sent state events, from before
+the first frame to the run's end.
 
-Prints a table: pages, frames, per-frame cost (wall median and mean, thread CPU median,
-ms) and its ratios to the run without pages, latency (median, p99, ms), images received
-per page (of the frames), and the load average (the machine's 2 cores are shared: say it
-with any number). The TFLite networks' own threads are not in the thread CPU time.
+The settings run interleaved, ``R`` rounds of ``0, 1, 3, 0, 1, 3, ...`` (after one
+discarded warm-up run), so that a change in the machine's load falls on every setting alike.
+Measured inside the process, per frame (the first :data:`SKIP` frames of a run left out):
+
+* ``CPU``: the CPU time of the pipeline's thread (``time.thread_time``) from the frame's
+  release by the source to the end of its sinks: the work the pipeline did for the frame,
+  whatever else ran on the machine;
+* ``wall``: the wall time of the same span (pacing sleeps excluded), which also holds the
+  waits for a core and for the interpreter's lock;
+* ``sink``: the wall time of the live view's ``write`` alone;
+* ``server``: the CPU time of the rest of the process (the server's threads) per frame;
+  ``drawing``: the CPU time of the drawing process per frame (Linux's ``/proc``);
+* ``latency``: from the frame's arrival in the sink to its image's last byte at a page
+  (``X-Frame-Time`` to receipt, one clock: one machine), over all pages and rounds.
+
+Per setting it prints, for CPU and wall, the median over the rounds of each run's median
+and, in brackets, the lowest and highest of them (the spread of the same setting); and
+the ratio to the run without pages *of the same round* (median and range). Then the
+latency (median, p99), the images a page got (of the frames) and the encodings per frame.
+It prints the date and the load average before and after (the machine's cores may be
+shared: say it with any number).
 """
 
 from __future__ import annotations
@@ -38,10 +49,15 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
+#: Frames left out at the start of every run (the tracker's first faces, the pages' first
+#: image).
+SKIP = 10
+
 
 def client(url: str, seconds: float, out: Path) -> None:
-    """A page: read the image stream (and, in a thread, the state events) for ``seconds``;
-    write the latency of each image, seconds, to ``out`` (JSON)."""
+    """A page: read the image stream (and, in a thread, the state events) until the server
+    ends them or ``seconds`` pass; write the latency of each image, seconds, to ``out``
+    (JSON)."""
     parts = urlsplit(url)
     host, port = parts.hostname or "127.0.0.1", int(parts.port or 80)
     stop = time.monotonic() + seconds
@@ -63,7 +79,7 @@ def client(url: str, seconds: float, out: Path) -> None:
 
     thread = threading.Thread(target=read_events, daemon=True)
     thread.start()
-    conn = http.client.HTTPConnection(host, port, timeout=5)
+    conn = http.client.HTTPConnection(host, port, timeout=30)
     conn.request("GET", "/stream.mjpg")
     response = conn.getresponse()
     latencies: list[float] = []
@@ -89,12 +105,28 @@ def client(url: str, seconds: float, out: Path) -> None:
                 indices.append(int(headers["x-frame-index"]))
     except (OSError, KeyError, ValueError):
         pass
+    thread.join(1.0)
     out.write_text(json.dumps({"latency": latencies, "indices": indices, "events": events}))
+
+
+def _process_cpu(pid: int) -> float:
+    """CPU seconds (user + system) of process ``pid`` so far (``nan`` without ``/proc``)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _drawing_cpu(view: Any) -> float:
+    pid = view._drawer.pid
+    return float("nan") if pid is None else _process_cpu(pid)
 
 
 def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
         work: Path) -> dict[str, Any]:
-    """One paced run with ``pages`` client processes; costs (s) and the pages' results."""
+    """One paced run with ``pages`` client processes: per-frame costs (s) and the pages'
+    results."""
     from withme.data.phases import PhaseFeed
     from withme.people.appearance import ShotCutDetector, default_appearance
     from withme.pipeline.online import OnlineCore
@@ -113,12 +145,33 @@ def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
     procs = []
     for k in range(pages):
         procs.append(subprocess.Popen([sys.executable, __file__, "--client", server.url,
-                                       "--seconds", str(seconds + 3),
+                                       "--seconds", str(seconds + 30),
                                        "--out", str(work / f"page{pages}-{k}.json")]))
-    time.sleep(1.5 if pages else 0.0)  # the pages connect
+    deadline = time.monotonic() + 30
+    while view.pages < pages and time.monotonic() < deadline:  # the pages connect
+        time.sleep(0.05)
+    time.sleep(0.5)
     released: dict[int, tuple[float, float]] = {}
-    costs: list[float] = []
+    wall: list[float] = []
     cpu: list[float] = []
+    sink: list[float] = []
+    inner = view.write
+
+    def timed_write(frame: Any) -> None:
+        t0 = time.perf_counter()
+        inner(frame)
+        sink.append(time.perf_counter() - t0)
+
+    view.write = timed_write  # type: ignore[method-assign]
+    ends: dict[str, float] = {}
+    close = view.close
+
+    def measured_close() -> None:  # before the server's stop ends the drawing process
+        ends.update(drawing=_drawing_cpu(view), encoded=view.encoded,
+                    process=time.process_time(), thread=time.thread_time())
+        close()
+
+    view.close = measured_close  # type: ignore[method-assign]
 
     def source() -> Any:
         for k, t, image in paced(((k, k / video.fps, im) for k, im in enumerate(images))):
@@ -126,22 +179,76 @@ def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
             yield k, t, image
 
     def done(frame: Any) -> None:
-        wall, thread = released[frame.index]
-        costs.append(time.perf_counter() - wall)
-        cpu.append(time.thread_time() - thread)
+        t_wall, t_cpu = released[frame.index]
+        wall.append(time.perf_counter() - t_wall)
+        cpu.append(time.thread_time() - t_cpu)
 
+    process0, thread0, draw0 = time.process_time(), time.thread_time(), _drawing_cpu(view)
+    encoded0 = view.encoded
     run_frames(source(), core, [view], on_frame=done)
+    encoded = ends["encoded"] - encoded0
+    draw = ends["drawing"] - draw0
+    rest = (ends["process"] - process0) - (ends["thread"] - thread0)
     results = []
     for k, proc in enumerate(procs):
-        proc.wait(timeout=seconds + 30)
+        proc.wait(timeout=seconds + 60)
         results.append(json.loads((work / f"page{pages}-{k}.json").read_text()))
-    return {"costs": costs, "cpu": cpu, "pages": results}
+    n = len(images)
+    return {"wall": wall[SKIP:], "cpu": cpu[SKIP:], "sink": sink[SKIP:], "pages": results,
+            "server": rest / n, "drawing": draw / n, "encoded": encoded / n}
+
+
+def _ms(values: list[float]) -> str:
+    """``median [low-high]`` of per-run values, milliseconds."""
+    ms = [1000 * v for v in values]
+    return f"{statistics.median(ms):.2f} [{min(ms):.2f}-{max(ms):.2f}]"
+
+
+def _ratio(values: list[float]) -> str:
+    return f"{statistics.median(values):.3f} [{min(values):.3f}-{max(values):.3f}]"
+
+
+def table(counts: list[int], rounds: list[dict[int, dict[str, Any]]], frames: int) -> str:
+    """The Markdown table of the rounds (see the module docstring)."""
+    head = ("| pages | runs | CPU/frame median [range] | vs 0 pages | wall/frame median [range] "
+            "| vs 0 pages | sink write | server CPU/frame | drawing CPU/frame "
+            "| encodings/frame | latency median | latency p99 | images/page |")
+    lines = [head, "|" + " ---: |" * (head.count("|") - 1)]
+    for pages in counts:
+        runs = [r[pages] for r in rounds]
+        cpu = [statistics.median(r["cpu"]) for r in runs]
+        wall = [statistics.median(r["wall"]) for r in runs]
+        if 0 in counts:
+            cpu_vs = _ratio([statistics.median(r[pages]["cpu"]) / statistics.median(r[0]["cpu"])
+                             for r in rounds])
+            wall_vs = _ratio([statistics.median(r[pages]["wall"])
+                              / statistics.median(r[0]["wall"]) for r in rounds])
+        else:
+            cpu_vs = wall_vs = "-"
+        sink = statistics.median(statistics.median(r["sink"]) for r in runs)
+        server = statistics.median(r["server"] for r in runs)
+        drawing = [r["drawing"] for r in runs if r["drawing"] == r["drawing"]]
+        encoded = statistics.median(r["encoded"] for r in runs)
+        lat = sorted(1000 * x for r in runs for p in r["pages"] for x in p["latency"])
+        if lat:
+            p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
+            latency = f"{statistics.median(lat):.1f} ms | {p99:.1f} ms"
+            shown = statistics.median(len(p["indices"]) for r in runs for p in r["pages"])
+            got = f"{shown:.0f} of {frames}"
+        else:
+            latency, got = "- | -", "-"
+        draw = f"{1000 * statistics.median(drawing):.2f} ms" if drawing else "-"
+        lines.append(f"| {pages} | {len(runs)} | {_ms(cpu)} ms | {cpu_vs} | {_ms(wall)} ms "
+                     f"| {wall_vs} | {1000 * sink:.3f} ms | {1000 * server:.2f} ms | {draw} "
+                     f"| {encoded:.2f} | {latency} | {got} |")
+    return "\n".join(lines)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--frames", type=int, default=160, help="frames per run (10 per s)")
+    parser.add_argument("--frames", type=int, default=100, help="frames per run (10 per s)")
     parser.add_argument("--browsers", default="0,1,3", help="numbers of pages, comma-separated")
+    parser.add_argument("--repeat", type=int, default=5, help="rounds of the settings")
     parser.add_argument("--client", help=argparse.SUPPRESS)
     parser.add_argument("--seconds", type=float, help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
@@ -161,37 +268,22 @@ def main() -> None:
     images = images[: args.frames]
     scene = scene_from_toml(video.scene_toml, "two-person scene")
     config = two_person_config()
-    counts = [int(c) for c in args.browsers.split(",")]
-    rows = []
+    counts = list(dict.fromkeys(int(c) for c in args.browsers.split(",")))
+    load0 = os.getloadavg()
+    started = time.strftime("%Y-%m-%d %H:%M %Z")
+    rounds: list[dict[int, dict[str, Any]]] = []
     with tempfile.TemporaryDirectory() as tmp:
-        for pages in counts:
-            load = os.getloadavg()[0]
-            got = run(pages, images, video, scene, config, Path(tmp))
-            rows.append((pages, got, load))
-    base = statistics.median(rows[0][1]["costs"]) if rows and rows[0][0] == 0 else None
-    print(f"live view: {args.frames} frames of the two-person video at 10 frames/s, "
-          f"{time.strftime('%Y-%m-%d %H:%M %Z')}")
-    base_cpu = statistics.median(rows[0][1]["cpu"]) if base else None
-    print("pages  frames  cost median  cost mean  vs 0 pages  CPU median  vs 0 pages  "
-          "latency median  latency p99  images/page  load")
-    for pages, got, load in rows:
-        costs = [1000 * c for c in got["costs"]]
-        cpu = statistics.median(got["cpu"])
-        cpu_ratio = f"{cpu / base_cpu:9.2f}" if base_cpu else "        -"
-        lat = sorted(1000 * x for r in got["pages"] for x in r["latency"])
-        med = statistics.median(costs)
-        ratio = f"{med / (1000 * base):9.2f}" if base else "        -"
-        if lat:
-            p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
-            latency = f"{statistics.median(lat):11.1f} ms  {p99:8.1f} ms"
-        else:
-            latency = f"{'-':>14}  {'-':>11}"
-        shown = (statistics.mean(len(r["indices"]) for r in got["pages"])
-                 if got["pages"] else float("nan"))
-        print(f"{pages:5d}  {len(costs):6d}  {med:8.1f} ms  {statistics.mean(costs):6.1f} ms  "
-              f"{ratio}   {1000 * cpu:6.1f} ms  {cpu_ratio}   {latency}  {shown:11.0f}  "
-              f"{load:4.1f}")
-    print(f"load average now: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        run(max(counts), images[: 2 * SKIP], video, scene, config, Path(tmp))  # warm-up
+        for k in range(args.repeat):
+            rounds.append({pages: run(pages, images, video, scene, config, Path(tmp))
+                           for pages in counts})
+            print(f"round {k + 1} of {args.repeat} done", file=sys.stderr, flush=True)
+    load1 = os.getloadavg()
+    print(f"live view: {args.frames} frames of the two-person video at 10 frames/s per run, "
+          f"{args.repeat} rounds of pages {','.join(map(str, counts))}, started {started}; "
+          f"load average {' '.join(f'{x:.2f}' for x in load0)} before, "
+          f"{' '.join(f'{x:.2f}' for x in load1)} after; {os.cpu_count()} cores")
+    print(table(counts, rounds, args.frames))
 
 
 if __name__ == "__main__":

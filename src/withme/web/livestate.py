@@ -54,20 +54,11 @@ def _num(value: float | None, digits: int = 4) -> float | None:
     return None if value is None or math.isnan(value) else round(float(value), digits)
 
 
-_WORKER: dict[str, Any] = {}  # in the drawing process: the scene and the cone's aperture
-
-
 #: The drawing process's niceness increment: the run's own work comes first on a busy machine.
 DRAW_NICENESS = 10
-
-
-def _init_worker(scene: Scene, fov: float) -> None:
-    _WORKER.update(scene=scene, fov=fov)
-    if hasattr(os, "nice"):
-        try:
-            os.nice(DRAW_NICENESS)
-        except OSError:
-            pass
+#: Seconds to wait for the drawing process to start (its imports), and for one image.
+DRAW_START_TIMEOUT = 120.0
+DRAW_TIMEOUT = 30.0
 
 
 def draw_jpeg(image: Any, frame: TrackFrame, scene: Scene, fov: float) -> bytes | None:
@@ -82,39 +73,93 @@ def draw_jpeg(image: Any, frame: TrackFrame, scene: Scene, fov: float) -> bytes 
     return data.tobytes() if ok else None
 
 
-def _warm_up() -> None:
-    import cv2  # noqa: F401
-
-    import withme.pipeline.draw  # noqa: F401
+_FAILED = b"failed: "  # a JPEG begins with the bytes FF D8
 
 
-def _draw_in_worker(image: Any, frame: TrackFrame) -> bytes | None:
-    return draw_jpeg(image, frame, _WORKER["scene"], _WORKER["fov"])
+def _drawing_process(conn: Any, scene: Scene, fov: float) -> None:
+    """The drawing process's loop: ``(shared memory name, shape, dtype, frame)`` in,
+    the JPEG bytes out (empty when the encoder fails); ``None`` in: the end."""
+    from multiprocessing import shared_memory
+
+    import numpy as np
+
+    import withme.pipeline.draw  # noqa: F401  (the imports before the first image)
+
+    if hasattr(os, "nice"):
+        try:
+            os.nice(DRAW_NICENESS)
+        except OSError:
+            pass
+    conn.send_bytes(b"ready")
+    memory: Any = None
+    try:
+        while True:
+            try:
+                message = conn.recv()
+            except EOFError:
+                return
+            if message is None:
+                return
+            name, shape, dtype, frame = message
+            if memory is None or memory.name != name:
+                if memory is not None:
+                    memory.close()
+                memory = shared_memory.SharedMemory(name)
+            image = np.ndarray(shape, np.dtype(dtype), buffer=memory.buf)
+            try:
+                data = draw_jpeg(image, frame, scene, fov) or b""
+            except Exception as exc:  # the caller draws it again, and sees the error
+                data = _FAILED + f"{type(exc).__name__}: {exc}".encode()
+            del image
+            conn.send_bytes(data)
+    finally:
+        if memory is not None:
+            memory.close()
 
 
 class _Drawer:
     """Draws and encodes the pages' image in a process of its own (the drawing is Python
     work that would hold the interpreter's lock the pipeline needs); in this thread when
-    that process cannot be had. Started at the first image a page asks for."""
+    that process cannot be had. The image goes through shared memory (one copy, without
+    the interpreter's lock), the frame's small rest through a pipe: the server's threads
+    pickle a few kilobytes per image. One image at a time (the caller's lock)."""
 
     def __init__(self, scene: Scene, fov: float) -> None:
         self.scene, self.fov = scene, fov
-        self._pool: Any = None
+        self._process: Any = None
+        self._conn: Any = None
+        self._memory: Any = None
         self._failed = False
+        self._closed = False
+        self._lock = threading.RLock()  # the pipe and the memory: one image at a time
+
+    @property
+    def pid(self) -> int | None:
+        """The drawing process's id (``None`` when there is none)."""
+        return None if self._process is None else self._process.pid
 
     def start(self) -> None:
         """Start the drawing process and wait until it is ready (imports done)."""
-        if self._pool is None and not self._failed:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
+        with self._lock:
+            if self._process is None and not self._failed and not self._closed:
+                self._spawn()
 
-            try:
-                self._pool = ProcessPoolExecutor(
-                    1, mp_context=multiprocessing.get_context("spawn"),
-                    initializer=_init_worker, initargs=(self.scene, self.fov))
-                self._pool.submit(_warm_up).result(timeout=120)
-            except Exception as exc:
-                self._give_up(exc)
+    def _spawn(self) -> None:
+        import multiprocessing
+
+        try:
+            context = multiprocessing.get_context("spawn")
+            ours, theirs = context.Pipe()
+            self._process = context.Process(
+                target=_drawing_process, args=(theirs, self.scene, self.fov),
+                name="withme-draw", daemon=True)
+            self._process.start()
+            theirs.close()
+            self._conn = ours
+            if not ours.poll(DRAW_START_TIMEOUT) or ours.recv_bytes() != b"ready":
+                raise WithmeError("the drawing process did not start")
+        except Exception as exc:
+            self._give_up(exc)
 
     def _give_up(self, exc: BaseException) -> None:
         import warnings
@@ -124,27 +169,80 @@ class _Drawer:
         warnings.warn(f"live view: drawing in this process ({type(exc).__name__}: {exc})",
                       WithmeWarning, stacklevel=3)
         self._failed = True
+        self._stop()
+
+    def _shared(self, image: Any) -> Any:
+        """The shared-memory array for an image like ``image``."""
+        from multiprocessing import shared_memory
+
+        import numpy as np
+
+        if self._memory is None or self._memory[1].shape != image.shape \
+                or self._memory[1].dtype != image.dtype:
+            self._release_memory()
+            memory = shared_memory.SharedMemory(create=True, size=max(1, image.nbytes))
+            self._memory = (memory, np.ndarray(image.shape, image.dtype, buffer=memory.buf))
+        return self._memory
 
     def draw(self, frame: TrackFrame) -> bytes | None:
         import dataclasses
 
+        import numpy as np
+
         if frame.image is None:
             return None
-        if not self._failed:
-            try:
-                if self._pool is None:
-                    self.start()
-                bare = dataclasses.replace(frame, image=None)
-                result: bytes | None = self._pool.submit(_draw_in_worker, frame.image,
-                                                         bare).result(timeout=30)
-                return result
-            except Exception as exc:  # no process (a sandbox), or it died: draw here
-                self._give_up(exc)
+        with self._lock:
+            self.start()
+            if self._conn is not None:
+                try:
+                    memory, shared = self._shared(frame.image)
+                    np.copyto(shared, frame.image)
+                    self._conn.send((memory.name, shared.shape, shared.dtype.str,
+                                     dataclasses.replace(frame, image=None)))
+                    if not self._conn.poll(DRAW_TIMEOUT):
+                        raise WithmeError(f"no image from the drawing process in "
+                                          f"{DRAW_TIMEOUT:g} s")
+                    data: bytes = self._conn.recv_bytes()
+                    if data.startswith(_FAILED):
+                        raise WithmeError(data[len(_FAILED):].decode(errors="replace"))
+                    return data or None
+                except Exception as exc:  # no process (a sandbox), or it died: draw here
+                    self._give_up(exc)
+        # without the process (it could not start, or the run has ended)
         return draw_jpeg(frame.image, frame, self.scene, self.fov)
 
+    def _release_memory(self) -> None:
+        if self._memory is not None:
+            memory, self._memory = self._memory[0], None
+            try:
+                memory.close()
+            except BufferError:  # an array on it is still alive: unmapped when it goes
+                pass
+            try:
+                memory.unlink()
+            except FileNotFoundError:
+                pass
+
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+        """End the drawing process and free the shared memory (later images are drawn in
+        the caller's thread)."""
+        with self._lock:
+            self._closed = True
+            self._stop()
+
+    def _stop(self) -> None:
+        conn, process, self._conn, self._process = self._conn, self._process, None, None
+        if conn is not None:
+            try:
+                conn.send(None)
+            except (OSError, ValueError):
+                pass
+            conn.close()
+        if process is not None:
+            process.join(1.0)
+            if process.is_alive():
+                process.terminate()
+        self._release_memory()
 
 
 @dataclass
@@ -212,6 +310,7 @@ class LiveView:
         self._wall: deque[float] = deque()
         self.frames = 0
         self.dropped = 0  # frames a page skipped, summed over the pages
+        self.encoded = 0  # frames drawn and JPEG-encoded for the pages
         self.pages = 0  # image streams open now
         self.version = 0  # grows with every frame and every phase request
         self.ended = False
@@ -284,8 +383,7 @@ class LiveView:
     def start(self) -> None:
         """Start the process that draws the pages' image (before the run: it takes a few
         seconds of imports, which a run should not share its cores with)."""
-        if self._drawer._pool is None and not self._drawer._failed:
-            self._drawer.start()
+        self._drawer.start()
 
     def set_phase(self, phase: str | None) -> None:
         """Ask for ``phase`` (``None``: no phase) from the next frame on, as ``--phases -``
@@ -327,6 +425,7 @@ class LiveView:
             if data is None:
                 return cached
             self._jpeg = (frame.index, written, data)
+            self.encoded += 1
             return self._jpeg
 
     def count_skipped(self, n: int) -> None:
