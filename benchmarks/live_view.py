@@ -118,6 +118,16 @@ def _process_cpu(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _sched() -> tuple[float, float]:
+    """(on a core, waiting for a core), seconds, of the calling thread so far (Linux's
+    ``/proc/thread-self/schedstat``; ``nan`` without it)."""
+    try:
+        fields = Path("/proc/thread-self/schedstat").read_text().split()
+    except OSError:
+        return float("nan"), float("nan")
+    return int(fields[0]) / 1e9, int(fields[1]) / 1e9
+
+
 def _drawing_cpu(view: Any) -> float:
     pid = view._drawer.pid
     return float("nan") if pid is None else _process_cpu(pid)
@@ -151,9 +161,11 @@ def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
     while view.pages < pages and time.monotonic() < deadline:  # the pages connect
         time.sleep(0.05)
     time.sleep(0.5)
-    released: dict[int, tuple[float, float]] = {}
+    released: dict[int, tuple[float, float, tuple[float, float]]] = {}
     wall: list[float] = []
     cpu: list[float] = []
+    queued: list[float] = []  # waiting for a core
+    blocked: list[float] = []  # neither on a core nor waiting for one: the lock
     sink: list[float] = []
     inner = view.write
 
@@ -175,13 +187,16 @@ def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
 
     def source() -> Any:
         for k, t, image in paced(((k, k / video.fps, im) for k, im in enumerate(images))):
-            released[k] = (time.perf_counter(), time.thread_time())
+            released[k] = (time.perf_counter(), time.thread_time(), _sched())
             yield k, t, image
 
     def done(frame: Any) -> None:
-        t_wall, t_cpu = released[frame.index]
+        t_wall, t_cpu, (t_on, t_queued) = released[frame.index]
+        on, waiting = _sched()
         wall.append(time.perf_counter() - t_wall)
         cpu.append(time.thread_time() - t_cpu)
+        queued.append(waiting - t_queued)
+        blocked.append(wall[-1] - (on - t_on) - queued[-1])
 
     process0, thread0, draw0 = time.process_time(), time.thread_time(), _drawing_cpu(view)
     encoded0 = view.encoded
@@ -195,6 +210,7 @@ def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
         results.append(json.loads((work / f"page{pages}-{k}.json").read_text()))
     n = len(images)
     return {"wall": wall[SKIP:], "cpu": cpu[SKIP:], "sink": sink[SKIP:], "pages": results,
+            "queued": queued[SKIP:], "blocked": blocked[SKIP:],
             "server": rest / n, "drawing": draw / n, "encoded": encoded / n}
 
 
@@ -211,7 +227,8 @@ def _ratio(values: list[float]) -> str:
 def table(counts: list[int], rounds: list[dict[int, dict[str, Any]]], frames: int) -> str:
     """The Markdown table of the rounds (see the module docstring)."""
     head = ("| pages | runs | CPU/frame median [range] | vs 0 pages | wall/frame median [range] "
-            "| vs 0 pages | sink write | server CPU/frame | drawing CPU/frame "
+            "| vs 0 pages | wall mean: on a core | waiting for a core | waiting for the lock "
+            "| sink write | server CPU/frame | drawing CPU/frame "
             "| encodings/frame | latency median | latency p99 | images/page |")
     lines = [head, "|" + " ---: |" * (head.count("|") - 1)]
     for pages in counts:
@@ -226,6 +243,10 @@ def table(counts: list[int], rounds: list[dict[int, dict[str, Any]]], frames: in
         else:
             cpu_vs = wall_vs = "-"
         sink = statistics.median(statistics.median(r["sink"]) for r in runs)
+        queued = statistics.median(statistics.mean(r["queued"]) for r in runs)
+        blocked = statistics.median(statistics.mean(r["blocked"]) for r in runs)
+        on = statistics.median(statistics.mean(r["wall"]) - statistics.mean(r["queued"])
+                               - statistics.mean(r["blocked"]) for r in runs)
         server = statistics.median(r["server"] for r in runs)
         drawing = [r["drawing"] for r in runs if r["drawing"] == r["drawing"]]
         encoded = statistics.median(r["encoded"] for r in runs)
@@ -239,7 +260,8 @@ def table(counts: list[int], rounds: list[dict[int, dict[str, Any]]], frames: in
             latency, got = "- | -", "-"
         draw = f"{1000 * statistics.median(drawing):.2f} ms" if drawing else "-"
         lines.append(f"| {pages} | {len(runs)} | {_ms(cpu)} ms | {cpu_vs} | {_ms(wall)} ms "
-                     f"| {wall_vs} | {1000 * sink:.3f} ms | {1000 * server:.2f} ms | {draw} "
+                     f"| {wall_vs} | {1000 * on:.2f} ms | {1000 * queued:.2f} ms "
+                     f"| {1000 * blocked:.2f} ms | {1000 * sink:.3f} ms | {1000 * server:.2f} ms | {draw} "
                      f"| {encoded:.2f} | {latency} | {got} |")
     return "\n".join(lines)
 

@@ -140,8 +140,26 @@ def live_app(view: LiveView) -> Any:
         return StreamingResponse(stream(), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-cache"})
 
+    drawing: dict[str, Any] = {"task": None}
+
+    async def latest_jpeg() -> Any:
+        """:meth:`LiveView.jpeg` without a thread when the latest image is encoded, else
+        drawn in one worker thread for all the streams that ask meanwhile."""
+        got = view.cached_jpeg()
+        if got is not None:
+            return got
+        wanted, _ = view.latest()
+        for _ in range(2):  # the second when the drawing joined was of an older frame
+            task = drawing["task"]
+            if task is None or task.done():
+                task = drawing["task"] = asyncio.ensure_future(run_in_threadpool(view.jpeg))
+            got = await asyncio.shield(task)
+            if got is None or got[0] >= wanted:
+                break
+        return got
+
     async def frame_jpg(request: Request) -> Any:
-        got = await run_in_threadpool(view.jpeg)
+        got = await latest_jpeg()
         if got is None:
             return JSONResponse({"error": "no frame yet"}, status_code=503)
         return Response(got[2], media_type="image/jpeg",
@@ -162,7 +180,7 @@ def live_app(view: LiveView) -> Any:
                             return
                         await wake.wait(KEEPALIVE)
                         continue
-                    got = await run_in_threadpool(view.jpeg)
+                    got = await latest_jpeg()
                     if got is None or got[0] == sent:
                         await wake.wait(KEEPALIVE)
                         continue

@@ -411,11 +411,12 @@ class LiveView:
     def jpeg(self) -> tuple[int, float, bytes] | None:
         """The latest frame with an image, drawn and JPEG-encoded: ``(index, time.time()
         it came, bytes)``; encoded once per frame (``None``: no image yet)."""
+        cached = self.cached_jpeg()
+        if cached is not None:
+            return cached
         with self._lock:
             frame, written, cached = self._frame, self._written, self._jpeg
         if frame is None or frame.image is None:
-            return cached
-        if cached is not None and cached[0] == frame.index:
             return cached
         with self._encode_lock:
             cached = self._jpeg
@@ -427,6 +428,17 @@ class LiveView:
             self._jpeg = (frame.index, written, data)
             self.encoded += 1
             return self._jpeg
+
+    def cached_jpeg(self) -> tuple[int, float, bytes] | None:
+        """:meth:`jpeg` when it need not draw (the latest frame's image is encoded, or
+        the latest frame has none), else ``None``; never waits for a drawing."""
+        with self._lock:
+            frame, cached = self._frame, self._jpeg
+        if frame is None:
+            return None
+        if frame.image is None or (cached is not None and cached[0] == frame.index):
+            return cached
+        return None
 
     def count_skipped(self, n: int) -> None:
         with self._lock:
