@@ -110,3 +110,35 @@ def test_the_image_is_the_annotated_frame() -> None:
         assert want.any()  # the overlay drew something on the black frame
     finally:
         view.close()
+
+
+def test_no_frame_is_encoded_until_a_page_asks_and_then_once() -> None:
+    pytest.importorskip("cv2")
+    import warnings
+    from multiprocessing import shared_memory
+
+    from withme.data.phases import PhaseFeed
+    from withme.errors import WithmeWarning
+    from withme.web.livestate import LiveView
+
+    core, scene, frames = frames_on_true_poses(PhaseFeed(), image=True)
+    view = LiveView(scene, core.config, feed=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", WithmeWarning)  # drawn in its process, not here
+        try:
+            for _ in range(5):
+                view.write(next(frames))
+            assert view.encoded == 0 and view.cached_jpeg() is None  # no page: no drawing
+            first = view.jpeg()
+            assert first is not None and first[0] == 4 and view.encoded == 1
+            assert view.cached_jpeg() is first and view.jpeg() is first
+            assert view._drawer.pid is not None
+            name = view._drawer._memory[0].name  # the image went through shared memory
+            view.write(next(frames))
+            assert view.cached_jpeg() is None
+            assert view.jpeg()[0] == 5 and view.encoded == 2
+        finally:
+            view.close()
+    assert view._drawer.pid is None
+    with pytest.raises(FileNotFoundError):  # freed with the run
+        shared_memory.SharedMemory(name)
