@@ -20,16 +20,24 @@ Measured inside the process, per frame (the first :data:`SKIP` frames of a run l
   whatever else ran on the machine;
 * ``wall``: the wall time of the same span (pacing sleeps excluded), which also holds the
   waits for a core and for the interpreter's lock;
+* ``waiting for a core``: the time the pipeline's thread was ready to run but had no core
+  in that span (Linux's ``/proc/thread-self/schedstat``): the machine's load, the pages'
+  processes among it; ``waiting for the lock``: the rest of the wall time that was neither
+  on a core nor waiting for one (the interpreter's lock that the server's threads hold, the
+  view's lock); ``wall less waiting for a core``: what the frame takes where a core is free
+  (on a core plus waiting for the lock);
 * ``sink``: the wall time of the live view's ``write`` alone;
 * ``server``: the CPU time of the rest of the process (the server's threads) per frame;
   ``drawing``: the CPU time of the drawing process per frame (Linux's ``/proc``);
 * ``latency``: from the frame's arrival in the sink to its image's last byte at a page
   (``X-Frame-Time`` to receipt, one clock: one machine), over all pages and rounds.
 
-Per setting it prints, for CPU and wall, the median over the rounds of each run's median
-and, in brackets, the lowest and highest of them (the spread of the same setting); and
-the ratio to the run without pages *of the same round* (median and range). Then the
-latency (median, p99), the images a page got (of the frames) and the encodings per frame.
+Per setting it prints, for CPU, wall and wall less waiting for a core, the median over the
+rounds of each run's median and, in brackets, the lowest and highest of them (the spread
+of the same setting), and the ratio to the run without pages *of the same round* (median
+and range); the waits (per-frame means, median over the rounds); then the latency (median,
+p99, over all pages and rounds), the images a page got (of the frames) and the drawings
+per frame.
 It prints the date and the load average before and after (the machine's cores may be
 shared: say it with any number).
 """
@@ -224,45 +232,46 @@ def _ratio(values: list[float]) -> str:
     return f"{statistics.median(values):.3f} [{min(values):.3f}-{max(values):.3f}]"
 
 
+def _own(run: dict[str, Any]) -> list[float]:
+    """Per frame: the wall time less the time spent waiting for a core (on a core, or
+    waiting for the interpreter's lock), seconds."""
+    return [w - q for w, q in zip(run["wall"], run["queued"], strict=True)]
+
+
 def table(counts: list[int], rounds: list[dict[int, dict[str, Any]]], frames: int) -> str:
     """The Markdown table of the rounds (see the module docstring)."""
-    head = ("| pages | runs | CPU/frame median [range] | vs 0 pages | wall/frame median [range] "
-            "| vs 0 pages | wall mean: on a core | waiting for a core | waiting for the lock "
-            "| sink write | server CPU/frame | drawing CPU/frame "
+    head = ("| pages | runs | CPU/frame | vs 0 pages | wall/frame | vs 0 pages "
+            "| wall less waiting for a core | vs 0 pages | waiting for a core "
+            "| waiting for the lock | sink write | server CPU/frame | drawing CPU/frame "
             "| encodings/frame | latency median | latency p99 | images/page |")
     lines = [head, "|" + " ---: |" * (head.count("|") - 1)]
+    metrics = {"cpu": lambda r: r["cpu"], "wall": lambda r: r["wall"], "own": _own}
     for pages in counts:
         runs = [r[pages] for r in rounds]
-        cpu = [statistics.median(r["cpu"]) for r in runs]
-        wall = [statistics.median(r["wall"]) for r in runs]
-        if 0 in counts:
-            cpu_vs = _ratio([statistics.median(r[pages]["cpu"]) / statistics.median(r[0]["cpu"])
-                             for r in rounds])
-            wall_vs = _ratio([statistics.median(r[pages]["wall"])
-                              / statistics.median(r[0]["wall"]) for r in rounds])
-        else:
-            cpu_vs = wall_vs = "-"
-        sink = statistics.median(statistics.median(r["sink"]) for r in runs)
-        queued = statistics.median(statistics.mean(r["queued"]) for r in runs)
-        blocked = statistics.median(statistics.mean(r["blocked"]) for r in runs)
-        on = statistics.median(statistics.mean(r["wall"]) - statistics.mean(r["queued"])
-                               - statistics.mean(r["blocked"]) for r in runs)
-        server = statistics.median(r["server"] for r in runs)
+        cells = []
+        for metric in metrics.values():
+            cells.append(_ms([statistics.median(metric(r)) for r in runs]) + " ms")
+            cells.append(_ratio([statistics.median(metric(r[pages]))
+                                 / statistics.median(metric(r[0])) for r in rounds])
+                         if 0 in counts else "-")
+        for key in ("queued", "blocked"):  # means, that add up with the time on a core
+            cells.append(f"{1000 * statistics.median(statistics.mean(r[key]) for r in runs):.2f}"
+                         " ms")
+        cells.append(f"{1000 * statistics.median(statistics.median(r['sink']) for r in runs):.3f}"
+                     " ms")
+        cells.append(f"{1000 * statistics.median(r['server'] for r in runs):.2f} ms")
         drawing = [r["drawing"] for r in runs if r["drawing"] == r["drawing"]]
-        encoded = statistics.median(r["encoded"] for r in runs)
+        cells.append(f"{1000 * statistics.median(drawing):.2f} ms" if drawing else "-")
+        cells.append(f"{statistics.median(r['encoded'] for r in runs):.2f}")
         lat = sorted(1000 * x for r in runs for p in r["pages"] for x in p["latency"])
         if lat:
             p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
-            latency = f"{statistics.median(lat):.1f} ms | {p99:.1f} ms"
             shown = statistics.median(len(p["indices"]) for r in runs for p in r["pages"])
-            got = f"{shown:.0f} of {frames}"
+            cells += [f"{statistics.median(lat):.1f} ms", f"{p99:.1f} ms",
+                      f"{shown:.0f} of {frames}"]
         else:
-            latency, got = "- | -", "-"
-        draw = f"{1000 * statistics.median(drawing):.2f} ms" if drawing else "-"
-        lines.append(f"| {pages} | {len(runs)} | {_ms(cpu)} ms | {cpu_vs} | {_ms(wall)} ms "
-                     f"| {wall_vs} | {1000 * on:.2f} ms | {1000 * queued:.2f} ms "
-                     f"| {1000 * blocked:.2f} ms | {1000 * sink:.3f} ms | {1000 * server:.2f} ms | {draw} "
-                     f"| {encoded:.2f} | {latency} | {got} |")
+            cells += ["-", "-", "-"]
+        lines.append(f"| {pages} | {len(runs)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

@@ -6,7 +6,8 @@ only keeps a reference to the frame and updates a few numbers per person under a
 threads ask for :meth:`~LiveView.jpeg` (the latest frame drawn as ``--annotate`` draws it,
 :func:`withme.pipeline.draw.draw_track_frame`, JPEG-encoded once per frame however many pages ask,
 and only when one asks: at the pace of the fastest page; drawn in a process of its own, so
-that the drawing's Python work does not hold the interpreter's lock the pipeline needs)
+that the drawing's Python work does not hold the interpreter's lock the pipeline needs,
+the image handed over through shared memory)
 and :meth:`~LiveView.state` (a JSON-ready dict). A page that is slower than the camera
 gets the latest frame when it is ready: it skips frames, counted in ``dropped``.
 
