@@ -1,7 +1,7 @@
 """The live view's cost: the pipeline's per-frame cost with 0, 1 and 3 pages open, and the
 frame-to-page latency.
 
-Usage: python benchmarks/live_view.py [--frames N] [--browsers 0,1,3] [--repeat R]
+Usage: python benchmarks/live_view.py [--frames N] [--browsers 0,1,3,0] [--repeat R]
 
 The generated two-person video (:func:`withme.synthetic.session.two_person_video`, 10 frames/s,
 rendered once, in memory) is played at its own rate (:func:`withme.pipeline.track.paced`) through
@@ -11,9 +11,11 @@ serve_live`). A page is a separate process (this script with ``--client``) that 
 the browser reads: the MJPEG image stream and the server-sent state events, from before
 the first frame to the run's end.
 
-The settings run interleaved, ``R`` rounds of ``0, 1, 3, 0, 1, 3, ...`` (after one
-discarded warm-up run), so that a change in the machine's load falls on every setting alike.
-Measured inside the process, per frame (the first :data:`SKIP` frames of a run left out):
+The settings run interleaved, ``R`` rounds of ``0, 1, 3, 0`` (after one discarded warm-up
+run), so that a change in the machine's load falls on every setting alike; the second run
+without pages of each round, compared with the first, shows how closely two runs of the
+same setting agree (the measurement's resolution). Measured inside the process, per frame
+(the first :data:`SKIP` frames of a run left out):
 
 * ``CPU``: the CPU time of the pipeline's thread (``time.thread_time``) from the frame's
   release by the source to the end of its sinks: the work the pipeline did for the frame,
@@ -22,12 +24,13 @@ Measured inside the process, per frame (the first :data:`SKIP` frames of a run l
   waits for a core and for the interpreter's lock;
 * ``waiting for a core``: the time the pipeline's thread was ready to run but had no core
   in that span (Linux's ``/proc/thread-self/schedstat``): the machine's load, the pages'
-  processes among it; ``waiting for the lock``: the rest of the wall time that was neither
-  on a core nor waiting for one (the interpreter's lock that the server's threads hold, the
-  view's lock); ``wall less waiting for a core``: what the frame takes where a core is free
-  (on a core plus waiting for the lock);
+  processes among it; ``waiting for other threads``: the rest of the wall time, neither on
+  a core nor waiting for one (for the interpreter's lock that the server's threads hold,
+  the view's lock, the libraries' worker threads); ``wall less waiting for a core``: what
+  the frame takes where a core is free (on a core plus waiting for other threads);
 * ``sink``: the wall time of the live view's ``write`` alone;
-* ``server``: the CPU time of the rest of the process (the server's threads) per frame;
+* ``server``: the CPU time of the rest of the process per frame (the server's threads, and
+  the libraries' own threads of the pipeline: the run without pages has those only);
   ``drawing``: the CPU time of the drawing process per frame (Linux's ``/proc``);
 * ``latency``: from the frame's arrival in the sink to its image's last byte at a page
   (``X-Frame-Time`` to receipt, one clock: one machine), over all pages and rounds.
@@ -173,7 +176,7 @@ def run(pages: int, images: list[Any], video: Any, scene: Any, config: Any,
     wall: list[float] = []
     cpu: list[float] = []
     queued: list[float] = []  # waiting for a core
-    blocked: list[float] = []  # neither on a core nor waiting for one: the lock
+    blocked: list[float] = []  # neither on a core nor waiting for one
     sink: list[float] = []
     inner = view.write
 
@@ -234,26 +237,29 @@ def _ratio(values: list[float]) -> str:
 
 def _own(run: dict[str, Any]) -> list[float]:
     """Per frame: the wall time less the time spent waiting for a core (on a core, or
-    waiting for the interpreter's lock), seconds."""
+    waiting for other threads), seconds."""
     return [w - q for w, q in zip(run["wall"], run["queued"], strict=True)]
 
 
-def table(counts: list[int], rounds: list[dict[int, dict[str, Any]]], frames: int) -> str:
-    """The Markdown table of the rounds (see the module docstring)."""
+def table(counts: list[int], rounds: list[list[dict[str, Any]]], frames: int) -> str:
+    """The Markdown table of the rounds (see the module docstring): a row per setting of
+    ``counts``, in order; a setting given again gets its own row ("again"), its ratio to
+    the first run without pages showing the measurement's own spread."""
     head = ("| pages | runs | CPU/frame | vs 0 pages | wall/frame | vs 0 pages "
             "| wall less waiting for a core | vs 0 pages | waiting for a core "
-            "| waiting for the lock | sink write | server CPU/frame | drawing CPU/frame "
+            "| waiting for other threads | sink write | server CPU/frame | drawing CPU/frame "
             "| encodings/frame | latency median | latency p99 | images/page |")
     lines = [head, "|" + " ---: |" * (head.count("|") - 1)]
     metrics = {"cpu": lambda r: r["cpu"], "wall": lambda r: r["wall"], "own": _own}
-    for pages in counts:
-        runs = [r[pages] for r in rounds]
+    base = counts.index(0) if 0 in counts else None
+    for k, pages in enumerate(counts):
+        runs = [r[k] for r in rounds]
         cells = []
         for metric in metrics.values():
             cells.append(_ms([statistics.median(metric(r)) for r in runs]) + " ms")
-            cells.append(_ratio([statistics.median(metric(r[pages]))
-                                 / statistics.median(metric(r[0])) for r in rounds])
-                         if 0 in counts else "-")
+            cells.append(_ratio([statistics.median(metric(r[k]))
+                                 / statistics.median(metric(r[base])) for r in rounds])
+                         if base is not None else "-")
         for key in ("queued", "blocked"):  # means, that add up with the time on a core
             cells.append(f"{1000 * statistics.median(statistics.mean(r[key]) for r in runs):.2f}"
                          " ms")
@@ -271,14 +277,17 @@ def table(counts: list[int], rounds: list[dict[int, dict[str, Any]]], frames: in
                       f"{shown:.0f} of {frames}"]
         else:
             cells += ["-", "-", "-"]
-        lines.append(f"| {pages} | {len(runs)} | " + " | ".join(cells) + " |")
+        label = f"{pages} again" if pages in counts[:k] else str(pages)
+        lines.append(f"| {label} | {len(runs)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", type=int, default=100, help="frames per run (10 per s)")
-    parser.add_argument("--browsers", default="0,1,3", help="numbers of pages, comma-separated")
+    parser.add_argument("--browsers", default="0,1,3,0",
+                        help="numbers of pages, comma-separated, run in this order each round "
+                        "(one given again: its own row, the measurement's own spread)")
     parser.add_argument("--repeat", type=int, default=5, help="rounds of the settings")
     parser.add_argument("--client", help=argparse.SUPPRESS)
     parser.add_argument("--seconds", type=float, help=argparse.SUPPRESS)
@@ -299,15 +308,15 @@ def main() -> None:
     images = images[: args.frames]
     scene = scene_from_toml(video.scene_toml, "two-person scene")
     config = two_person_config()
-    counts = list(dict.fromkeys(int(c) for c in args.browsers.split(",")))
+    counts = [int(c) for c in args.browsers.split(",")]
     load0 = os.getloadavg()
     started = time.strftime("%Y-%m-%d %H:%M %Z")
-    rounds: list[dict[int, dict[str, Any]]] = []
+    rounds: list[list[dict[str, Any]]] = []
     with tempfile.TemporaryDirectory() as tmp:
         run(max(counts), images[: 2 * SKIP], video, scene, config, Path(tmp))  # warm-up
         for k in range(args.repeat):
-            rounds.append({pages: run(pages, images, video, scene, config, Path(tmp))
-                           for pages in counts})
+            rounds.append([run(pages, images, video, scene, config, Path(tmp))
+                           for pages in counts])
             print(f"round {k + 1} of {args.repeat} done", file=sys.stderr, flush=True)
     load1 = os.getloadavg()
     print(f"live view: {args.frames} frames of the two-person video at 10 frames/s per run, "
