@@ -78,8 +78,10 @@ _FAILED = b"failed: "  # a JPEG begins with the bytes FF D8
 
 
 def _drawing_process(conn: Any, scene: Scene, fov: float) -> None:
-    """The drawing process's loop: ``(shared memory name, shape, dtype, frame)`` in,
-    the JPEG bytes out (empty when the encoder fails); ``None`` in: the end."""
+    """The drawing process's loop: ``(shared memory name, shape, dtype, frame)`` in (the
+    frame without its image, which is in the shared memory), the JPEG bytes out (empty
+    when the encoder fails, :data:`_FAILED` and the reason when the drawing raised);
+    ``None`` in, or the pipe closed: the end."""
     from multiprocessing import shared_memory
 
     import numpy as np
