@@ -93,7 +93,7 @@ def attend_file(
     from withme.io.files import atomic_path, make_folder
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table
-    from withme.io.record import now
+    from withme.io.record import command_line, now, write_running
     from withme.io.tracklogs import (
         PROBABILITIES_CSV,
         PersonFocusWriter,
@@ -108,6 +108,9 @@ def attend_file(
     table = read_pose_table(poses)
     result = attend(table, scene, config, intervals, **options)
     folder = make_folder(out)
+    # until the record is whole, session.json says the run did not end (a kill between
+    # the tables leaves a folder whose record says so, never the record of an older run)
+    write_running(folder, {"command": command_line(), "started": started})
     files = [folder / "focus.csv", folder / "withmeness.csv"]
     times = [f"{t:.4f}" for t in result.t.tolist()]
     cells: dict[tuple[str, ...] | None, str] = {}

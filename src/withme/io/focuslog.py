@@ -26,7 +26,7 @@ from withme.data.session import ONE_PERSON
 from withme.data.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 from withme.defaults import MAX_HOLD
 from withme.errors import WithmeError, collect, shorten
-from withme.io.files import ClosingWriter, check_grid, parse_seconds, read_csv
+from withme.io.files import ClosingWriter, check_grid, parse_csv, parse_seconds, read_log_text
 from withme.io.robotlog import report_unknown_labels
 
 HEADER = ("t", "targets")
@@ -96,7 +96,7 @@ def read_person_focus_span(
     as unknown) or, with ``strict``, are errors.
     """
     p = Path(path)
-    rows = read_csv(p, "Focus log")
+    rows = parse_csv(read_log_text(p, "Focus log"), p)
     if not rows:
         raise WithmeError(f"{p}: the focus log is empty.")
     head = tuple(c.strip() for c in rows[0])

@@ -28,7 +28,7 @@ from pathlib import Path
 from withme.data.cells import OTHER_TEXT, TARGET_SEPARATOR, UNKNOWN_TEXT
 from withme.data.timeline import MAX_SESSION
 from withme.errors import WithmeError, collect
-from withme.io.files import parse_csv, read_text
+from withme.io.files import parse_csv, read_log_text, read_text
 
 #: The key of the *no target* probability in the ``probabilities`` column.
 NO_TARGET_KEY = "none"
@@ -85,8 +85,12 @@ def _time(text: str) -> float:
     return t
 
 
-def _rows(path: Path, what: str) -> tuple[list[str], list[tuple[int, list[str]]]]:
-    rows = parse_csv(read_text(path, what), path)
+def _rows(path: Path, what: str, log: bool = False
+          ) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    """The header and the non-empty rows (with their line numbers); ``log``: a log written
+    row by row, whose half-written last line is left out (:func:`read_log_text`)."""
+    text = read_log_text(path, what) if log else read_text(path, what)
+    rows = parse_csv(text, path)
     if not rows:
         raise WithmeError(f"{path}: the {what.lower()} is empty.")
     header = [c.strip() for c in rows[0]]
@@ -97,7 +101,7 @@ def _rows(path: Path, what: str) -> tuple[list[str], list[tuple[int, list[str]]]
 def read_focus_table(path: str | Path) -> list[FocusRow]:
     """The rows of a focus table, in file order (every malformed row in one error)."""
     p = Path(path)
-    header, body = _rows(p, "Focus table")
+    header, body = _rows(p, "Focus table", log=True)
     if header[:2] == ["t", "targets"]:
         col_person = None
         col_targets = 1

@@ -21,7 +21,7 @@ from withme._moved import renamed
 from withme.data.poses import PoseTable
 from withme.errors import WithmeError, collect
 from withme.geometry.transforms import rotations_from_aflw_angles
-from withme.io.files import parse_csv, read_text
+from withme.io.files import parse_csv, read_log_text
 from withme.io.openface import REQUIRED as OPENFACE_REQUIRED
 from withme.io.openface import is_openface, openface_table, read_openface_rows
 
@@ -31,7 +31,7 @@ WITHME_REQUIRED = ("frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z")
 def read_pose_table(path: str | Path) -> PoseTable:
     """The head poses of a ``pose.csv`` or an OpenFace 2.x CSV (sniffed from the header)."""
     p = Path(path)
-    text = read_text(p, "Pose table")
+    text = read_log_text(p, "Pose table")
     fast = _fast_table(text, str(p))
     if fast is not None:
         return fast

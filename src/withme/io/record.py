@@ -1,6 +1,8 @@
 """``session.json``: the record of the run that made an output folder.
 
-Written last (atomically) into the folder of ``withme track``, ``withme attend`` and
+Written (atomically) at the start of ``withme track`` and ``withme attend`` with
+``"ended": null`` (:func:`write_running`: a record that stays so is that of a run cut off),
+and last into the folder of ``withme track``, ``withme attend`` and
 ``withme analyze`` (and ``withme batch``'s session folders, whose resume stamp is the same
 file, :mod:`withme.io.stamps`)::
 
@@ -133,6 +135,35 @@ def write_record(folder: str | Path, record: Mapping[str, Any]) -> Path:
     path = Path(folder) / RECORD
     data = {"withme": __version__, **{k: plain(v) for k, v in record.items()}}
     return write_text_atomic(path, json.dumps(data, indent=1) + "\n", "record of the run")
+
+
+def write_running(folder: str | Path, record: Mapping[str, Any]) -> Path:
+    """Write ``folder/session.json`` at the start of a run: ``record`` (the command,
+    settings, inputs and ``started``) with ``"ended": null``, ``"status": "running"`` and the
+    run's ``pid``. The run replaces it with its whole record when it ends; a record that
+    still says ``"ended": null`` is that of a run that was cut off (killed, the machine
+    stopped), and readers of the folder's logs say so (:func:`withme.io.files.run_ended`)."""
+    import os
+
+    return write_record(folder, {**record, "ended": None, "status": "running",
+                                 "pid": os.getpid()})
+
+
+def mark_killed(folder: str | Path, pid: int) -> None:
+    """A run found that the run of ``pid`` in ``folder`` was killed (its lock was stale):
+    its record, if it says it did not end, now says ``"status": "killed"`` and when that was
+    found (``killed_found``). Nothing else of the folder changes."""
+    record = read_record(folder)
+    if record is None or record.get("ended", "") is not None:
+        return
+    from withme.errors import WithmeError
+
+    record.pop("withme", None)
+    try:
+        write_record(folder, {**record, "status": "killed", "killed_found": now(),
+                              "pid": record.get("pid", pid)})
+    except WithmeError:
+        pass  # a read-only folder: the record still says the run did not end
 
 
 def read_record(folder: str | Path) -> dict[str, Any] | None:

@@ -210,6 +210,22 @@ def _record_start(root: Path) -> float:
     return float(t) if isinstance(t, (int, float)) and not isinstance(t, bool) else math.inf
 
 
+def _warn_cut_off(root: Path) -> None:
+    """A warning when the folder's ``session.json`` says the run that wrote it did not end
+    (killed: :func:`withme.io.record.write_running`): its logs stop where it was cut off."""
+    from withme.io.files import run_ended
+    from withme.io.record import read_record
+
+    if run_ended(root) is not False:
+        return
+    record = read_record(root) or {}
+    status = record.get("status")
+    how = "was killed" if status == "killed" else "did not end (killed?)"
+    warnings.warn(f"{root}: session.json says the run that wrote this folder (pid "
+                  f"{record.get('pid', '?')}) {how}: its logs stop where it was cut off.",
+                  WithmeWarning, stacklevel=3)
+
+
 def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -> Session:
     """Read one session folder, every person of its log, onto the grid of the robot log.
 
@@ -245,6 +261,7 @@ def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Sessi
                           f"{FOCUS_LOG!r}).")
     robot, first = read_robot_people(log, config, strict)
     first = min(first, _record_start(root))
+    _warn_cut_off(root)
     any_focus = next(iter(robot.values()))
     n, end = len(any_focus), any_focus.end
     spans: list[Span] = [(log.name, first, end)]

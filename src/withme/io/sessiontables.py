@@ -66,12 +66,20 @@ class SessionTables:
 
 
 def _csv(path: Path, dtype: dict[str, Any] | None = None) -> pd.DataFrame:
+    """A table of the folder (a half-written last line of a killed run left out, with a
+    warning: :func:`withme.io.files.read_log_text`); empty when the file is absent."""
+    import io
+
     import pandas as pd
+
+    from withme.io.files import read_log_text
 
     if not path.is_file():
         return pd.DataFrame()
+    text = read_log_text(path, "Session table")
     try:
-        return pd.read_csv(path, dtype=dtype, keep_default_na=False, na_values=[""])
+        return pd.read_csv(io.StringIO(text), dtype=dtype, keep_default_na=False,
+                           na_values=[""])
     except (ValueError, pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise WithmeError(f"{path}: cannot read the table ({exc}).") from None
 

@@ -18,6 +18,7 @@ without a server; :func:`review_app` serves it (with the video and the session's
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import json
 import math
@@ -89,7 +90,9 @@ def _read_w(path: Path) -> dict[str, list[tuple[float, float | None]]]:
     out: dict[str, list[tuple[float, float | None]]] = defaultdict(list)
     if not path.is_file():
         return out
-    with path.open(encoding="utf-8", newline="") as f:
+    from withme.io.files import read_log_text
+
+    with io.StringIO(read_log_text(path, "With-me-ness log"), newline="") as f:
         reader = csv.DictReader(f)
         if reader.fieldnames is None or not {"t", "person", "w"} <= set(reader.fieldnames):
             raise WithmeError(f"{path}:1: expected the header 't,person,phase,w,...'.")

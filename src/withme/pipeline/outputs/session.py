@@ -52,7 +52,10 @@ def lock_session_folder(out_dir: str | Path, write_pose: bool = True) -> FolderL
             check_output_file(out / name, f"session file {name}")
     lock = FolderLock(make_folder(out)).acquire()
     if lock.stale_pid is not None:
+        from withme.io.record import mark_killed
+
         kept = _keep_killed_run(out, lock)
+        mark_killed(kept, lock.stale_pid)
         warnings.warn(
             f"{out}: the run of pid {lock.stale_pid} ended without closing this folder "
             f"(killed?); its files were moved to {kept}",
@@ -96,7 +99,8 @@ class SessionWriter(ClosingWriter):
     changes the frames carry are logged. ``write_pose=False`` leaves ``pose.csv`` out (for
     ``withme attend``, whose input is the pose table). The folder is locked for the
     writer's life (:func:`lock_session_folder`; ``lock``: one taken already, released here).
-    At :meth:`close` it writes ``session.json`` (:mod:`withme.io.record`): ``record``
+    At the start it writes ``session.json`` saying the run has not ended (``"ended": null``,
+    :func:`withme.io.record.write_running`); at :meth:`close` the whole record: ``record``
     (the command, settings and inputs the caller gives) with the start and end times, the
     frames, the first and last frame times, and each person's seconds in view.
     """
@@ -111,7 +115,7 @@ class SessionWriter(ClosingWriter):
         record: dict[str, object] | None = None,
     ) -> None:
         from withme.io.posecsv import PoseCsvWriter
-        from withme.io.record import now
+        from withme.io.record import now, write_running
         from withme.io.tracklogs import PersonFocusWriter, PersonWithmenessWriter
 
         self.lock = lock if lock is not None else lock_session_folder(out_dir, write_pose)
@@ -121,6 +125,9 @@ class SessionWriter(ClosingWriter):
             self.pose = PoseCsvWriter(self.out / "pose.csv", persons=True) if write_pose else None
             self.focus = PersonFocusWriter(self.out / "focus.csv")
             self.withmeness = PersonWithmenessWriter(self.out / "withmeness.csv")
+            self.record: dict[str, object] = dict(record or {})
+            self._started = now()
+            write_running(self.out, {**self.record, "started": self._started})
         except BaseException:
             self.lock.release()
             raise
@@ -134,8 +141,6 @@ class SessionWriter(ClosingWriter):
         self._first_t: float | None = None
         self._last_t: float | None = None
         self.frames = 0
-        self.record: dict[str, object] = dict(record or {})
-        self._started = now()
         self._seconds: dict[str, float] = {}  # person key -> seconds in view
         self._names: dict[str, str] = {}  # person key -> the name in the logs
         self._in_view: list[str] = []  # the person keys of the last frame
