@@ -76,14 +76,17 @@ def time_bound(seconds: float):  # type: ignore[no-untyped-def]
         signal.signal(signal.SIGALRM, previous)
 
 
-def run_one(tally: Tally, label: str, call: Callable[[], Any], keep: Path | None = None) -> None:
-    """Run ``call`` once and tally how it ended; ``keep`` names the input for a finding."""
+def run_one(tally: Tally, label: str, call: Callable[[], Any], keep: Path | None = None,
+            limit: float | None = None) -> None:
+    """Run ``call`` once and tally how it ended; ``keep`` names the input for a finding;
+    ``limit``: the time bound (s) of this run, if not :data:`TIME_LIMIT` (a run of several
+    processes)."""
     tally.inputs += 1
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             warnings.simplefilter("error", RuntimeWarning)  # numpy warnings must not leak
-            with time_bound(TIME_LIMIT):
+            with time_bound(TIME_LIMIT if limit is None else limit):
                 outcome = call()
     except WithmeError:
         tally.errors += 1
