@@ -147,6 +147,7 @@ class BagSource:
             for conn, logtime, raw in self._reader.messages(connections=self._connections):
                 msg = self._reader.deserialize(raw, conn.msgtype)
                 stamp = _stamp_ns(msg) or int(logtime)
+                self._check_stamp(index, stamp)
                 try:
                     if conn.msgtype.endswith("CompressedImage"):
                         image = compressed_to_bgr(msg.format, msg.data)
@@ -182,6 +183,25 @@ class BagSource:
                 f"{self.frame_count} images (truncated bag)."
             )
 
+    def _check_stamp(self, index: int, stamp: int) -> None:
+        """A WithmeError naming the bag and the image when its stamp (ns) is before the
+        epoch, before the previous image's (stamps must not go back), or more than
+        :data:`~withme.data.timeline.MAX_SESSION` (7 days) after the first image's."""
+        from withme.data.timeline import MAX_SESSION
+
+        where = f"{self.name}: {self.image_topic}, image {index}"
+        if stamp < 0:
+            raise WithmeError(f"{where}: its stamp {stamp / 1e9:.9f} s is before 1970 (a "
+                              "negative header stamp).")
+        if self.stamps and stamp < self.stamps[-1]:
+            raise WithmeError(f"{where}: its stamp {stamp / 1e9:.9f} s comes before that of "
+                              f"image {index - 1} ({self.stamps[-1] / 1e9:.9f} s): the stamps "
+                              "of an image topic must not go back.")
+        if self.first_stamp is not None and (stamp - self.first_stamp) / 1e9 > MAX_SESSION:
+            raise WithmeError(f"{where}: its stamp is {(stamp - self.first_stamp) / 1e9:.0f} s "
+                              f"after the first image's, beyond {MAX_SESSION:.0f} s (7 days): "
+                              "an absurd header stamp.")
+
     def close(self) -> None:
         if self._reader is not None:
             try:
@@ -189,6 +209,35 @@ class BagSource:
             except Exception:
                 pass
             self._reader = None
+
+
+#: Largest ``metadata.yaml`` of a ROS 2 bag read (bytes), and its deepest nesting: the YAML
+#: parser recurses (and a deep nesting takes it minutes), rosbag2 writes 4 levels or so.
+MAX_METADATA_BYTES = 4 << 20
+MAX_METADATA_DEPTH = 64
+
+
+def _check_metadata(meta: Path, path: Path) -> None:
+    """A WithmeError naming the bag when its ``metadata.yaml`` is too large or nests too
+    deep to be parsed (brackets, or a run of ``- `` and ``? `` indicators)."""
+    import re
+
+    from withme.io.files import _bracket_depth
+
+    try:
+        size = meta.stat().st_size
+        text = meta.read_bytes()[:MAX_METADATA_BYTES + 1].decode("utf-8", "replace")
+    except OSError:
+        return  # the reader says what is wrong
+    if size > MAX_METADATA_BYTES:
+        raise WithmeError(f"{path}: its metadata.yaml of {size:,} bytes is too large for a "
+                          f"ROS 2 bag's (at most {MAX_METADATA_BYTES:,}).")
+    indicators = max((m.group(0).count("-") + m.group(0).count("?")
+                      for m in re.finditer(r"(?:[-?][ \t]+)+", text)), default=0)
+    depth = max(_bracket_depth(text), indicators)
+    if depth > MAX_METADATA_DEPTH:
+        raise WithmeError(f"{path}: its metadata.yaml nests {depth} deep (at most "
+                          f"{MAX_METADATA_DEPTH}): not a ROS 2 bag's metadata.")
 
 
 def _open_reader(path: Path) -> Any:
@@ -199,6 +248,8 @@ def _open_reader(path: Path) -> Any:
     if not root.exists():
         raise WithmeError(f"{path}: bag not found.")
     ros2 = root.is_dir()
+    if ros2:
+        _check_metadata(root / "metadata.yaml", path)
     try:
         reader = AnyReader([root], default_typestore=_typestore(ros2))
         reader.open()

@@ -1,0 +1,55 @@
+"""Bags with absurd stamps or a metadata.yaml that would make the YAML parser run for minutes
+(found by tests/fuzz/test_bags.py): each a WithmeError naming the bag and the image."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rosbags", reason="the 'bags' extra (rosbags) is not installed")
+
+from fuzz.test_bags import IMG, _frames, _image, _write  # noqa: E402
+from rosfixtures import IMAGE_TOPIC, make_bag, stamp_ns  # noqa: E402
+from withme.errors import WithmeError  # noqa: E402
+from withme.io.rosbag import _typestore, open_bag  # noqa: E402
+
+pytestmark = pytest.mark.filterwarnings("ignore::withme.errors.WithmeWarning")
+
+
+def _bag(path: Path, ros2: bool, secs: list[int]) -> Path:
+    store = _typestore(ros2)
+    return _write(path, ros2, [(IMAGE_TOPIC, IMG, stamp_ns(i), _image(store, ros2, s, 0))
+                               for i, s in enumerate(secs)])
+
+
+@pytest.mark.parametrize("ros2", [False, True], ids=["ros1", "ros2"])
+def test_stamps_that_go_back_are_refused(tmp_path: Path, ros2: bool) -> None:
+    bag = _bag(tmp_path / ("b.bag" if not ros2 else "b"), ros2, [100, 101, 2**31 - 1, 1])
+    with pytest.raises(WithmeError, match=r"b(\.bag)?: /camera/image_raw, image 2: its stamp is "
+                                          r"\d+ s after the first image's, beyond 604800 s"):
+        list(open_bag(bag))
+    bag = _bag(tmp_path / ("c.bag" if not ros2 else "c"), ros2, [100, 101, 99])
+    with pytest.raises(WithmeError, match=r"c(\.bag)?: /camera/image_raw, image 2: its stamp "
+                                          r"99.000000000 s comes before that of image 1 "
+                                          r"\(101.000000000 s\)"):
+        list(open_bag(bag))
+    assert [round(t, 3) for _, t, _ in open_bag(_bag(tmp_path / ("d.bag" if not ros2 else "d"),
+                                                     ros2, [100, 100, 102]))] == [0, 0, 2]
+
+
+def test_a_negative_stamp_is_refused(tmp_path: Path) -> None:
+    bag = _bag(tmp_path / "n", True, [-5])
+    with pytest.raises(WithmeError, match=r"n: /camera/image_raw, image 0: its stamp "
+                                          r"-5.000000000 s is before 1970"):
+        list(open_bag(bag))
+
+
+@pytest.mark.parametrize("nesting", ["- " * 5000 + "x", "[" * 5000 + "]" * 5000])
+def test_a_metadata_yaml_that_nests_too_deep(tmp_path: Path, nesting: str) -> None:
+    bag = make_bag(_frames(2), tmp_path / "deep", "mcap", tf=False)
+    meta = bag / "metadata.yaml"
+    meta.write_text(meta.read_text(encoding="utf-8") + "x: " + nesting + "\n", encoding="utf-8")
+    with pytest.raises(WithmeError, match=r"deep: its metadata.yaml nests 5000 deep \(at most "
+                                          r"64\)"):
+        open_bag(bag)
