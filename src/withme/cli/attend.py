@@ -90,7 +90,7 @@ def attend_file(
     configuration as given, a path or a built-in name, for the record); with ``check`` also
     the scene check (:mod:`withme.fitting.check`; returned last, else ``None``)."""
     from withme.data.cells import format_targets, phase_cell
-    from withme.io.files import atomic_path, make_folder
+    from withme.io.files import atomic_path, left_out_counts, make_folder
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table
     from withme.io.record import command_line, now, write_running
@@ -104,8 +104,9 @@ def attend_file(
 
     started = now()
     scene_arg, config_arg = options.pop("scene_arg", None), options.pop("config_arg", None)
-    intervals = read_phases_csv(phases) if phases is not None else []
-    table = read_pose_table(poses)
+    with left_out_counts() as left_out:  # rows the readers left out, for session.json
+        intervals = read_phases_csv(phases) if phases is not None else []
+        table = read_pose_table(poses)
     result = attend(table, scene, config, intervals, **options)
     folder = make_folder(out)
     # until the record is whole, session.json says the run did not end (a kill between
@@ -136,7 +137,7 @@ def attend_file(
                              zip(times, result.names, result.probabilities, strict=True)
                              if row for target, p in row.items())
     files.append(_write_attend_record(folder, result, poses, phases, options, started, {
-        "scene": scene_arg, "config": config_arg}))
+        "scene": scene_arg, "config": config_arg}, left_out))
     if intervals:
         # as withme track writes it: the time without a phase as explicit rows, so that the
         # folder covers the pose table's span for withme analyze's coverage check
@@ -160,8 +161,10 @@ def attend_file(
 
 
 def _write_attend_record(folder: Path, result: Any, poses: Path, phases: Path | None,
-                         options: dict[str, Any], started: str, named: dict[str, Any]) -> Path:
-    """``session.json`` of an attend folder (:mod:`withme.io.record`)."""
+                         options: dict[str, Any], started: str, named: dict[str, Any],
+                         left_out: list[dict[str, Any]]) -> Path:
+    """``session.json`` of an attend folder (:mod:`withme.io.record`); ``left_out``: what the
+    readers left out (:class:`withme.io.files.RowTally`), recorded when not empty."""
     from withme.io.record import (
         command_line,
         inputs_of,
@@ -177,4 +180,5 @@ def _write_attend_record(folder: Path, result: Any, poses: Path, phases: Path | 
         "started": started, "ended": now(), "frames": len(set(t.tolist())),
         "t_first": float(t[0]) if len(t) else None, "t_last": float(t[-1]) if len(t) else None,
         "persons": persons_in_view(t, result.person, result.names,
-                                   [x is not None for x in result.targets])})
+                                   [x is not None for x in result.targets]),
+        **({"left_out": left_out} if left_out else {})})

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from withme.errors import WithmeError, WithmeWarning, collect, shorten
 from withme.io.elan import Annotation
-from withme.io.files import parse_csv, parse_seconds, read_text
+from withme.io.files import RowTally, parse_csv, parse_seconds, read_text
 
 REQUIRED = ("Time", "Subject", "Behavior")
 STATUS_COLUMNS = ("Status", "Behavior type")
@@ -57,6 +57,7 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
     out: dict[str, list[tuple[float, float, str, int]]] = {}
     empty: list[str] = []
     events = 0
+    points = RowTally(p, "BORIS export")
     for lineno, row in enumerate(rows[header_at + 1 :], start=header_at + 2):
         if not row or all(not c.strip() for c in row):
             continue
@@ -90,7 +91,9 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
                                 f"{t} s comes before its START at {t0} s (line {line0})")
             else:
                 empty.append(f"line {line0}-{lineno} ({shorten(behavior)} at {t} s)")
-        elif status != "POINT":
+        elif status == "POINT":
+            points.drop("POINT events (no duration: the state coding has none)", lineno)
+        else:
             problems.append(f"{p}:{lineno}: expected START, STOP or POINT in {status_col!r}, "
                             f"got {row[col[status_col]]!r}")
     for (subject, behavior), (t0, line0) in open_at.items():
@@ -108,6 +111,8 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
     if not events:
         raise WithmeError(f"{p}: no START or STOP event after the header (line "
                           f"{header_at + 1}): the export holds no coding.")
+    points.keep(events)
+    points.report()
     if empty:
         shown = ", ".join(empty[:5]) + (f" and {len(empty) - 5} more" if len(empty) > 5 else "")
         warnings.warn(f"{p}: {len(empty)} state event(s) of no duration left out: {shown}",

@@ -77,12 +77,18 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
     if head[:3] == ["t", "person", "targets"]:
         from withme.io.focustable import read_focus_table
 
+        from withme.io.files import RowTally
+
         frames = {}
+        tally = RowTally(p, "focus table read as a coding")
         for r in read_focus_table(p):
             if r.targets is None:
-                continue  # not coded
+                tally.drop("with targets '?' (not coded)", r.line)
+                continue
             label = "|".join(r.targets)  # "" = no target (an empty cell)
             frames.setdefault(r.person, []).append((r.t, label, f"{p}:{r.line}"))
+            tally.keep()
+        tally.report()
         return Coding(str(p), "focus", frames=frames)
     delimiter = "\t" if p.suffix.lower() == ".tsv" or "\t" in first else ","  # as read_boris
     rows = parse_csv("\n".join(text.splitlines()[:50]), p, delimiter)

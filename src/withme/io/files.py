@@ -14,7 +14,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-from withme.errors import WithmeError
+from withme.errors import WithmeError, WithmeWarning
 from withme.errors import shorten as shorten  # re-exported: its home is withme.errors
 from withme.errors import shorten_repr as shorten_repr
 
@@ -484,3 +484,74 @@ class CsvLog(ClosingWriter):
                     self._file.close()
                 except OSError:
                     pass
+
+
+class RowsLeftOut(WithmeWarning):
+    """The one warning of a reader that left rows of a file out (:class:`RowTally`);
+    ``counts`` says how many it kept and left out, and why (for ``session.json``)."""
+
+    counts: dict[str, Any]
+
+
+class RowTally:
+    """What a reader kept of a file and what it left out, and why: ``keep()`` per row
+    kept, ``drop(reason, line)`` per row left out, then ``report()``: one
+    :class:`RowsLeftOut` warning when any row was left out, naming the file, the counts
+    per reason and the first lines of each ("pose table p.csv: 812 rows kept, 188 left out:
+    188 with success = 0 (OpenFace tracked no face), lines 2, 3, 4, 5, 6, ...").
+    ``what`` names the file ("pose table"). Blank lines are not rows."""
+
+    def __init__(self, path: str | Path, what: str) -> None:
+        self.path = Path(path)
+        self.what = what
+        self.kept = 0
+        self.dropped: dict[str, list[int]] = {}
+
+    def keep(self, n: int = 1) -> None:
+        self.kept += n
+
+    def drop(self, reason: str, line: int) -> None:
+        self.dropped.setdefault(reason, []).append(line)
+
+    @property
+    def left_out(self) -> int:
+        return sum(len(lines) for lines in self.dropped.values())
+
+    def counts(self) -> dict[str, Any]:
+        """``{"file", "what", "kept", "left_out": {reason: rows}}``."""
+        return {"file": str(self.path), "what": self.what, "kept": self.kept,
+                "left_out": {reason: len(lines) for reason, lines in self.dropped.items()}}
+
+    def report(self) -> None:
+        """The one warning, when a row was left out (else nothing)."""
+        import warnings
+
+        if not self.dropped:
+            return
+        parts = []
+        for reason, lines in self.dropped.items():
+            shown = ", ".join(str(n) for n in lines[:5]) + (", ..." if len(lines) > 5 else "")
+            parts.append(f"{len(lines):,} {reason} (line{'s' if len(lines) > 1 else ''} "
+                         f"{shown})")
+        warning = RowsLeftOut(f"{self.what} {self.path}: {self.kept:,} rows kept, "
+                              f"{self.left_out:,} left out: {'; '.join(parts)}.")
+        warning.counts = self.counts()
+        warnings.warn(warning, stacklevel=3)
+
+
+@contextmanager
+def left_out_counts() -> Iterator[list[dict[str, Any]]]:
+    """``with left_out_counts() as counts:`` the :meth:`RowTally.counts` of every reader
+    that left rows out in the block (its warning is shown as usual): for ``session.json``'s
+    ``left_out``."""
+    import warnings
+
+    counts: list[dict[str, Any]] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RowsLeftOut)
+        yield counts
+    for w in caught:
+        if isinstance(w.message, RowsLeftOut):
+            counts.append(w.message.counts)
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+

@@ -33,6 +33,7 @@ import numpy as np
 from withme.data.poses import PoseTable
 from withme.errors import WithmeError
 from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE, euler_xyz
+from withme.io.files import RowTally
 
 REQUIRED = ("frame", "face_id", "timestamp", "confidence", "success",
             "pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz")
@@ -66,6 +67,7 @@ def read_openface_rows(rows: list[list[str]], source: str) -> tuple[PoseTable, l
                           f"{', '.join(missing)} (missing).")
     idx = [col[c] for c in REQUIRED]
     width = len(header)
+    tally = RowTally(source, "OpenFace pose table")
     problems: list[str] = []
     values: list[list[float]] = []
     lines: list[int] = []
@@ -89,11 +91,30 @@ def read_openface_rows(rows: list[list[str]], source: str) -> tuple[PoseTable, l
                             "2**53)")
             continue
         if v[4] < 0.5:  # success = 0: no face tracked, no pose
+            tally.drop(NO_FACE, lineno)
             continue
         values.append(v)
         lines.append(lineno)
+    tally.keep(len(values))
+    if not problems:
+        tally.report()
     a = np.asarray(values, dtype=np.float64).reshape(-1, len(REQUIRED))
     return openface_table(a, np.asarray(lines, dtype=np.int64), source), problems
+
+
+#: Why :func:`openface_table` leaves a row out (the one warning of the reader says so).
+NO_FACE = "with success = 0 (OpenFace tracked no face: no pose)"
+
+
+def report_untracked(a: np.ndarray, lines: np.ndarray, source: str) -> None:
+    """The one warning (:class:`~withme.io.files.RowTally`) of the rows :data:`REQUIRED`
+    ``a`` (their ``lines``) that :func:`openface_table` leaves out: ``success`` = 0."""
+    tally = RowTally(source, "OpenFace pose table")
+    untracked = a[:, 4] < 0.5
+    for line in lines[untracked].tolist():
+        tally.drop(NO_FACE, int(line))
+    tally.keep(int((~untracked).sum()))
+    tally.report()
 
 
 def openface_table(a: np.ndarray, lines: np.ndarray, source: str) -> PoseTable:

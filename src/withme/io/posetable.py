@@ -23,7 +23,7 @@ from withme.errors import WithmeError, collect
 from withme.geometry.transforms import rotations_from_aflw_angles
 from withme.io.files import parse_csv, read_log_text
 from withme.io.openface import REQUIRED as OPENFACE_REQUIRED
-from withme.io.openface import is_openface, openface_table, read_openface_rows
+from withme.io.openface import is_openface, openface_table, read_openface_rows, report_untracked
 
 WITHME_REQUIRED = ("frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z")
 
@@ -90,7 +90,11 @@ def _fast_table(text: str, source: str) -> PoseTable | None:
         if np.any(a[:, :2] != np.round(a[:, :2])):
             return None
         table = _table(a, line_numbers, source)
-    return None if table_problems(table) else table
+    if table_problems(table):
+        return None
+    if openface:
+        report_untracked(a, line_numbers, source)
+    return table
 
 
 def _person_number(cell: str) -> float:

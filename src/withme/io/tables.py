@@ -51,7 +51,7 @@ def write_study(path: str | Path, summary: StudySummary) -> Path:
     """``study.csv``: the mean and the SD over the sessions and persons of each measure of
     ``summary.csv`` (rows ``mean`` and ``sd``, columns :data:`STUDY_COLUMNS`)."""
     p = Path(path)
-    with p.open("w", encoding="utf-8", newline="") as f:
+    with atomic_open(p, "study table") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(STUDY_COLUMNS)
         for name, row in (("mean", summary.mean), ("sd", summary.sd)):

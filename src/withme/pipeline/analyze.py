@@ -33,7 +33,7 @@ def analyze_folders(
     ``progress``: a bar on stderr (None: only when it is a terminal); ``results_out``,
     when given, receives the per-session results."""
     from withme.evaluation.study import analyze_session, summarize
-    from withme.io.files import make_folder
+    from withme.io.files import left_out_counts, make_folder
     from withme.io.record import command_line, input_entry, now, write_record
     from withme.io.session import load_people
     from withme.io.tables import (
@@ -64,9 +64,12 @@ def analyze_folders(
     results = []
     used: set[str] = set()
     bar = progress_bar(folders, label="sessions", unit="session", show=progress)
+    left_out: list[dict[str, Any]] = []  # rows the readers left out, for session.json
     for folder in folders:
         bar.set_postfix_str(folder.name)
-        session = load_people(folder, config, strict=strict)
+        with left_out_counts() as counts:
+            session = load_people(folder, config, strict=strict)
+        left_out.extend(counts)
         several = len(session.persons) > 1
         for data in session.people():
             result = analyze_session(data, config)
@@ -104,7 +107,7 @@ def analyze_folders(
         "command": command_line(), "settings": {"config": config.source, "strict": strict,
                                                 "report": report},
         "inputs": {f.resolve().name: input_entry(f) for f in folders},
-        "started": started, "ended": now()}))
+        "started": started, "ended": now(), **({"left_out": left_out} if left_out else {})}))
     return summary, written
 
 
