@@ -134,7 +134,7 @@ def fault_target(name: str, n: int, folder: Path, make: Callable[[Path], list[Pa
     (given the folder and the rerun's stderr)."""
     tally = TALLY.setdefault(name, Tally())
     rng = rng_for(name)
-    inputs = make(folder / "calibrate")
+    make(folder / "calibrate")
     took, done = _whole_run(argv(folder / "calibrate"))
     assert done.returncode in codes and "Traceback" not in done.stderr, done.stderr[-2000:]
     for k in range(n):
@@ -143,8 +143,8 @@ def fault_target(name: str, n: int, folder: Path, make: Callable[[Path], list[Pa
         before = _digest(inputs)
         after = rng.uniform(0.0, took)
 
-        def one(run: Path = run, after: float = after, before: dict[str, str] = before
-                ) -> None:
+        def one(run: Path = run, after: float = after, before: dict[str, str] = before,
+                inputs: list[Path] = inputs) -> None:
             err = _killed_run(argv(run), after)
             assert "Traceback" not in err, err[-2000:]
             assert _digest(inputs) == before, "an input changed"

@@ -9,10 +9,10 @@ import pytest
 
 pytest.importorskip("rosbags", reason="the 'bags' extra (rosbags) is not installed")
 
-from fuzz.test_bags import IMG, _frames, _image, _write  # noqa: E402
-from rosfixtures import IMAGE_TOPIC, make_bag, stamp_ns  # noqa: E402
-from withme.errors import WithmeError  # noqa: E402
-from withme.io.rosbag import _typestore, open_bag  # noqa: E402
+from fuzz.test_bags import IMG, _frames, _image, _write
+from rosfixtures import IMAGE_TOPIC, make_bag, stamp_ns
+from withme.errors import WithmeError
+from withme.io.rosbag import _typestore, open_bag
 
 pytestmark = pytest.mark.filterwarnings("ignore::withme.errors.WithmeWarning")
 

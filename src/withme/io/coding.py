@@ -75,9 +75,8 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
             frames.setdefault(row.person, []).append((row.t, row.label, f"{p}:{row.line}"))
         return Coding(str(p), "frames", frames=frames)
     if head[:3] == ["t", "person", "targets"]:
-        from withme.io.focustable import read_focus_table
-
         from withme.io.files import RowTally
+        from withme.io.focustable import read_focus_table
 
         frames = {}
         tally = RowTally(p, "focus table read as a coding")
