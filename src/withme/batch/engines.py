@@ -10,6 +10,12 @@ A worker process that dies mid-session (killed, out of memory, a crash in native
 its session run again from the start on another worker, at most :data:`MAX_ATTEMPTS` times
 in all: the local engine starts a new pool for the sessions that were cut off; on Dask the
 scheduler reassigns the task (its ``allowed-failures``, 3 by default, then ``KilledWorker``).
+
+A Dask worker that hangs on a session (no progress for ``session_timeout`` s, by the
+session's progress file as this process sees it change: no clock of another machine is
+compared) fails that session, named, with the time it waited; its worker process is ended
+(its nanny starts a new one) and the batch goes on with the others. Local workers are
+separate processes of this batch, which a hang does not stop.
 """
 
 from __future__ import annotations
@@ -33,6 +39,9 @@ from withme.errors import WithmeError, require_module
 MAX_ATTEMPTS = 3
 #: How often (s) the engines call back to update the progress bar.
 POLL = 0.2
+#: Seconds a Dask worker may go without progress on a session before the session fails
+#: (a session writes its progress at least at every frame, and at its start).
+SESSION_TIMEOUT = 600.0
 
 Done = Callable[[SessionOutcome], None]
 Poll = Callable[[], None]
@@ -149,8 +158,10 @@ class DaskEngine:
     """A Dask distributed cluster: ``address`` of a running scheduler, or ``"local"`` for a
     :class:`distributed.LocalCluster` of ``workers`` processes with one thread each."""
 
-    def __init__(self, address: str, workers: int, timeout: float = 10.0) -> None:
+    def __init__(self, address: str, workers: int, timeout: float = 10.0,
+                 session_timeout: float | None = SESSION_TIMEOUT) -> None:
         require_module("distributed", "batch")
+        self.session_timeout = session_timeout
         from distributed import Client, LocalCluster
 
         self.cluster: Any = None
@@ -207,9 +218,17 @@ class DaskEngine:
             t.spec.name
             for t in tasks
         }
+        by_name = {t.spec.name: t for t in tasks}
+        seen: dict[str, tuple[tuple[int, int], float]] = {}
         while futures:
             time.sleep(POLL)
             poll()
+            if self.session_timeout is not None:
+                for f, name in list(futures.items()):
+                    hung = self._hung(by_name[name], seen, self.session_timeout)
+                    if hung is not None and not f.done():
+                        futures.pop(f)
+                        on_done(self._stop(f, name, *hung))
             for f in [f for f in futures if f.done()]:
                 name = futures.pop(f)
                 try:
@@ -222,7 +241,60 @@ class DaskEngine:
                     outcome = SessionOutcome(name, f"{type(exc).__name__}: {exc}")
                 on_done(outcome)
 
+    @staticmethod
+    def _hung(task: SessionTask, seen: dict[str, tuple[tuple[int, int], float]],
+              timeout: float) -> tuple[str, int, str] | None:
+        """Why the session's worker seems to hang (its progress file, written at its start
+        and at its frames, has not changed for ``timeout`` s of this clock), with the
+        worker's pid and host (its progress file's), else None. A
+        session not started (no progress file) or done is not hung; ``seen`` keeps each
+        file's last (mtime, size) and when it changed."""
+        name = task.spec.name
+        try:
+            st = task.progress.stat()
+        except OSError:
+            return None  # queued: not started
+        mark, now = (st.st_mtime_ns, st.st_size), time.monotonic()
+        last = seen.get(name)
+        if last is None or last[0] != mark:
+            seen[name] = (mark, now)
+            return None
+        if now - last[1] < timeout or not _running(task):
+            return None
+        try:
+            info = json.loads(task.progress.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            info = {}
+        pid, host = info.get("pid"), info.get("host")
+        pid = pid if isinstance(pid, int) else 0
+        host = host if isinstance(host, str) else ""
+        return (f"no progress for {timeout:g} s (worker pid {pid or '?'} on {host or '?'}, at "
+                f"frame {info.get('frames', '?')}): the worker hung; the session was stopped "
+                "and its worker process ended"), pid, host
+
+    def _stop(self, future: Any, name: str, why: str, pid: int, host: str) -> SessionOutcome:
+        """Cancel a hung session and end the worker process running it (by the pid and host
+        of its progress file; its nanny starts a new one); the outcome says why."""
+        try:
+            self.client.cancel(future)
+            if pid:
+                self.client.run(_end_worker, pid, host, wait=False, on_error="ignore")
+        except Exception as exc:  # the cluster went away: the session fails all the same
+            why += f" (stopping it failed: {type(exc).__name__}: {exc})"
+        return SessionOutcome(name, why, host=host, pid=pid)
+
     def close(self) -> None:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+
+
+async def _end_worker(pid: int, host: str) -> None:
+    """Run in every Dask worker, in its event loop (which runs while a task hangs; a
+    coroutine, so that the client need not wait for the replies): the one whose process is
+    ``pid`` on ``host`` ends at once."""
+    import os
+    import socket
+
+    if os.getpid() == pid and socket.gethostname() == host:
+        os._exit(3)

@@ -31,7 +31,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import IO, Any, Literal
 
-from withme.batch.engines import DaskEngine, Engine, LocalEngine
+from withme.batch.engines import SESSION_TIMEOUT, DaskEngine, Engine, LocalEngine
 from withme.batch.session import BatchSettings, SessionOutcome, SessionTask
 from withme.batch.study import Failure, SessionCheck, analyze_study, check_session
 from withme.errors import WithmeError
@@ -114,10 +114,11 @@ def check_out_dir(out: Path, manifest: Path) -> str | None:
     return None
 
 
-def _engine(workers: int | None, dask: str | None, timeout: float) -> Engine:
+def _engine(workers: int | None, dask: str | None, timeout: float,
+            session_timeout: float | None = SESSION_TIMEOUT) -> Engine:
     n = workers if workers is not None else max(1, os.cpu_count() or 1)
     if dask is not None:
-        return DaskEngine(dask, n, timeout)
+        return DaskEngine(dask, n, timeout, session_timeout)
     return LocalEngine(n)
 
 
@@ -198,6 +199,7 @@ def run_batch(
     console: IO[str] | Literal["stderr"] | None = "stderr",
     on_progress: ProgressCallback | None = None,
     connect_timeout: float = 10.0,
+    session_timeout: float | None = SESSION_TIMEOUT,
 ) -> BatchResult:
     """Run every session of ``manifest`` into ``out``, then the study analysis.
 
@@ -205,7 +207,9 @@ def run_batch(
     Dask cluster with ``dask="local"``; ``dask``: the address of a running Dask scheduler
     (``tcp://host:8786``) or ``"local"``. ``force``: redo every session. Problems of the
     manifest and of the output folder are one WithmeError before any work; so is an
-    unreachable scheduler (``connect_timeout`` s). Failures of sessions are in the result
+    unreachable scheduler (``connect_timeout`` s). On Dask, a session whose worker makes no
+    progress for ``session_timeout`` s fails and its worker process is ended (None: no
+    limit; :mod:`withme.batch.engines`). Failures of sessions are in the result
     (and ``failures.csv``). ``on_progress(session, frames, frames in all, worker pid)`` is
     called about every 0.2 s for each running session. ``console``: where the events go
     besides ``OUT/batch.log`` (default: stderr at the time of the call; None: nowhere).
@@ -225,7 +229,7 @@ def run_batch(
         raise WithmeError("\n".join(problems))
     start = time.perf_counter()
     out = out.resolve()  # workers elsewhere see the same absolute paths (shared storage)
-    engine = _engine(workers, dask, connect_timeout)
+    engine = _engine(workers, dask, connect_timeout, session_timeout)
     from withme.io.files import make_folder, write_text_atomic
     from withme.io.lock import FolderLock
 

@@ -40,6 +40,10 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--dask", metavar="ADDRESS|local",
                         help="run on the Dask scheduler at ADDRESS (tcp://host:8786), or on a "
                         "LocalCluster started here ('local')")
+    parser.add_argument("--session-timeout", type=float, default=None, metavar="SECONDS",
+                        help="with --dask: a session whose worker makes no progress for this "
+                             "long fails, its worker is restarted and the batch goes on "
+                             "(default: 600)")
     parser.add_argument("--rate", type=float, default=None, metavar="HZ",
                         help="process at most HZ frames per second (e.g. 10 for 0.1 s ticks)")
     parser.add_argument("--force", action="store_true", help="redo every session")
@@ -70,6 +74,9 @@ def run(args: argparse.Namespace) -> int:
                         f"{', '.join(METHODS)}")
     if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
         problems.append(f"--rate must be above 0 frames per second, but got {args.rate}")
+    timeout = args.session_timeout
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        problems.append(f"--session-timeout must be above 0 seconds, but got {timeout}")
     if args.workers is not None and args.workers < 1:
         problems.append(f"--workers must be at least 1, but got {args.workers}")
     if problems:
@@ -80,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
     result = run_batch(args.manifest, args.out, settings, workers=args.workers, dask=args.dask,
                        force=args.force, report=not args.no_report,
                        progress=progress_choice(args),
-                       console=None if args.quiet else "stderr")
+                       console=None if args.quiet else "stderr",
+                       **({} if timeout is None else {"session_timeout": timeout}))
     n = len(set(result.done) | set(result.skipped) | {f.session for f in result.failures})
     if not args.quiet:
         print(
