@@ -246,9 +246,9 @@ class DaskEngine:
               timeout: float) -> tuple[str, int, str] | None:
         """Why the session's worker seems to hang (its progress file, written at its start
         and at its frames, has not changed for ``timeout`` s of this clock), with the
-        worker's pid and host (its progress file's), else None. A
-        session not started (no progress file) or done is not hung; ``seen`` keeps each
-        file's last (mtime, size) and when it changed."""
+        worker's pid and host (its progress file's), else None. A session not started (no
+        progress file) or done is not hung; ``seen`` keeps each file's last (mtime, size)
+        and when it changed."""
         name = task.spec.name
         try:
             st = task.progress.stat()
