@@ -105,8 +105,9 @@ def check_folder(root: Path) -> None:
     from withme.io.files import drop_torn_line, run_ended
 
     for path in sorted(root.rglob("*")):
-        if not path.is_file() or path.name.startswith("."):
-            continue  # hidden: temporary files (never presented as outputs) and the lock
+        if not path.is_file() or any(part.startswith(".")
+                                     for part in path.relative_to(root).parts):
+            continue  # hidden: temporary files, the lock, the batch's progress files
         data = path.read_bytes()
         if path.name == "session.json":
             record = json.loads(data)  # whole: written atomically
@@ -122,7 +123,9 @@ def check_folder(root: Path) -> None:
                     f"{path} is torn and nothing says its run did not end"
                 text = drop_torn_line(data.decode("utf-8"), path)
                 assert text.endswith("\n") and len(text) < len(data)
-        elif path.suffix in (".csv", ".json", ".txt", ".toml") and data:
+        elif path.suffix == ".json":
+            json.loads(data)  # whole: a cut-off JSON document does not parse
+        elif path.suffix in (".csv", ".txt", ".toml") and data:
             assert data.endswith(b"\n"), f"{path} is presented whole but is cut off"
 
 
