@@ -75,14 +75,19 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
             frames.setdefault(row.person, []).append((row.t, row.label, f"{p}:{row.line}"))
         return Coding(str(p), "frames", frames=frames)
     if head[:3] == ["t", "person", "targets"]:
+        from withme.io.files import RowTally
         from withme.io.focustable import read_focus_table
 
         frames = {}
+        tally = RowTally(p, "focus table read as a coding")
         for r in read_focus_table(p):
             if r.targets is None:
-                continue  # not coded
+                tally.drop("with targets '?' (not coded)", r.line)
+                continue
             label = "|".join(r.targets)  # "" = no target (an empty cell)
             frames.setdefault(r.person, []).append((r.t, label, f"{p}:{r.line}"))
+            tally.keep()
+        tally.report()
         return Coding(str(p), "focus", frames=frames)
     delimiter = "\t" if p.suffix.lower() == ".tsv" or "\t" in first else ","  # as read_boris
     rows = parse_csv("\n".join(text.splitlines()[:50]), p, delimiter)

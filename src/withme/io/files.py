@@ -14,7 +14,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
-from withme.errors import InputFileError, OutputError, WithmeError
+from withme.errors import InputFileError, OutputError, WithmeError, WithmeWarning
 from withme.errors import shorten as shorten  # re-exported: its home is withme.errors
 from withme.errors import shorten_repr as shorten_repr
 
@@ -31,6 +31,65 @@ def read_text(path: str | Path, what: str) -> str:
         reason = exc.strerror or exc
         raise InputFileError(f"Cannot read {what[0].lower() + what[1:]} {p}: {reason}") from None
     return decode_text(data, p)
+
+
+def read_log_text(path: str | Path, what: str) -> str:
+    """The text of a log that withme writes row by row (``focus.csv``, ``withmeness.csv``,
+    ``pose.csv``; see :func:`read_text`), without a last line a killed run left half-written
+    (:func:`drop_torn_line`)."""
+    p = Path(path)
+    return drop_torn_line(read_text(p, what), p)
+
+
+def drop_torn_line(text: str, path: str | Path) -> str:
+    """``text`` (a CSV log with a header) without its last line when that line is
+    half-written: it has no line end (withme ends every row it writes with one, so a kill
+    can only cut a row before its end) and either has fewer cells than the header (or an
+    open quote), or the folder's ``session.json`` says the run that wrote it did not end
+    (``"ended": null``, :mod:`withme.io.record`). The line is left out with a warning that
+    names the file and the line. A last line without a line end that is whole (a file
+    written by hand, or by another program) is kept."""
+    import csv
+    import warnings
+
+    from withme.errors import WithmeWarning
+
+    if not text or text.endswith(("\n", "\r")):
+        return text
+    head_end = text.find("\n")
+    if head_end < 0:
+        return text  # a header only: its reader says what is wrong with it
+    start = text.rfind("\n") + 1
+    try:
+        header = next(csv.reader([text[:head_end].rstrip("\r")]))
+        cells = next(csv.reader([text[start:]], strict=True), [])
+        short = len(cells) < len(header)
+    except csv.Error:
+        cells, short = [], True
+    if short:
+        reason = f"has {len(cells)} of the header's {len(header)} cells"
+    elif run_ended(Path(path).parent) is False:
+        reason = "the folder's session.json says its run did not end"
+    else:
+        return text
+    line = text.count("\n") + 1
+    warnings.warn(f"{path}:{line}: the last line has no line end and {reason}: it is taken "
+                  "as half-written by a run that was cut off (killed?), and left out.",
+                  WithmeWarning, stacklevel=3)
+    return text[:start]
+
+
+def run_ended(folder: str | Path) -> bool | None:
+    """Whether the run that wrote ``folder`` ended, by its ``session.json``: ``False`` when
+    the record says ``"ended": null`` (written so at the start of ``withme track`` and
+    ``withme attend``, replaced by the whole record when they end), ``None`` without a
+    readable record."""
+    from withme.io.record import read_record
+
+    record = read_record(folder)
+    if record is None or "ended" not in record:
+        return None
+    return record["ended"] is not None
 
 
 #: Deepest nesting of tables and arrays a TOML file of withme may have (the parser recurses).
@@ -426,3 +485,74 @@ class CsvLog(ClosingWriter):
                     self._file.close()
                 except OSError:
                     pass
+
+
+class RowsLeftOut(WithmeWarning):
+    """The one warning of a reader that left rows of a file out (:class:`RowTally`);
+    ``counts`` says how many it kept and left out, and why (for ``session.json``)."""
+
+    counts: dict[str, Any]
+
+
+class RowTally:
+    """What a reader kept of a file and what it left out, and why: ``keep()`` per row
+    kept, ``drop(reason, line)`` per row left out, then ``report()``: one
+    :class:`RowsLeftOut` warning when any row was left out, naming the file, the counts
+    per reason and the first lines of each ("pose table p.csv: 812 rows kept, 188 left out:
+    188 with success = 0 (OpenFace tracked no face), lines 2, 3, 4, 5, 6, ...").
+    ``what`` names the file ("pose table"). Blank lines are not rows."""
+
+    def __init__(self, path: str | Path, what: str) -> None:
+        self.path = Path(path)
+        self.what = what
+        self.kept = 0
+        self.dropped: dict[str, list[int]] = {}
+
+    def keep(self, n: int = 1) -> None:
+        self.kept += n
+
+    def drop(self, reason: str, line: int) -> None:
+        self.dropped.setdefault(reason, []).append(line)
+
+    @property
+    def left_out(self) -> int:
+        return sum(len(lines) for lines in self.dropped.values())
+
+    def counts(self) -> dict[str, Any]:
+        """``{"file", "what", "kept", "left_out": {reason: rows}}``."""
+        return {"file": str(self.path), "what": self.what, "kept": self.kept,
+                "left_out": {reason: len(lines) for reason, lines in self.dropped.items()}}
+
+    def report(self) -> None:
+        """The one warning, when a row was left out (else nothing)."""
+        import warnings
+
+        if not self.dropped:
+            return
+        parts = []
+        for reason, lines in self.dropped.items():
+            shown = ", ".join(str(n) for n in lines[:5]) + (", ..." if len(lines) > 5 else "")
+            parts.append(f"{len(lines):,} {reason} (line{'s' if len(lines) > 1 else ''} "
+                         f"{shown})")
+        warning = RowsLeftOut(f"{self.what} {self.path}: {self.kept:,} rows kept, "
+                              f"{self.left_out:,} left out: {'; '.join(parts)}.")
+        warning.counts = self.counts()
+        warnings.warn(warning, stacklevel=3)
+
+
+@contextmanager
+def left_out_counts() -> Iterator[list[dict[str, Any]]]:
+    """``with left_out_counts() as counts:`` the :meth:`RowTally.counts` of every reader
+    that left rows out in the block (its warning is shown as usual): for ``session.json``'s
+    ``left_out``."""
+    import warnings
+
+    counts: list[dict[str, Any]] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RowsLeftOut)
+        yield counts
+    for w in caught:
+        if isinstance(w.message, RowsLeftOut):
+            counts.append(w.message.counts)
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
