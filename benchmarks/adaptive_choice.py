@@ -1,7 +1,7 @@
 """How the ``adaptive`` attention model's defaults were chosen: on generated people only.
 
 Usage: python benchmarks/adaptive_choice.py [--recordings N] [--first-seed S] [--duration S]
-                                           [--no-fit | --fit-only]
+                                           [--no-fit | --fit-only] [--conversation]
 
 Generates ``N`` recordings (:func:`withme.synthetic.gaze.generate_recording`: a robot's head
 camera, two or three seated people with eye-head shares drawn from 0.35 to 0.95 in pan and
@@ -13,7 +13,11 @@ prints, per setting, the mean agreement with the generated focus over every pers
 fixed model does worst on); then the ``withme scene fit`` protocol (fit on the first third
 with the generated focus as the coding, score the rest). No coded recording is read: the
 defaults of :mod:`withme.attention.adaptive` were read off this table (seeds 3000-3015) and checked
-on seeds 4000-4015 (``--first-seed 4000``).
+on seeds 4000-4015 (``--first-seed 4000``). ``--conversation`` generates
+:data:`withme.synthetic.gaze.CONVERSATION` sessions instead (the robot opens, then the
+people talk with each other; choice seeds 5000-5015, check seeds 6000-6015): where the
+learnt offsets went stale and ``adaptive`` lost to ``probabilistic``, and what
+``follow_reference`` and ``narrow`` were chosen on.
 """
 
 from __future__ import annotations
@@ -45,6 +49,14 @@ def settings_grid() -> list[tuple[str, AttentionSettings]]:
     for gate in (1.5, 1.0):
         grid.append((f"adaptive, nearest, gate {gate:g} tolerances",
                      AttentionSettings("adaptive", adapt=AdaptSettings(gate=gate))))
+    for follow in (False, True):
+        for narrow in (1.0, 0.8, 0.7, 0.6):
+            if not follow and narrow == 1.0:
+                continue  # the default of before, above
+            grid.append((f"adaptive, follow reference {'yes' if follow else 'no'}, "
+                         f"narrow {narrow:g}",
+                         AttentionSettings("adaptive", adapt=AdaptSettings(
+                             follow_reference=follow, narrow=narrow))))
     return grid
 
 
@@ -63,11 +75,20 @@ def main(argv: list[str] | None = None) -> int:
                     help="looks at no target at least this far off every target (default: "
                     "the population's 12 degrees)")
     ap.add_argument("--no-fit", action="store_true", help="only the models, not the fit")
+    ap.add_argument("--conversation", action="store_true",
+                    help="sessions where the robot opens, then the people talk with each "
+                    "other (withme.synthetic.gaze.CONVERSATION)")
+    ap.add_argument("--models", default=None, metavar="WORDS",
+                    help="only the models whose label contains one of these comma-separated "
+                    "words (e.g. 'probabilistic,narrow')")
     args = ap.parse_args(argv)
-    from withme.synthetic.gaze import PopulationRanges
+    from dataclasses import replace
 
-    ranges = (PopulationRanges() if args.unfocused_clearance is None
-              else PopulationRanges(unfocused_clearance=args.unfocused_clearance))
+    from withme.synthetic.gaze import CONVERSATION, PopulationRanges
+
+    ranges = CONVERSATION if args.conversation else PopulationRanges()
+    if args.unfocused_clearance is not None:
+        ranges = replace(ranges, unfocused_clearance=args.unfocused_clearance)
     recordings = [generate_recording(args.first_seed + i, duration=args.duration,
                                      n_people=2 + (i % 3 == 2), ranges=ranges)
                   for i in range(args.recordings)]
@@ -78,7 +99,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{int(low.sum())} with a pan share below 0.6, {args.duration:g} s each")
     print(f"{'model':<50} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
     if not args.fit_only:
+        words = None if args.models is None else args.models.split(",")
         for label, settings in settings_grid():
+            if words is not None and not any(w in label for w in words):
+                continue
             scores = np.array([a for rec in recordings
                                for a in agreement(rec, run_attention(rec, settings)).values()])
             print(f"{label:<50} {scores.mean():>6.3f} {np.percentile(scores, 10):>6.3f} "

@@ -43,6 +43,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from withme.attention.eyehead import wrap
 from withme.errors import WithmeError
 
 #: Seconds of pseudo-observations at no offset (see the module). Chosen on generated
@@ -81,6 +82,8 @@ class AdaptSettings:
     forget: float = DEFAULT_FORGET
     assign: str = "nearest"
     gate: float = 2.0
+    follow_reference: bool = False
+    narrow: float = 1.0
 
     def __post_init__(self) -> None:
         _finite_positive(self.prior_seconds, "prior_seconds")
@@ -88,6 +91,9 @@ class AdaptSettings:
         if not (isinstance(self.gate, (int, float)) and 0 < self.gate < 10):
             raise WithmeError(f"Expected 'gate' (tolerances) above 0 and below 10, but got "
                               f"{self.gate!r}.")
+        if not (isinstance(self.narrow, (int, float)) and 0 < self.narrow <= 1):
+            raise WithmeError(f"Expected 'narrow' (a share of the tolerance) above 0 and at "
+                              f"most 1, but got {self.narrow!r}.")
         if self.assign not in ("posterior", "nearest"):
             raise WithmeError(f"Expected 'assign' to be 'nearest' or 'posterior', but got "
                               f"{self.assign!r}.")
@@ -134,48 +140,94 @@ class TargetOffsets:
     target's current offset; :meth:`learn` adds one sample's E-step weights."""
 
     def __init__(self, settings: AdaptSettings | None = None, start: PersonGaze | None = None,
-                 learn: bool = True) -> None:
+                 learn: bool = True, shift: tuple[float, float] = (0.0, 0.0)) -> None:
         self.settings = settings or AdaptSettings()
         self.learning = learn
+        #: Degrees the gaze's miss of a target moves per degree the reference moves (pan,
+        #: tilt): ``1 - 1 / share`` of the eye-head model (see :meth:`offset`); used when
+        #: ``settings.follow_reference``.
+        self.shift = shift if self.settings.follow_reference else (0.0, 0.0)
         self._prior: dict[str, tuple[float, float, float]] = {}  # name -> pan, tilt, seconds
         if start is not None:
             for name, (pan, tilt) in start.offsets.items():
                 n0 = max(start.seconds.get(name, 0.0), self.settings.prior_seconds)
                 self._prior[name] = (pan, tilt, n0)
-        self._sums: dict[str, list[float]] = {}  # name -> [seconds, pan * s, tilt * s]
+        # name -> [seconds, pan * s, tilt * s, reference pan * s, reference tilt * s]
+        self._sums: dict[str, list[float]] = {}
         self._t: float | None = None
+        self._origin: float | None = None  # the first reference pan (pans are kept from it)
+        self._reference = (0.0, 0.0)  # the last reference, pan from the origin, and tilt
 
-    def offset(self, name: str) -> tuple[float, float]:
-        """The offset (pan, tilt; degrees) of target ``name`` now."""
+    def _relative(self, reference: tuple[float, float] | None) -> tuple[float, float]:
+        """A reference (pan, tilt; degrees) with its pan from the first one (no wrapping);
+        ``None``: the last one given."""
+        if reference is None:
+            return self._reference
+        if self._origin is None:
+            self._origin = float(reference[0])
+        return wrap(float(reference[0]) - self._origin), float(reference[1])
+
+    def offset(self, name: str, reference: tuple[float, float] | None = None
+               ) -> tuple[float, float]:
+        """The offset (pan, tilt; degrees) of target ``name`` now, the eye-head model's
+        reference (pan, tilt; degrees) being ``reference`` (``None``: the last one given).
+
+        Each sample's miss counts moved by ``shift`` times the reference's change since the
+        sample: the eye-head model puts the gaze at ``reference + (head - reference) /
+        share``, so while the person's head points the same way at a target, the gaze's
+        miss of it moves by ``(1 - 1 / share)`` degrees per degree the reference (the mean
+        head direction of the last seconds) moves; a look at one target for long moves the
+        reference toward it, and an offset learnt before would be stale by that much."""
+        r_pan, r_tilt = self._relative(reference)
         p_pan, p_tilt, n0 = self._prior.get(name, (0.0, 0.0, self.settings.prior_seconds))
         s = self._sums.get(name)
         if s is None:
             return p_pan, p_tilt
         total = s[0] + n0
-        return (s[1] + n0 * p_pan) / total, (s[2] + n0 * p_tilt) / total
+        a_pan, a_tilt = self.shift
+        pan = s[1] + a_pan * (r_pan * s[0] - s[3])
+        tilt = s[2] + a_tilt * (r_tilt * s[0] - s[4])
+        pan = (pan + n0 * p_pan) / total
+        tilt = (tilt + n0 * p_tilt) / total
+        return (min(max(pan, -MAX_OFFSET), MAX_OFFSET), min(max(tilt, -MAX_OFFSET), MAX_OFFSET))
 
     def learnt_seconds(self, name: str) -> float:
         """Seconds of looks at target ``name`` learnt so far (forgetting included)."""
         s = self._sums.get(name)
         return 0.0 if s is None else s[0]
 
+    def tolerance_share(self, name: str) -> float:
+        """The share of its tolerance target ``name`` has now: 1 with no look learnt (nor
+        fitted), toward ``settings.narrow`` as looks are learnt, ``narrow + (1 - narrow) *
+        prior / (prior + seconds)`` (``prior``: ``settings.prior_seconds``; ``seconds``: the
+        looks learnt and the fitted ones beyond the prior)."""
+        narrow = self.settings.narrow
+        if narrow >= 1.0:
+            return 1.0
+        n0 = self.settings.prior_seconds
+        fitted = self._prior.get(name)
+        seconds = self.learnt_seconds(name) + (0.0 if fitted is None else fitted[2] - n0)
+        return narrow + (1.0 - narrow) * n0 / (n0 + seconds)
+
     def learn(self, t: float, misses: Mapping[str, tuple[float, float]],
-              weights: Mapping[str, float]) -> None:
+              weights: Mapping[str, float], reference: tuple[float, float] | None = None
+              ) -> None:
         """Add the sample at ``t`` (s): per target, the gaze's miss vector (gaze minus the
         target's direction, pan and tilt, degrees, the offset not included) and its E-step
-        weight (the posterior; they sum to at most 1)."""
+        weight (the posterior; they sum to at most 1); ``reference``: the eye-head model's
+        reference (pan, tilt; degrees) of the sample (``None``: the last one given)."""
         if not self.learning:
             return
         dt = 0.0 if self._t is None else t - self._t
         if dt < 0:
             raise WithmeError(f"Samples must come in time order, but got t={t} after "
                               f"t={self._t}.")
+        self._reference = r_pan, r_tilt = self._relative(reference)
         if dt > 0 and math.isfinite(self.settings.forget):
             f = math.exp(-dt / self.settings.forget)
             for s in self._sums.values():
-                s[0] *= f
-                s[1] *= f
-                s[2] *= f
+                for j in range(5):
+                    s[j] *= f
         self._t = t
         span = min(dt, MAX_SAMPLE_WEIGHT) if dt > 0 else MAX_SAMPLE_WEIGHT / 5.0
         for name, w in weights.items():
@@ -184,8 +236,10 @@ class TargetOffsets:
             pan, tilt = misses[name]
             pan = min(max(pan, -MAX_OFFSET), MAX_OFFSET)
             tilt = min(max(tilt, -MAX_OFFSET), MAX_OFFSET)
-            s = self._sums.setdefault(name, [0.0, 0.0, 0.0])
+            s = self._sums.setdefault(name, [0.0, 0.0, 0.0, 0.0, 0.0])
             ws = w * span
             s[0] += ws
             s[1] += ws * pan
             s[2] += ws * tilt
+            s[3] += ws * r_pan
+            s[4] += ws * r_tilt

@@ -237,7 +237,9 @@ class PersonAttention:
         self._eyes = EyeHeadModel(s.head_share, s.reference_window, s.up)
         self._iris = EyeGazeModel(s.eye_settings) if s.eyes else None
         #: The person's target offsets: learnt (``adaptive``), or fitted and kept.
-        self._offsets = (TargetOffsets(s.adapt, fitted, learn=spec.learns)
+        self._offsets = (TargetOffsets(s.adapt, fitted, learn=spec.learns,
+                                       shift=(1.0 - 1.0 / s.head_share[0],
+                                              1.0 - 1.0 / s.head_share[1]))
                          if spec.learns or (fitted is not None and spec.gaze)
                          else None)
         self._filter: FocusFilter | None = None
@@ -344,6 +346,9 @@ class PersonAttention:
         assert filt is not None
         lik = np.empty(n + 1)  # = focusprob.likelihoods, in radians
         z = miss * g.inv_sigma
+        if self._offsets is not None and self._offsets.learning and s.adapt.narrow < 1.0:
+            # a target whose offset is learnt has a narrower tolerance (AdaptSettings.narrow)
+            z = z / np.array([self._offsets.tolerance_share(name) for name in g.names])
         np.exp(-0.5 * z * z, out=lik[:n])
         lik[n] = self._none
         prior = None
@@ -355,7 +360,8 @@ class PersonAttention:
         post = filt.update(t, lik, prior)
         assert post is not None
         if misses is not None and self._offsets is not None:
-            self._offsets.learn(t, misses, self._teaching(gaze, raw, g, post[:n]))
+            self._offsets.learn(t, misses, self._teaching(gaze, raw, g, post[:n]),
+                                gaze.reference)
         best = int(np.argmax(post))
         if best == n:
             focus = Focus()
@@ -382,7 +388,7 @@ class PersonAttention:
         for k, name in enumerate(names):
             pan, tilt = float(angles[k, 0]), float(angles[k, 1])
             misses[name] = (wrap(g_pan - pan), g_tilt - tilt)
-            o_pan, o_tilt = self._offsets.offset(name)
+            o_pan, o_tilt = self._offsets.offset(name, gaze.reference)
             if o_pan or o_tilt:
                 shifted = (pan + o_pan, min(max(tilt + o_tilt, -89.0), 89.0))
                 out[k] = gaze.origin + dist[k] * direction(shifted, frame)

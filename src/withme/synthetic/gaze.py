@@ -10,7 +10,10 @@ behaviour drawn from the ranges the literature reports, then plays a focus proce
   from the person's own preferences (a Dirichlet draw of concentration ``preference``:
   some people look mostly at one target), or *no target* (``unfocused`` of the episodes): then
   the gaze rests on a direction between and around the targets, at least
-  ``unfocused_clearance`` degrees off every target's sphere.
+  ``unfocused_clearance`` degrees off every target's sphere. With ``opening`` (s), every
+  person first looks at the robot for that long (the robot opens the session); with
+  ``talk``, the other people get that share of the looks at a target (a conversation), the
+  fixed targets the rest, each side in the person's own proportions.
 * **Eye-head coordination** (pan and tilt apart, degrees in the person frame of
   :mod:`withme.attention.eyehead`): ``head = reference + share * (gaze - reference) + bias``, the
   share drawn in ``share_pan`` / ``share_tilt`` (Freedman & Sparks 1997: the head's share
@@ -51,7 +54,8 @@ OBJECT = "Tablet"
 
 @dataclass(frozen=True)
 class PopulationRanges:
-    """The ranges people and scenes are drawn from (degrees, seconds, metres)."""
+    """The ranges people and scenes are drawn from (degrees, seconds, metres); ``opening``
+    (s) and ``talk`` (a share, ``None``: the drawn preferences alone): see the module."""
 
     share_pan: tuple[float, float] = (0.3, 0.95)
     share_tilt: tuple[float, float] = (0.5, 1.0)
@@ -65,6 +69,17 @@ class PopulationRanges:
     seat_x: tuple[float, float] = (0.2, 0.6)
     seat_z: tuple[float, float] = (0.8, 1.6)
     with_object: float = 0.5
+    opening: float = 0.0
+    talk: float | None = None
+
+
+#: A session like ``vfoa_idiap``'s (the variation ``benchmarks/adaptive_choice.py
+#: --conversation`` scores): the robot opens with 10 s on itself, then the people talk with
+#: each other (0.8 of the looks at a target, episodes of 3 s), and their pan share is near
+#: the fixed model's 0.69 (0.6 to 0.8). The mean head direction, the eye-head model's
+#: reference, swings from the robot to the other person, so a target offset learnt during
+#: the opening is stale after it.
+CONVERSATION = PopulationRanges(opening=10.0, talk=0.8, episode=3.0, share_pan=(0.6, 0.8))
 
 
 @dataclass
@@ -157,13 +172,21 @@ def _play(rng: np.random.Generator, times: FloatArray, name: str, i: int, names:
     dirs0 = np.array([pan_tilt(where(0, c)[0] - own[0], frame0) for c in choices])
     reference = dirs0.mean(axis=0) + np.array([rng.normal(0, r.reference_scatter), 0.0])
     lo, hi = dirs0[:, 0].min() - 25.0, dirs0[:, 0].max() + 25.0
+    if r.talk is not None:  # a conversation: the people get ``talk`` of the looks
+        people = np.array([c not in targets for c in choices])
+        if people.any() and not people.all():
+            prefs = np.where(people, r.talk * prefs / prefs[people].sum(),
+                             (1.0 - r.talk) * prefs / prefs[~people].sum())
     focus: list[str | None] = []
     goal = np.zeros((n, 2))
     k = 0
+    opening = min(n, round(r.opening / dt))
     while k < n:
         span = max(1, round(max(0.3, rng.lognormal(math.log(r.episode), 0.6)) / dt))
         what: str | None
-        if rng.random() < r.unfocused:
+        if k < opening:  # everyone looks at the robot while it opens the session
+            what, g, span = ROBOT, None, opening
+        elif rng.random() < r.unfocused:
             what, g = None, _free_direction(rng, k, own, choices, where, lo, hi, r, up)
         else:
             what = str(rng.choice(choices, p=prefs))
