@@ -104,3 +104,43 @@ def test_an_average_person_loses_little_to_the_adaptation() -> None:
         fixed += agreement(rec, run_attention(rec, AttentionSettings("probabilistic"))).values()
         adapted += agreement(rec, run_attention(rec, AttentionSettings("adaptive"))).values()
     assert np.mean(adapted) > np.mean(fixed) - 0.02, (fixed, adapted)
+
+
+def test_an_offset_follows_the_reference_by_the_share() -> None:
+    """The eye-head model's gaze is ``reference + (head - reference) / share``: with the head
+    on a target as before, the miss moves by ``1 - 1 / share`` per degree of reference."""
+    shift = (1.0 - 1.0 / 0.69, 0.0)
+    off = TargetOffsets(AdaptSettings(prior_seconds=1e-6, forget=math.inf,
+                                      follow_reference=True), shift=shift)
+    for k in range(20):  # looks at the robot missing it by -9 while the reference is -10
+        off.learn(0.1 * k, {"Robot": (-9.0, -6.0)}, {"Robot": 1.0}, (-10.0, -7.0))
+    assert off.offset("Robot", (-10.0, -7.0)) == pytest.approx((-9.0, -6.0), abs=1e-4)
+    # the reference swings 57 degrees toward the other person: the same head on the robot
+    # now shows a gaze 25.6 degrees the other way, and tilt (share 1) does not move
+    pan, tilt = off.offset("Robot", (-67.0, 1.0))
+    assert pan == pytest.approx(-9.0 + shift[0] * -57.0, abs=1e-4)
+    assert pan == pytest.approx(16.6, abs=0.1)
+    assert tilt == pytest.approx(-6.0, abs=1e-4)
+    assert off.offset("Robot") == pytest.approx((-9.0, -6.0), abs=1e-4)  # the last reference
+    fixed = TargetOffsets(AdaptSettings(prior_seconds=1e-6, forget=math.inf), shift=shift)
+    fixed.learn(0.0, {"Robot": (-9.0, -6.0)}, {"Robot": 1.0}, (-10.0, -7.0))
+    assert fixed.offset("Robot", (-67.0, 1.0)) == pytest.approx((-9.0, -6.0), abs=1e-3)
+
+
+def test_a_learnt_target_narrows_its_tolerance() -> None:
+    off = TargetOffsets(AdaptSettings(prior_seconds=8.0, forget=math.inf, narrow=0.6))
+    assert off.tolerance_share("Robot") == 1.0  # nothing learnt: the fixed model's
+    for k in range(81):
+        off.learn(0.1 * k, {"Robot": (2.0, 0.0)}, {"Robot": 1.0})
+    seconds = off.learnt_seconds("Robot")
+    assert off.tolerance_share("Robot") == pytest.approx(0.6 + 0.4 * 8.0 / (8.0 + seconds))
+    assert off.tolerance_share("Robot") == pytest.approx(0.8, abs=0.01)  # 8 s: half way
+    assert off.tolerance_share("Tablet") == 1.0
+    fitted = TargetOffsets(AdaptSettings(prior_seconds=8.0, narrow=0.6),
+                           PersonGaze({"Robot": (1.0, 0.0)}, {"Robot": 24.0}))
+    assert fitted.tolerance_share("Robot") == pytest.approx(0.6 + 0.4 * 8.0 / 24.0)
+    assert TargetOffsets(AdaptSettings(narrow=1.0)).tolerance_share("Robot") == 1.0
+    with pytest.raises(WithmeError, match="narrow"):
+        AdaptSettings(narrow=0.0)
+    with pytest.raises(WithmeError, match="narrow"):
+        AdaptSettings(narrow=1.5)

@@ -242,6 +242,10 @@ class PersonAttention:
                                               1.0 - 1.0 / s.head_share[1]))
                          if spec.learns or (fitted is not None and spec.gaze)
                          else None)
+        #: Learnt targets narrow their tolerance (AdaptSettings.narrow), unless the person's
+        #: tolerance was fitted (``withme scene fit`` chose it for the fitted offsets).
+        self._narrow = (self._offsets is not None and spec.learns and s.adapt.narrow < 1.0
+                        and (fitted is None or fitted.tolerance is None))
         self._filter: FocusFilter | None = None
         self._names: tuple[str, ...] = ()
         self._cache: dict[tuple[object, ...], _Geometry] = {}
@@ -346,7 +350,7 @@ class PersonAttention:
         assert filt is not None
         lik = np.empty(n + 1)  # = focusprob.likelihoods, in radians
         z = miss * g.inv_sigma
-        if self._offsets is not None and self._offsets.learning and s.adapt.narrow < 1.0:
+        if self._narrow and self._offsets is not None:
             # a target whose offset is learnt has a narrower tolerance (AdaptSettings.narrow)
             z = z / np.array([self._offsets.tolerance_share(name) for name in g.names])
         np.exp(-0.5 * z * z, out=lik[:n])
