@@ -12,6 +12,7 @@ from withme.attention.models import AttentionSettings, PersonAttention
 from withme.errors import WithmeError
 from withme.geometry.transforms import Transform
 from withme.synthetic.gaze import (
+    CONVERSATION,
     PopulationRanges,
     agreement,
     generate_recording,
@@ -122,7 +123,8 @@ def test_an_offset_follows_the_reference_by_the_share() -> None:
     assert pan == pytest.approx(16.6, abs=0.1)
     assert tilt == pytest.approx(-6.0, abs=1e-4)
     assert off.offset("Robot") == pytest.approx((-9.0, -6.0), abs=1e-4)  # the last reference
-    fixed = TargetOffsets(AdaptSettings(prior_seconds=1e-6, forget=math.inf), shift=shift)
+    fixed = TargetOffsets(AdaptSettings(prior_seconds=1e-6, forget=math.inf,
+                                        follow_reference=False), shift=shift)
     fixed.learn(0.0, {"Robot": (-9.0, -6.0)}, {"Robot": 1.0}, (-10.0, -7.0))
     assert fixed.offset("Robot", (-67.0, 1.0)) == pytest.approx((-9.0, -6.0), abs=1e-3)
 
@@ -144,3 +146,21 @@ def test_a_learnt_target_narrows_its_tolerance() -> None:
         AdaptSettings(narrow=0.0)
     with pytest.raises(WithmeError, match="narrow"):
         AdaptSettings(narrow=1.5)
+
+
+def test_in_a_conversation_the_offsets_follow_the_reference_and_learnt_targets_narrow() -> None:
+    """Sessions where the robot opens, then the people talk with each other (the mean head
+    direction, the eye-head reference, swings from the robot to the other person), of
+    people whose pan share is near the fixed model's: offsets learnt as constants went
+    stale there and the adaptive model lost to the fixed one; the default does not."""
+    before = AttentionSettings("adaptive", adapt=AdaptSettings(follow_reference=False,
+                                                               narrow=1.0))
+    scores: dict[str, list[float]] = {"probabilistic": [], "before": [], "default": []}
+    for seed in (81, 82, 83):
+        rec = generate_recording(seed, duration=60.0, ranges=CONVERSATION)
+        for label, settings in (("probabilistic", AttentionSettings("probabilistic")),
+                                ("before", before), ("default", AttentionSettings())):
+            scores[label] += agreement(rec, run_attention(rec, settings)).values()
+    mean = {k: float(np.mean(v)) for k, v in scores.items()}
+    assert mean["default"] > mean["before"] + 0.03, mean
+    assert mean["default"] > mean["probabilistic"], mean

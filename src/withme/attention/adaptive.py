@@ -27,6 +27,20 @@ attention from head pose in natural meetings"; Gauvain & Lee 1994 for MAP adapta
   :data:`MAX_SAMPLE_WEIGHT`), with exponential forgetting (time constant ``forget`` s) and
   a prior: ``prior_seconds`` of pseudo-observations at no offset. With no data the adapted
   model is the fixed one exactly.
+* **the reference** (``follow_reference``, the default): the eye-head model puts the gaze
+  at ``reference + (head - reference) / share``, its reference the mean head direction of
+  the last 30 s. A person who looks at one target for long (the robot while it opens the
+  session, then the other person) moves that reference by tens of degrees, and the gaze
+  their unchanged head shows for a target moves by ``1 - 1 / share`` degrees per degree of
+  reference (-0.45 in pan at the share of 0.69; 0 in tilt, share 1): each learnt miss
+  counts moved by that much since its sample, so that an offset learnt before the swing
+  is not stale after it.
+* **the tolerance** (``narrow``): a target whose offset is learnt from ``n`` seconds of
+  looks has ``narrow + (1 - narrow) * prior / (prior + n)`` of its tolerance (the whole of
+  it with no look): the fixed model's tolerance covers where a person's looks at a target
+  may land as well as their spread about it; once the offset says where, the spread
+  remains, and a narrower tolerance leaves the looks near a target that are not at it to
+  *no target*.
 
 How the defaults were chosen (on generated people only): ``docs/attention.md`` and
 ``benchmarks/adaptive_choice.py``.
@@ -52,6 +66,13 @@ DEFAULT_PRIOR_SECONDS: float = 8.0
 #: Time constant (s) of the forgetting of old samples (posture changes over a session).
 #: Chosen with :data:`DEFAULT_PRIOR_SECONDS`.
 DEFAULT_FORGET: float = 120.0
+#: The share of its tolerance a target keeps once its offset is well learnt (see
+#: :meth:`TargetOffsets.tolerance_share`). Chosen on generated people with
+#: :data:`DEFAULT_FOLLOW_REFERENCE` (``benchmarks/adaptive_choice.py``, seeds 3000-3015 and
+#: ``--conversation`` 5000-5015), not on a coded recording.
+DEFAULT_NARROW: float = 0.6
+#: Whether an offset follows the eye-head model's reference (see :meth:`TargetOffsets.offset`).
+DEFAULT_FOLLOW_REFERENCE: bool = True
 #: The largest offset learnt, degrees per axis (beyond, a "target" is another place).
 MAX_OFFSET: float = 45.0
 #: The longest a single sample counts for, seconds (a gap in the tracking is not a look).
@@ -76,14 +97,17 @@ class AdaptSettings:
     (every target, by the filter's posterior: EM proper). The gate of 2 was kept after
     1.5 and 1 did no better on generated people, also with looks at no target as close as
     4 degrees to a target (``python benchmarks/adaptive_choice.py --no-fit --first-seed
-    7000 --recordings 8 [--unfocused-clearance 4]``)."""
+    7000 --recordings 8 [--unfocused-clearance 4]``). ``follow_reference``: offsets follow
+    the eye-head model's reference; ``narrow`` (above 0, at most 1; 1 = never): the share
+    of its tolerance a well-learnt target keeps (see the module; the tolerance of a person
+    fitted with one, ``withme scene fit --coding``, is not narrowed)."""
 
     prior_seconds: float = DEFAULT_PRIOR_SECONDS
     forget: float = DEFAULT_FORGET
     assign: str = "nearest"
     gate: float = 2.0
-    follow_reference: bool = False
-    narrow: float = 1.0
+    follow_reference: bool = DEFAULT_FOLLOW_REFERENCE
+    narrow: float = DEFAULT_NARROW
 
     def __post_init__(self) -> None:
         _finite_positive(self.prior_seconds, "prior_seconds")

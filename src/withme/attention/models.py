@@ -22,7 +22,8 @@ order; :func:`make_attention` builds it from :class:`AttentionSettings`):
 ``adaptive`` (the default)
     ``probabilistic``, with each target's direction as each person's gaze shows it (an
     offset per person and target) learnt online from their own head poses, each sample
-    teaching the target nearest its gaze (:mod:`withme.attention.adaptive`); with no data yet it is
+    teaching the target nearest its gaze, following the eye-head reference, a learnt
+    target's tolerance narrowing (:mod:`withme.attention.adaptive`); with no data yet it is
     ``probabilistic`` exactly.
 
 Other models can be registered (:func:`~withme.attention.registry.register_model`, here as
