@@ -47,7 +47,8 @@ How the defaults were chosen (on generated people only): ``docs/attention.md`` a
 
 An offset is kept within :data:`MAX_OFFSET` degrees. Targets are known by name: a moving
 target keeps its offset, a person who leaves the view keeps theirs. Fitted offsets
-(``withme scene fit``) are a :class:`PersonGaze`; the adaptive model starts from them. Only
+(``withme scene fit``) are a :class:`PersonGaze`; the adaptive model starts from them (a
+fitted offset, the prior, does not follow the reference: the fit does not record one). Only
 the standard library: no file or image library.
 """
 
