@@ -7,7 +7,9 @@ Generates ``N`` recordings (:func:`withme.synthetic.gaze.generate_recording`: a 
 camera, two or three seated people with eye-head shares drawn from 0.35 to 0.95 in pan and
 0.5 to 1 in tilt, tilt biases, seats, noise, optionally an object on the table), runs the
 ``paper``, ``probabilistic`` and ``adaptive`` models (the latter with each sample teaching
-by the posterior or the nearest target, and over ``prior_seconds`` and ``forget``), and
+by the posterior or the nearest target, and over ``prior_seconds`` and ``forget``, with
+constant offsets as it was first chosen; then with offsets that follow the eye-head
+reference, over ``narrow``), and
 prints, per setting, the mean agreement with the generated focus over every person, its
 10th percentile, and the mean over the people whose pan share is below 0.6 (the people the
 fixed model does worst on); then the ``withme scene fit`` protocol (fit on the first third
@@ -34,25 +36,30 @@ from withme.synthetic.gaze import agreement, generate_recording, run_attention
 
 
 def settings_grid() -> list[tuple[str, AttentionSettings]]:
-    """The models compared: the two fixed ones, ``adaptive`` with each sample teaching by
-    the filter's posterior (EM proper), then ``adaptive`` as shipped (the nearest target)
-    over its prior's weight and forgetting."""
+    """The models compared: the two fixed ones, ``adaptive`` with constant offsets (as it
+    was chosen first) with each sample teaching by the filter's posterior (EM proper), then
+    by the nearest target over its prior's weight, forgetting and gate; then offsets that
+    follow the reference or not, over ``narrow`` (the last row the default)."""
+    before = {"follow_reference": False, "narrow": 1.0}  # constant offsets, no narrowing
     grid: list[tuple[str, AttentionSettings]] = [
         ("paper", AttentionSettings("paper")),
         ("probabilistic", AttentionSettings("probabilistic")),
         ("adaptive, posterior, prior 8 s",
-         AttentionSettings("adaptive", adapt=AdaptSettings(8.0, assign="posterior"))),
+         AttentionSettings("adaptive", adapt=AdaptSettings(8.0, assign="posterior",
+                                                           **before))),  # type: ignore[arg-type]
     ]
     for prior, forget in ((2.0, 120.0), (8.0, 120.0), (32.0, 120.0), (8.0, math.inf)):
         grid.append((f"adaptive, nearest, prior {prior:g} s, forget {forget:g} s",
-                     AttentionSettings("adaptive", adapt=AdaptSettings(prior, forget))))
+                     AttentionSettings("adaptive", adapt=AdaptSettings(
+                         prior, forget, **before))))  # type: ignore[arg-type]
     for gate in (1.5, 1.0):
         grid.append((f"adaptive, nearest, gate {gate:g} tolerances",
-                     AttentionSettings("adaptive", adapt=AdaptSettings(gate=gate))))
+                     AttentionSettings("adaptive", adapt=AdaptSettings(
+                         gate=gate, **before))))  # type: ignore[arg-type]
     for follow in (False, True):
         for narrow in (1.0, 0.8, 0.7, 0.6):
             if not follow and narrow == 1.0:
-                continue  # the default of before, above
+                continue  # "prior 8 s, forget 120 s" above
             grid.append((f"adaptive, follow reference {'yes' if follow else 'no'}, "
                          f"narrow {narrow:g}",
                          AttentionSettings("adaptive", adapt=AdaptSettings(
@@ -78,9 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--conversation", action="store_true",
                     help="sessions where the robot opens, then the people talk with each "
                     "other (withme.synthetic.gaze.CONVERSATION)")
-    ap.add_argument("--models", default=None, metavar="WORDS",
-                    help="only the models whose label contains one of these comma-separated "
-                    "words (e.g. 'probabilistic,narrow')")
+    ap.add_argument("--models", default=None, metavar="LABELS",
+                    help="only the models whose label contains one of these |-separated "
+                    "words (e.g. 'probabilistic|narrow')")
     args = ap.parse_args(argv)
     from dataclasses import replace
 
@@ -99,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{int(low.sum())} with a pan share below 0.6, {args.duration:g} s each")
     print(f"{'model':<50} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
     if not args.fit_only:
-        words = None if args.models is None else args.models.split(",")
+        words = None if args.models is None else args.models.split("|")
         for label, settings in settings_grid():
             if words is not None and not any(w in label for w in words):
                 continue
