@@ -29,18 +29,18 @@ attention from head pose in natural meetings"; Gauvain & Lee 1994 for MAP adapta
   model is the fixed one exactly.
 * **the reference** (``follow_reference``, an option; off by default): the eye-head model
   puts the gaze at ``reference + (head - reference) / share``, its reference the mean head
-  direction of the last 30 s. A person who looks at one target for long (the robot while it opens the
-  session, then the other person) moves that reference by tens of degrees, and the gaze
-  their unchanged head shows for a target moves by ``1 - 1 / share`` degrees per degree of
-  reference (-0.45 in pan at the share of 0.69; 0 in tilt, share 1): each learnt miss
-  counts moved by that much since its sample, so that an offset learnt before the swing
-  is not stale after it.
+  direction of the last 30 s. A person who looks at one target for long (the robot while it
+  opens the session, then the other person) moves that reference by tens of degrees, and the
+  gaze their unchanged head shows for a target moves by ``1 - 1 / share`` degrees per degree
+  of reference (-0.45 in pan at the share of 0.69; 0 in tilt, share 1): each learnt miss
+  counts moved by that much since its sample, so that an offset learnt before the swing is
+  not stale after it.
 * **the tolerance** (``narrow``, an option; 1, never, by default): a target whose offset is
   learnt from ``n`` seconds of looks has ``narrow + (1 - narrow) * prior / (prior + n)`` of
-  its tolerance (the whole of it with no look): the fixed model's tolerance covers where a person's looks at a target
-  may land as well as their spread about it; once the offset says where, the spread
-  remains, and a narrower tolerance leaves the looks near a target that are not at it to
-  *no target*.
+  its tolerance (the whole of it with no look): the fixed model's tolerance covers where a
+  person's looks at a target may land as well as their spread about it; once the offset says
+  where, the spread remains, and a narrower tolerance leaves the looks near a target that
+  are not at it to *no target*.
 
 How the defaults were chosen (on generated people only), and why the two options are not
 the default (they lost on the held-out coded person): ``docs/attention.md`` and
