@@ -183,16 +183,19 @@ def forward(package: str, old: str, new: str) -> Callable[[str], Any]:
             value = getattr(module, name)
         except AttributeError:
             raise AttributeError(f"module {package!r} has no attribute {name!r}") from None
-        warnings.warn(
-            f"{old}.{name} moved to {new}.{name} in withme 0.2; import it from there",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        # said once: ``from package import name`` asks twice (hasattr, then getattr)
-        setattr(sys.modules[package], name, value)
-        return value
+        return _hand_on(package, name, f"{old}.{name}", f"{new}.{name}", value)
 
     return __getattr__
+
+
+def _hand_on(module: str, name: str, was: str, now: str, value: Any) -> Any:
+    """``value``, the 0.1 name ``was`` now found at ``now``, with the warning that says so;
+    kept on ``module`` so that it is said once (``from module import name`` asks twice:
+    hasattr, then getattr). ``stacklevel=3``: the importing line, past ``__getattr__``."""
+    warnings.warn(f"{was} moved to {now} in withme 0.2; import it from there",
+                  DeprecationWarning, stacklevel=3)
+    setattr(sys.modules[module], name, value)
+    return value
 
 
 def renamed(module: str, names: dict[str, str]) -> Callable[[str], Any]:
@@ -206,12 +209,6 @@ def renamed(module: str, names: dict[str, str]) -> Callable[[str], Any]:
             raise AttributeError(f"module {module!r} has no attribute {name!r}")
         new, _, new_name = target.partition(":")
         value = getattr(importlib.import_module(new), new_name)
-        warnings.warn(
-            f"{module}.{name} moved to {new}.{new_name} in withme 0.2; import it from there",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        setattr(sys.modules[module], name, value)
-        return value
+        return _hand_on(module, name, f"{module}.{name}", f"{new}.{new_name}", value)
 
     return __getattr__

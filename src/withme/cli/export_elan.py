@@ -1,12 +1,5 @@
-"""``withme export-elan SESSION_DIR --video V --out S.eaf``: the robot's estimate as ELAN tiers.
-
-Writes the robot's focus (after the gaze-shift filter, one tier per person when the log has
-several), the phases and the robot's sliding with-me-ness as tiers of an ELAN 3.0 file
-linked to the video, so that a coder sees them beside it. The focus tier takes the name of
-the configuration's coding tier (the tier of the person's role with ``[tiers.roles]``), so
-that the file, put into the session folder, reads as a coding that agrees 100 % with the
-robot's log: ``withme analyze`` then gives the same with-me-ness as on the source session.
-"""
+"""``withme export-elan SESSION_DIR --video V --out S.eaf``: the command of
+:mod:`withme.pipeline.export_elan` (whose docstring is the command's description)."""
 
 from __future__ import annotations
 
@@ -16,11 +9,19 @@ from pathlib import Path
 from withme._moved import renamed
 
 
+def _description() -> str | None:
+    """What the command does: the library module's docstring, after its first line."""
+    from withme.pipeline import export_elan
+
+    doc = export_elan.__doc__
+    return doc.split("\n\n", 1)[1] if doc else None
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "export-elan",
         help="the robot's focus, phases and with-me-ness as ELAN tiers linked to the video",
-        description=__doc__.split("\n\n", 1)[1] if __doc__ else None,
+        description=_description(),
     )
     p.add_argument("session", type=Path, metavar="SESSION_DIR", help="session folder")
     group = p.add_mutually_exclusive_group(required=True)
