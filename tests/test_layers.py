@@ -27,7 +27,7 @@ def lint(src: Path) -> subprocess.CompletedProcess[str]:
 def test_the_package_keeps_its_layers() -> None:
     done = lint(ROOT / "src")
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "2 kept, 0 broken" in done.stdout
+    assert "3 kept, 0 broken" in done.stdout
 
 
 @pytest.mark.parametrize(("module", "line", "told"), [
@@ -39,6 +39,8 @@ def test_the_package_keeps_its_layers() -> None:
      "withme.attention is not allowed to import withme.withmeness"),
     # the core drawing with OpenCV
     ("withmeness/hard.py", "import cv2", "withme.withmeness is not allowed to import cv2"),
+    # a circle inside one package (video reads with files' helpers; files back to video)
+    ("io/files.py", "import withme.io.video", "No cycles are allowed in withme.io"),
 ])
 def test_a_wrong_import_breaks_the_contract(tmp_path: Path, module: str, line: str,
                                             told: str) -> None:
@@ -53,4 +55,4 @@ def test_a_wrong_import_breaks_the_contract(tmp_path: Path, module: str, line: s
     done = lint(tmp_path / "src")
     assert done.returncode != 0
     assert told in done.stdout, done.stdout
-    assert f"withme.{module[:-3].replace('/', '.')}" in done.stdout  # the copy was read
+    assert Path(module).stem in done.stdout  # the module changed in the copy is named

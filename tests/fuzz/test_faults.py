@@ -102,7 +102,7 @@ def _killed_run(argv: list[str], after: float) -> str:
 
 def check_folder(root: Path) -> None:
     """Nothing half-written presented as whole under ``root`` (see the module docstring)."""
-    from withme.io.files import drop_torn_line, run_ended
+    from withme.io.tracklogs import drop_torn_line, run_ended
 
     for path in sorted(root.rglob("*")):
         if not path.is_file() or any(part.startswith(".")

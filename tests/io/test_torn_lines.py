@@ -13,8 +13,8 @@ import pytest
 import hardening as h
 from withme.data.config import StudyConfig
 from withme.errors import WithmeWarning
-from withme.io.files import drop_torn_line, run_ended
 from withme.io.lock import LOCK_NAME
+from withme.io.tracklogs import drop_torn_line, run_ended
 
 CONFIG = StudyConfig(name="t", targets=("Robot", "Tablet"),
                      aliases={"Robot": ("robot",), "Tablet": ("tablet",)})

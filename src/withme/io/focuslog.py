@@ -26,8 +26,9 @@ from withme.data.session import ONE_PERSON
 from withme.data.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
 from withme.defaults import MAX_HOLD
 from withme.errors import InputFileError, collect, shorten
-from withme.io.files import ClosingWriter, check_grid, parse_csv, parse_seconds, read_log_text
+from withme.io.files import ClosingWriter, check_grid, parse_csv, parse_seconds
 from withme.io.robotlog import report_unknown_labels
+from withme.io.tracklogs import read_log_text
 
 HEADER = ("t", "targets")
 

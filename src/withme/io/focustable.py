@@ -28,7 +28,8 @@ from pathlib import Path
 from withme.data.cells import OTHER_TEXT, TARGET_SEPARATOR, UNKNOWN_TEXT
 from withme.data.timeline import MAX_SESSION
 from withme.errors import InputFileError, collect
-from withme.io.files import parse_csv, read_log_text, read_text
+from withme.io.files import parse_csv, read_text
+from withme.io.tracklogs import read_log_text
 
 #: The key of the *no target* probability in the ``probabilities`` column.
 NO_TARGET_KEY = "none"

@@ -21,9 +21,10 @@ from withme._moved import renamed
 from withme.data.poses import PoseTable
 from withme.errors import InputFileError, collect
 from withme.geometry.transforms import rotations_from_aflw_angles
-from withme.io.files import parse_csv, read_log_text
+from withme.io.files import parse_csv
 from withme.io.openface import REQUIRED as OPENFACE_REQUIRED
 from withme.io.openface import is_openface, openface_table, read_openface_rows, report_untracked
+from withme.io.tracklogs import read_log_text
 
 WITHME_REQUIRED = ("frame", "t", "face", "yaw", "pitch", "roll", "x", "y", "z")
 

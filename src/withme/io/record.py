@@ -142,7 +142,7 @@ def write_running(folder: str | Path, record: Mapping[str, Any]) -> Path:
     settings, inputs and ``started``) with ``"ended": null``, ``"status": "running"`` and the
     run's ``pid``. The run replaces it with its whole record when it ends; a record that
     still says ``"ended": null`` is that of a run that was cut off (killed, the machine
-    stopped), and readers of the folder's logs say so (:func:`withme.io.files.run_ended`)."""
+    stopped), and readers of the folder's logs say so (:func:`withme.io.tracklogs.run_ended`)."""
     import os
 
     return write_record(folder, {**record, "ended": None, "status": "running",

@@ -214,8 +214,8 @@ def _record_start(root: Path) -> float:
 def _warn_cut_off(root: Path) -> None:
     """A warning when the folder's ``session.json`` says the run that wrote it did not end
     (killed: :func:`withme.io.record.write_running`): its logs stop where it was cut off."""
-    from withme.io.files import run_ended
     from withme.io.record import read_record
+    from withme.io.tracklogs import run_ended
 
     if run_ended(root) is not False:
         return

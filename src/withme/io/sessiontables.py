@@ -74,7 +74,7 @@ def _csv(path: Path, dtype: dict[str, Any] | None = None) -> pd.DataFrame:
 
     import pandas as pd
 
-    from withme.io.files import read_log_text
+    from withme.io.tracklogs import read_log_text
 
     if not path.is_file():
         return pd.DataFrame()

@@ -33,7 +33,8 @@ from pathlib import Path
 
 from withme._moved import renamed
 from withme.data.cells import format_targets, phase_cell
-from withme.io.files import CsvLog
+from withme.errors import WithmeWarning
+from withme.io.files import CsvLog, read_text
 
 FOCUS_HEADER = ("t", "person", "targets")
 PROBABILITIES_HEADER = ("t", "person", "target", "p")
@@ -99,6 +100,65 @@ class PersonWithmenessWriter(CsvLog):
         cell_e = "" if math.isnan(w_expected) else f"{w_expected:.6f}"
         self._writer.writerow((f"{t:.4f}", person, phase_cell(phase), cell, cell_e))
         self.rows += 1
+
+def read_log_text(path: str | Path, what: str) -> str:
+    """The text of a log that withme writes row by row (``focus.csv``, ``withmeness.csv``,
+    ``pose.csv``; see :func:`read_text`), without a last line a killed run left half-written
+    (:func:`drop_torn_line`)."""
+    p = Path(path)
+    return drop_torn_line(read_text(p, what), p)
+
+
+def drop_torn_line(text: str, path: str | Path) -> str:
+    """``text`` (a CSV log with a header) without its last line when that line is
+    half-written: it has no line end (withme ends every row it writes with one, so a kill
+    can only cut a row before its end) and either has fewer cells than the header (or an
+    open quote), or the folder's ``session.json`` says the run that wrote it did not end
+    (``"ended": null``, :mod:`withme.io.record`). The line is left out with a warning that
+    names the file and the line. A last line without a line end that is whole (a file
+    written by hand, or by another program) is kept."""
+    import csv
+    import warnings
+
+
+    if not text or text.endswith(("\n", "\r")):
+        return text
+    head_end = text.find("\n")
+    if head_end < 0:
+        return text  # a header only: its reader says what is wrong with it
+    start = text.rfind("\n") + 1
+    try:
+        header = next(csv.reader([text[:head_end].rstrip("\r")]))
+        cells = next(csv.reader([text[start:]], strict=True), [])
+        short = len(cells) < len(header)
+    except csv.Error:
+        cells, short = [], True
+    if short:
+        reason = f"has {len(cells)} of the header's {len(header)} cells"
+    elif run_ended(Path(path).parent) is False:
+        reason = "the folder's session.json says its run did not end"
+    else:
+        return text
+    line = text.count("\n") + 1
+    warnings.warn(f"{path}:{line}: the last line has no line end and {reason}: it is taken "
+                  "as half-written by a run that was cut off (killed?), and left out.",
+                  WithmeWarning, stacklevel=3)
+    return text[:start]
+
+
+def run_ended(folder: str | Path) -> bool | None:
+    """Whether the run that wrote ``folder`` ended, by its ``session.json``: ``False`` when
+    the record says ``"ended": null`` (written so at the start of ``withme track`` and
+    ``withme attend``, replaced by the whole record when they end), ``None`` without a
+    readable record."""
+    from withme.io.record import read_record
+
+    record = read_record(folder)
+    if record is None or "ended" not in record:
+        return None
+    return record["ended"] is not None
+
+
 
 # withme 0.1's names that moved to another module (withme._moved)
 __getattr__ = renamed(__name__, {

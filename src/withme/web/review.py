@@ -90,7 +90,7 @@ def _read_w(path: Path) -> dict[str, list[tuple[float, float | None]]]:
     out: dict[str, list[tuple[float, float | None]]] = defaultdict(list)
     if not path.is_file():
         return out
-    from withme.io.files import read_log_text
+    from withme.io.tracklogs import read_log_text
 
     with io.StringIO(read_log_text(path, "With-me-ness log"), newline="") as f:
         reader = csv.DictReader(f)
