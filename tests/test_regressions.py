@@ -563,3 +563,23 @@ def test_camera_file_of_hundreds_of_megabytes(tmp_path: Path) -> None:
     big = h.write(tmp_path / "cam.yaml", h.ROS_CAMERA + "# " + "x" * (2 << 20) + "\n")
     with pytest.raises(WithmeError, match=r"cam.yaml: 2,097,[0-9]{3} bytes is not a camera file"):
         read_camera_info(big)
+
+
+def test_a_person_id_beyond_a_float_is_no_person(tmp_path: Path) -> None:
+    """Found by the fuzz suite (seed 352910992): ``person_`` and 400 digits was an
+    OverflowError (int too large to convert to float) in the pose table's person column."""
+    from fuzz.test_readers import POSE_CSV
+    from withme.errors import WithmeError
+    from withme.io.posetable import read_pose_table
+
+    lines = POSE_CSV.splitlines()
+    cells = lines[1].split(",")
+    cells[-1] = "person_" + "9" * 400
+    path = tmp_path / "pose.csv"
+    path.write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    try:
+        table = read_pose_table(path)
+    except WithmeError as exc:  # a clear refusal naming the file is as good as a table
+        assert "pose.csv" in str(exc)
+    else:
+        assert len(table.t) == len(lines) - 1

@@ -53,3 +53,16 @@ def test_a_metadata_yaml_that_nests_too_deep(tmp_path: Path, nesting: str) -> No
     with pytest.raises(WithmeError, match=r"deep: its metadata.yaml nests 5000 deep \(at most "
                                           r"64\)"):
         open_bag(bag)
+
+
+def test_a_message_count_that_is_not_a_number_is_refused(tmp_path: Path) -> None:
+    """Found by the fuzz suite (seed 352910992): a metadata.yaml whose last message count is
+    written in other digits (YAML reads a string) made rosbags' topic sums raise TypeError."""
+    bag = make_bag(_frames(2), tmp_path / "count", "mcap", tf=False)
+    meta = bag / "metadata.yaml"
+    lines = meta.read_text(encoding="utf-8").splitlines()
+    last = max(i for i, line in enumerate(lines) if "message_count:" in line)
+    lines[last] = lines[last].split("message_count:")[0] + "message_count: \u0661\u0662"
+    meta.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with pytest.raises(WithmeError, match=r"count: not a readable ROS 2 bag \(TypeError"):
+        open_bag(bag)

@@ -104,7 +104,7 @@ def _person_number(cell: str) -> float:
 
     try:
         return float(person_id(cell))
-    except ValueError:
+    except (ValueError, OverflowError):  # not an id, or one beyond a float (1e400 digits)
         return math.nan
 
 

@@ -271,6 +271,9 @@ def _open_reader(path: Path) -> Any:
     try:
         reader = AnyReader([root], default_typestore=_typestore(ros2))
         reader.open()
+        # the topics' message counts are summed here, not at open: a metadata.yaml whose
+        # count is not a number (a string, a float) fails now, as an unreadable bag
+        _ = reader.topics
     except Exception as exc:  # AnyReaderError, ReaderError, OSError, YAML errors...
         raise InputFileError(
             f"{path}: not a readable ROS {'2' if ros2 else '1'} bag "
