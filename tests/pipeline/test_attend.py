@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from withme.geometry.transforms import R_CAMERA_FROM_FRONTAL_FACE
 from withme.io.posetable import read_pose_table
 from withme.io.scenefile import scene_from_dict
 from withme.pipeline.attend import attend
-from withme.pipeline.online import OnlineCore
+from withme.pipeline.online import OnlineCore, TrackFrame
 from withme.pose.types import HeadPose
 
 #: Five targets: a sphere at the camera, two boxes (one turned), a point, a big sphere.
@@ -61,12 +62,9 @@ def random_table(n_frames: int, seed: int = 1) -> PoseTable:
                      np.array(pos), np.arange(2, m + 2), "<random>")
 
 
-def core_rows(table: PoseTable, scene, config, phases, **options):
-    """The online core on the same poses, frame by frame: ``(t, name) -> (targets, w)``."""
-    from withme.data.phases import PhaseFeed
-
-    core = OnlineCore(scene, config, phases=PhaseFeed.from_intervals(phases), **options)
-    out = {}
+def _steps(core: OnlineCore, table: PoseTable) -> Iterator[TrackFrame]:
+    """The online core stepped through a pose table, one frame of rows at a time (the
+    table's person ids), as ``withme attend`` would."""
     i, n = 0, len(table)
     while i < n:
         j = i
@@ -74,11 +72,20 @@ def core_rows(table: PoseTable, scene, config, phases, **options):
             j += 1
         poses = [HeadPose(int(table.person[k]), table.rotation[k], table.translation[k],
                           (0, 0, 1, 1), np.zeros((68, 2)), 1.0) for k in range(i, j)]
-        frame = core.step(poses, float(table.t[i]), int(table.frame[i]),
-                          ids=[int(p) for p in table.person[i:j]])
+        yield core.step(poses, float(table.t[i]), int(table.frame[i]),
+                        ids=[int(p) for p in table.person[i:j]])
+        i = j
+
+
+def core_rows(table: PoseTable, scene, config, phases, **options):
+    """The online core on the same poses, frame by frame: ``(t, name) -> (targets, w)``."""
+    from withme.data.phases import PhaseFeed
+
+    core = OnlineCore(scene, config, phases=PhaseFeed.from_intervals(phases), **options)
+    out = {}
+    for frame in _steps(core, table):
         for p in frame.persons:
             out[(frame.t, p.name)] = (p.targets, p.update.w, p.update.phase)
-        i = j
     return out
 
 
@@ -272,19 +279,10 @@ def core_table(table: PoseTable, scene, config, phases, attention) -> list[tuple
     core = OnlineCore(scene, config, phases=PhaseFeed.from_intervals(phases),
                       attention=attention)
     out = []
-    i, n = 0, len(table)
-    while i < n:
-        j = i
-        while j < n and table.frame[j] == table.frame[i]:
-            j += 1
-        poses = [HeadPose(int(table.person[k]), table.rotation[k], table.translation[k],
-                          (0, 0, 1, 1), np.zeros((68, 2)), 1.0) for k in range(i, j)]
-        frame = core.step(poses, float(table.t[i]), int(table.frame[i]),
-                          ids=[int(p) for p in table.person[i:j]])
+    for frame in _steps(core, table):
         for p in frame.persons:
             out.append((frame.t, p.person, p.name, p.targets, p.update.phase, p.update.w,
                         p.probabilities, None if p.expected is None else p.expected.w))
-        i = j
     return out
 
 
