@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from withme.defaults import DEFAULT_FOV
+from withme.io.files import write_text_atomic
 from withme.io.manifest import SessionSpec
 from withme.io.stamps import InputRecord, write_stamp
 
@@ -157,10 +158,9 @@ class _Progress:
         if not done and frames and now - self._last < 0.2:
             return
         self._last = now
-        tmp = self.path.with_name(self.path.name + f".{self.pid}.tmp")
-        tmp.write_text(json.dumps({"pid": self.pid, "host": self.host, "frames": frames,
-                                   "done": done}), encoding="utf-8")
-        os.replace(tmp, self.path)
+        write_text_atomic(self.path, json.dumps({"pid": self.pid, "host": self.host,
+                                                 "frames": frames, "done": done}),
+                          "progress file")
 
 
 def run_session(task: SessionTask) -> SessionOutcome:
