@@ -66,6 +66,7 @@ def test_a_hung_dask_worker_fails_its_session_and_the_batch_goes_on(tmp_path: Pa
         assert "stuck" in failed, result.failures
         message = str(failed["stuck"].error)
         assert "no progress for 20 s (worker pid" in message and "the worker hung" in message
+        assert failed["stuck"].kind == "hung"
         assert "a" in result.done, (result.done, result.failures)
         assert took < 120
         deadline = time.monotonic() + 60  # the hung worker's process was ended: a new one

@@ -11,11 +11,13 @@ its session run again from the start on another worker, at most :data:`MAX_ATTEM
 in all: the local engine starts a new pool for the sessions that were cut off; on Dask the
 scheduler reassigns the task (its ``allowed-failures``, 3 by default, then ``KilledWorker``).
 
-A Dask worker that hangs on a session (no progress for ``session_timeout`` s, by the
-session's progress file as this process sees it change: no clock of another machine is
-compared) fails that session, named, with the time it waited; its worker process is ended
-(its nanny starts a new one) and the batch goes on with the others. Local workers are
-separate processes of this batch, which a hang does not stop.
+A worker that hangs on a session (no progress for ``session_timeout`` s, by the session's
+progress file as this process sees it change: no clock of another machine is compared;
+:class:`HangWatch`, the one check of both engines) fails that session, named, with the time
+it waited (kind :data:`HUNG_KIND` in ``failures.csv``); its worker process is ended and the
+batch goes on with the others. On Dask the worker's nanny starts a new process; locally the
+pool is replaced, and the other sessions it was running at that moment start again (their
+worker did not die: this is not counted against their :data:`MAX_ATTEMPTS`).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import uuid
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -39,9 +42,11 @@ from withme.errors import BackendUnavailable, ConfigurationError, require_module
 MAX_ATTEMPTS = 3
 #: How often (s) the engines call back to update the progress bar.
 POLL = 0.2
-#: Seconds a Dask worker may go without progress on a session before the session fails
-#: (a session writes its progress at least at every frame, and at its start).
+#: Seconds a worker may go without progress on a session before the session fails (a
+#: session writes its progress at least at every frame, and at its start).
 SESSION_TIMEOUT = 600.0
+#: The kind (``failures.csv``) of a session stopped because its worker hung.
+HUNG_KIND = "hung"
 
 Done = Callable[[SessionOutcome], None]
 Poll = Callable[[], None]
@@ -90,6 +95,61 @@ def _running(task: SessionTask) -> bool:
         return False
 
 
+@dataclass(frozen=True)
+class Hang:
+    """A session whose worker seems to hang: why (the message of its failure), and the pid
+    and host of the worker process running it (its progress file's; 0 and "" unknown)."""
+
+    why: str
+    pid: int
+    host: str
+
+    def outcome(self, name: str, note: str = "") -> SessionOutcome:
+        """The failed outcome of session ``name`` (``note``: how stopping it went wrong)."""
+        return SessionOutcome(name, self.why + note, host=self.host, pid=self.pid,
+                              kind=HUNG_KIND)
+
+
+class HangWatch:
+    """Which running sessions made no progress for ``timeout`` s of this process's clock:
+    their progress files (written at a session's start and at its frames) have kept the same
+    (mtime, size) that long. A session not started (no progress file) or done is not hung."""
+
+    def __init__(self, timeout: float) -> None:
+        self.timeout = float(timeout)
+        self._seen: dict[str, tuple[tuple[int, int], float]] = {}
+
+    def hung(self, task: SessionTask) -> Hang | None:
+        """The hang of ``task``'s worker, or None while it progresses (or has not started)."""
+        name = task.spec.name
+        try:
+            st = task.progress.stat()
+        except OSError:
+            return None  # queued: not started
+        mark, now = (st.st_mtime_ns, st.st_size), time.monotonic()
+        last = self._seen.get(name)
+        if last is None or last[0] != mark:
+            self._seen[name] = (mark, now)
+            return None
+        if now - last[1] < self.timeout or not _running(task):
+            return None
+        try:
+            info = json.loads(task.progress.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            info = {}
+        info = info if isinstance(info, dict) else {}
+        pid, host = info.get("pid"), info.get("host")
+        pid = pid if isinstance(pid, int) else 0
+        host = host if isinstance(host, str) else ""
+        return Hang(f"no progress for {self.timeout:g} s (worker pid {pid or '?'} on "
+                    f"{host or '?'}, at frame {info.get('frames', '?')}): the worker hung; the "
+                    "session was stopped and its worker process ended", pid, host)
+
+    def forget(self, name: str) -> None:
+        """Session ``name`` starts again (a new progress file): its clock starts again."""
+        self._seen.pop(name, None)
+
+
 def _no_worker_started() -> str:
     """Why no worker process could start a session (the pool broke before any began)."""
     main = getattr(sys.modules.get("__main__"), "__file__", None)
@@ -101,26 +161,30 @@ def _no_worker_started() -> str:
 
 
 class LocalEngine:
-    """``workers`` processes on this machine (``spawn``: a clean interpreter each)."""
+    """``workers`` processes on this machine (``spawn``: a clean interpreter each); a session
+    with no progress for ``session_timeout`` s (None: no limit) fails and its worker process
+    is ended (:class:`HangWatch`)."""
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, session_timeout: float | None = SESSION_TIMEOUT) -> None:
         if workers < 1:
             raise ConfigurationError(f"Expected at least 1 worker, but got {workers}.")
         self.workers = int(workers)
+        self.session_timeout = session_timeout
         self.description = f"{self.workers} local worker process(es)"
 
     def check_paths(self, paths: Sequence[Path]) -> None:
         """Local workers see what this process sees."""
 
     def run(self, tasks: Sequence[SessionTask], on_done: Done, poll: Poll) -> None:
+        import os
+
         pending = {t.spec.name: t for t in tasks}
         deaths: dict[str, int] = {}
         ctx = multiprocessing.get_context("spawn")
+        watch = None if self.session_timeout is None else HangWatch(self.session_timeout)
         while pending:
-            broken = False
+            broken = stopped = False
             n = min(self.workers, len(pending))
-            import os
-
             with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=watch_parent,
                                      initargs=(os.getpid(),)) as pool:
                 futures: dict[Future[SessionOutcome], str] = {
@@ -129,6 +193,13 @@ class LocalEngine:
                 while futures and not broken:
                     time.sleep(POLL)
                     poll()
+                    for f, name in list(futures.items()):
+                        hang = None if watch is None else watch.hung(pending[name])
+                        if hang is not None and not f.done():
+                            futures.pop(f)
+                            pending.pop(name)
+                            on_done(hang.outcome(name, _end_local_worker(hang.pid)))
+                            stopped = True  # the pool breaks: the others start again
                     for f in [f for f in futures if f.done()]:
                         name = futures.pop(f)
                         try:
@@ -138,7 +209,7 @@ class LocalEngine:
                             continue
                         pending.pop(name)
                         on_done(outcome)
-                if broken:
+                if broken and not stopped:
                     if not any(t.progress.exists() for t in tasks):
                         raise BackendUnavailable(_no_worker_started())
                     cut = [name for name, t in pending.items() if _running(t)]
@@ -149,9 +220,27 @@ class LocalEngine:
                             on_done(SessionOutcome(
                                 name, f"the worker process died {deaths[name]} times during "
                                 "this session (killed, out of memory or a native crash)"))
+            for name, t in pending.items():  # the pool's processes are gone: start afresh
+                t.progress.unlink(missing_ok=True)
+                if watch is not None:
+                    watch.forget(name)
 
     def close(self) -> None:
         pass
+
+
+def _end_local_worker(pid: int) -> str:
+    """End (SIGKILL) the worker process ``pid`` of this batch's pool; if no child process
+    of this one has that pid, end every child (the pool's workers: the hung one among
+    them) so that the pool does not wait for it forever. Returns a note for the failure
+    message ("" when the worker was ended)."""
+    children = {p.pid: p for p in multiprocessing.active_children()}
+    if pid in children:
+        children[pid].kill()
+        return ""
+    for child in children.values():
+        child.kill()
+    return f" (pid {pid or '?'} is not a worker of this batch: every worker was ended)"
 
 
 class DaskEngine:
@@ -219,16 +308,15 @@ class DaskEngine:
             for t in tasks
         }
         by_name = {t.spec.name: t for t in tasks}
-        seen: dict[str, tuple[tuple[int, int], float]] = {}
+        watch = None if self.session_timeout is None else HangWatch(self.session_timeout)
         while futures:
             time.sleep(POLL)
             poll()
-            if self.session_timeout is not None:
-                for f, name in list(futures.items()):
-                    hung = self._hung(by_name[name], seen, self.session_timeout)
-                    if hung is not None and not f.done():
-                        futures.pop(f)
-                        on_done(self._stop(f, name, *hung))
+            for f, name in list(futures.items()):
+                hang = None if watch is None else watch.hung(by_name[name])
+                if hang is not None and not f.done():
+                    futures.pop(f)
+                    on_done(self._stop(f, name, hang))
             for f in [f for f in futures if f.done()]:
                 name = futures.pop(f)
                 try:
@@ -241,47 +329,18 @@ class DaskEngine:
                     outcome = SessionOutcome(name, f"{type(exc).__name__}: {exc}")
                 on_done(outcome)
 
-    @staticmethod
-    def _hung(task: SessionTask, seen: dict[str, tuple[tuple[int, int], float]],
-              timeout: float) -> tuple[str, int, str] | None:
-        """Why the session's worker seems to hang (its progress file, written at its start
-        and at its frames, has not changed for ``timeout`` s of this clock), with the
-        worker's pid and host (its progress file's), else None. A session not started (no
-        progress file) or done is not hung; ``seen`` keeps each file's last (mtime, size)
-        and when it changed."""
-        name = task.spec.name
-        try:
-            st = task.progress.stat()
-        except OSError:
-            return None  # queued: not started
-        mark, now = (st.st_mtime_ns, st.st_size), time.monotonic()
-        last = seen.get(name)
-        if last is None or last[0] != mark:
-            seen[name] = (mark, now)
-            return None
-        if now - last[1] < timeout or not _running(task):
-            return None
-        try:
-            info = json.loads(task.progress.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            info = {}
-        pid, host = info.get("pid"), info.get("host")
-        pid = pid if isinstance(pid, int) else 0
-        host = host if isinstance(host, str) else ""
-        return (f"no progress for {timeout:g} s (worker pid {pid or '?'} on {host or '?'}, at "
-                f"frame {info.get('frames', '?')}): the worker hung; the session was stopped "
-                "and its worker process ended"), pid, host
-
-    def _stop(self, future: Any, name: str, why: str, pid: int, host: str) -> SessionOutcome:
+    def _stop(self, future: Any, name: str, hang: Hang) -> SessionOutcome:
         """Cancel a hung session and end the worker process running it (by the pid and host
         of its progress file; its nanny starts a new one); the outcome says why."""
+        note = ""
         try:
             self.client.cancel(future)
-            if pid:
-                self.client.run(_end_worker, pid, host, wait=False, on_error="ignore")
+            if hang.pid:
+                self.client.run(_end_worker, hang.pid, hang.host, wait=False,
+                                on_error="ignore")
         except Exception as exc:  # the cluster went away: the session fails all the same
-            why += f" (stopping it failed: {type(exc).__name__}: {exc})"
-        return SessionOutcome(name, why, host=host, pid=pid)
+            note = f" (stopping it failed: {type(exc).__name__}: {exc})"
+        return hang.outcome(name, note)
 
     def close(self) -> None:
         self.client.close()

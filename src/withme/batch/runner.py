@@ -119,7 +119,7 @@ def _engine(workers: int | None, dask: str | None, timeout: float,
     n = workers if workers is not None else max(1, os.cpu_count() or 1)
     if dask is not None:
         return DaskEngine(dask, n, timeout, session_timeout)
-    return LocalEngine(n)
+    return LocalEngine(n, session_timeout)
 
 
 def _frame_count(spec: SessionSpec) -> int:
@@ -207,9 +207,9 @@ def run_batch(
     Dask cluster with ``dask="local"``; ``dask``: the address of a running Dask scheduler
     (``tcp://host:8786``) or ``"local"``. ``force``: redo every session. Problems of the
     manifest and of the output folder are one WithmeError before any work; so is an
-    unreachable scheduler (``connect_timeout`` s). On Dask, a session whose worker makes no
-    progress for ``session_timeout`` s fails and its worker process is ended (None: no
-    limit; :mod:`withme.batch.engines`). Failures of sessions are in the result
+    unreachable scheduler (``connect_timeout`` s). A session whose worker makes no progress
+    for ``session_timeout`` s fails and its worker process is ended (None: no limit;
+    :mod:`withme.batch.engines`). Failures of sessions are in the result
     (and ``failures.csv``). ``on_progress(session, frames, frames in all, worker pid)`` is
     called about every 0.2 s for each running session. ``console``: where the events go
     besides ``OUT/batch.log`` (default: stderr at the time of the call; None: nowhere).

@@ -41,9 +41,8 @@ def add_parser(subparsers: Any) -> None:
                         help="run on the Dask scheduler at ADDRESS (tcp://host:8786), or on a "
                         "LocalCluster started here ('local')")
     parser.add_argument("--session-timeout", type=float, default=None, metavar="SECONDS",
-                        help="with --dask: a session whose worker makes no progress for this "
-                             "long fails, its worker is restarted and the batch goes on "
-                             "(default: 600)")
+                        help="a session whose worker makes no progress for this long fails, "
+                             "its worker process is ended and the batch goes on (default: 600)")
     parser.add_argument("--rate", type=float, default=None, metavar="HZ",
                         help="process at most HZ frames per second (e.g. 10 for 0.1 s ticks)")
     parser.add_argument("--force", action="store_true", help="redo every session")
