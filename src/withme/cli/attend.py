@@ -88,9 +88,43 @@ def attend_file(
     """Read the pose table, compute, and write the session folder ``out`` (with its
     ``session.json``; ``scene_arg``/``config_arg`` in ``options``: the scene and
     configuration as given, a path or a built-in name, for the record); with ``check`` also
-    the scene check (:mod:`withme.fitting.check`; returned last, else ``None``)."""
+    the scene check (:mod:`withme.fitting.check`; returned last, else ``None``).
+
+    ``out`` is locked from before the inputs are read until the last file is written
+    (:class:`withme.io.lock.FolderLock`, as ``withme track`` locks its folder): a second run
+    on it fails at once naming this one's pid. The lock of a run that died (killed) is taken
+    over with a warning; its tables, each written whole or not at all, are replaced (they
+    are recomputed from the pose table: nothing is lost, unlike a killed ``track``'s video
+    frames). A folder this call made and left empty (an input refused) is removed."""
+    import contextlib
+
+    from withme.io.files import make_folder
+    from withme.io.lock import FolderLock
+
+    created = not Path(out).exists()
+    folder = make_folder(out)
+    try:
+        with FolderLock(folder) as lock:
+            if lock.stale_pid is not None:
+                import warnings
+
+                from withme.errors import WithmeWarning
+
+                warnings.warn(f"{folder}: the run of pid {lock.stale_pid} ended without "
+                              "closing this folder (killed?); this run takes it over and "
+                              "replaces its tables", WithmeWarning, stacklevel=2)
+            return _attend_into(poses, scene, config, folder, phases, check, **options)
+    finally:
+        if created:
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only when empty: nothing was written
+
+
+def _attend_into(poses: Path, scene: Any, config: Any, folder: Path, phases: Path | None,
+                 check: bool, **options: Any) -> tuple[Any, list[Path], Any]:
+    """:func:`attend_file`'s work, into the folder ``folder`` it has locked."""
     from withme.data.cells import format_targets, phase_cell
-    from withme.io.files import atomic_path, left_out_counts, make_folder
+    from withme.io.files import atomic_path, left_out_counts
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table
     from withme.io.record import command_line, now, write_running
@@ -108,7 +142,6 @@ def attend_file(
         intervals = read_phases_csv(phases) if phases is not None else []
         table = read_pose_table(poses)
     result = attend(table, scene, config, intervals, **options)
-    folder = make_folder(out)
     # until the record is whole, session.json says the run did not end (a kill between
     # the tables leaves a folder whose record says so, never the record of an older run)
     write_running(folder, {"command": command_line(), "started": started})
