@@ -9,7 +9,8 @@ says what happened (``"ended": null`` for a run cut off); no process of the kill
 left (the batch's workers die with it). Then the same command runs again and must end in a
 result or a clean error (``batch``: exit 0 or 1, no traceback), resuming or redoing what the
 killed run left: the new folder's record is whole, the killed run's folder (moved aside by
-``track``) keeps its data and says it was killed.
+``track``) keeps its data and says it was killed, and no temporary file of an atomic write
+that the kill cut off is left anywhere.
 
 The kill time is drawn uniformly over the length of a whole run of the same command,
 measured first (from the start of the process: an early kill lands in the imports, a late
@@ -129,6 +130,13 @@ def check_folder(root: Path) -> None:
             assert data.endswith(b"\n"), f"{path} is presented whole but is cut off"
 
 
+def _temporaries(root: Path) -> list[Path]:
+    """The temporary files of withme's atomic writes under ``root`` (hidden, by name)."""
+    from withme.io.files import temporary_owner
+
+    return sorted(p for p in root.rglob(".*") if temporary_owner(p.name) is not None)
+
+
 def fault_target(name: str, n: int, folder: Path, make: Callable[[Path], list[Path]],
                  argv: Callable[[Path], list[str]], check: Callable[[Path, str], None],
                  codes: tuple[int, ...] = (0,)) -> Tally:
@@ -157,6 +165,8 @@ def fault_target(name: str, n: int, folder: Path, make: Callable[[Path], list[Pa
                 (again.returncode, again.stderr[-2000:])
             assert _digest(inputs) == before, "an input changed on the rerun"
             check_folder(run)
+            left = _temporaries(run)
+            assert not left, f"temporary files of atomic writes outlived the rerun: {left}"
             check(run, again.stderr)
 
         found = len(tally.findings)

@@ -255,12 +255,82 @@ def same_path(a: str | Path, b: str | Path) -> bool:
 
 
 def _temporary_name(p: Path) -> Path:
-    """A hidden name beside ``p`` for its temporary file, keeping its suffix (writers such
-    as OpenCV's choose the format by it)."""
-    name = f".{p.name}.{os.getpid()}.tmp{p.suffix}"
-    if len(name.encode("utf-8", "surrogateescape")) > _NAME_MAX:
-        name = f".withme.{os.getpid()}.tmp{p.suffix[:32]}"
-    return p.with_name(name)
+    """A hidden name beside ``p`` for its temporary file (:func:`_temporary_filename` of
+    this process)."""
+    return p.with_name(_temporary_filename(p.name, os.getpid()))
+
+
+def _temporary_filename(name: str, pid: int) -> str:
+    """The temporary file name of process ``pid`` for the file ``name``, hidden and keeping
+    its suffix (writers such as OpenCV's choose the format by it): ``.NAME.PID.tmpSUFFIX``,
+    or ``.withme.PID.tmpSUFFIX`` (the suffix cut to 32 characters) for a long name."""
+    suffix = Path(name).suffix
+    tmp = f".{name}.{pid}.tmp{suffix}"
+    if len(tmp.encode("utf-8", "surrogateescape")) > _NAME_MAX:
+        tmp = f".withme.{pid}.tmp{suffix[:32]}"
+    return tmp
+
+
+_TMP_PID = re.compile(r"\.([1-9][0-9]*)\.tmp")
+
+
+def temporary_owner(name: str) -> int | None:
+    """The pid in ``name`` when it is exactly a name :func:`_temporary_filename` gives (the
+    temporary file of a process's atomic write), else None."""
+    if not name.startswith("."):
+        return None
+    for m in _TMP_PID.finditer(name, 1):
+        target, pid, suffix = name[1:m.start()], int(m.group(1)), name[m.end():]
+        if target and _temporary_filename(target, pid) == name:
+            return pid
+        if target == "withme" and (suffix == "" or (  # a long name's (its name is not kept)
+                suffix[0] == "." and 2 <= len(suffix) <= 32 and "." not in suffix[1:])):
+            return pid
+    return None
+
+
+#: Folders (absolute) whose stale temporary files this process has looked for.
+_SWEPT: set[str] = set()
+
+
+def remove_stale_temporaries(folder: str | Path) -> list[Path]:
+    """Remove from ``folder`` (not its subfolders) the temporary files of withme's atomic
+    writes (:func:`temporary_owner`) whose process is gone (killed mid-write: the rename
+    never came), once per folder in a process, with one warning naming them; the files
+    removed. Never a live process's, never a name not exactly of that form; a file that
+    cannot be listed or removed is left as it is (the write goes on)."""
+    import warnings
+
+    from withme.io.lock import pid_alive
+
+    key = os.path.abspath(folder)
+    if key in _SWEPT:
+        return []
+    _SWEPT.add(key)
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(key))
+    except OSError:
+        return []
+    for entry in entries:
+        pid = temporary_owner(entry.name)
+        if pid is None or pid == os.getpid() or pid_alive(pid):
+            continue
+        try:
+            if not entry.is_file(follow_symlinks=False):
+                continue
+            os.unlink(entry.path)
+        except OSError:
+            continue
+        removed.append(Path(entry.path))
+    if removed:
+        names = ", ".join(sorted(p.name for p in removed)[:10])
+        more = f" and {len(removed) - 10} more" if len(removed) > 10 else ""
+        pids = ", ".join(str(q) for q in sorted({temporary_owner(p.name) or 0 for p in removed}))
+        warnings.warn(f"{key}: removed {len(removed)} temporary file(s) of withme runs that "
+                      f"ended mid-write (pid {pids}, no longer running): {names}{more}",
+                      WithmeWarning, stacklevel=3)
+    return removed
 
 
 @contextmanager
@@ -268,10 +338,13 @@ def atomic_path(path: str | Path, what: str = "file") -> Iterator[Path]:
     """``with atomic_path(out) as tmp:`` write the whole file at ``tmp``; when the block
     ends without an error, ``tmp`` replaces ``out`` in one rename (same folder, so the
     same file system). Any error (a full disk, a kill before the rename) leaves the old
-    ``out`` or none, never a truncated one; the temporary file is removed. An ``OSError``
-    becomes a WithmeError naming ``out`` (``what`` names it: "summary table")."""
+    ``out`` or none, never a truncated one; the temporary file is removed (and that of a
+    run killed before its rename, by the next write into the folder:
+    :func:`remove_stale_temporaries`). An ``OSError`` becomes a WithmeError naming ``out``
+    (``what`` names it: "summary table")."""
     p = Path(path)
     tmp = _temporary_name(p)
+    remove_stale_temporaries(p.parent)  # of runs killed mid-write, this folder's first write
     try:
         yield tmp
         os.replace(tmp, p)

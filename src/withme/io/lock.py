@@ -22,7 +22,7 @@ from withme.errors import OutputError
 LOCK_NAME = ".withme.lock"
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
     """Whether a process with this pid exists (signal 0 probes without sending)."""
     if pid <= 0:
         return False
@@ -119,7 +119,7 @@ class FolderLock:
             import fcntl
         except ImportError:  # pragma: no cover - Windows: the pid in the file decides
             pid, command = _read_holder(fd)
-            if pid and pid != os.getpid() and _pid_alive(pid):
+            if pid and pid != os.getpid() and pid_alive(pid):
                 return pid, command
             return None
         try:

@@ -42,7 +42,7 @@ def lock_session_folder(out_dir: str | Path, write_pose: bool = True) -> FolderL
     once, naming the first run's pid. The folder of a run that was killed (its lock is
     stale) is renamed ``<out>.killed-<pid>``, with a warning, and a new one made: the killed
     run's data are kept."""
-    from withme.io.files import check_output_file, check_output_folder
+    from withme.io.files import check_output_file, check_output_folder, remove_stale_temporaries
     from withme.io.lock import FolderLock
 
     out = check_output_folder(out_dir)
@@ -56,6 +56,7 @@ def lock_session_folder(out_dir: str | Path, write_pose: bool = True) -> FolderL
 
         kept = _keep_killed_run(out, lock)
         mark_killed(kept, lock.stale_pid)
+        remove_stale_temporaries(kept)  # the killed run's half-written files, if any
         warnings.warn(
             f"{out}: the run of pid {lock.stale_pid} ended without closing this folder "
             f"(killed?); its files were moved to {kept}",
