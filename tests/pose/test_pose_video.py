@@ -94,7 +94,7 @@ def _aflw() -> dict[str, dict[str, tuple[float, float, float]]]:
         import headpose_aflw
     finally:
         sys.path.remove(str(BENCHMARKS))
-    return headpose_aflw.evaluate(shared("aflw2000"), ["paper", "mesh"])
+    return headpose_aflw.evaluate(shared("aflw2000"), ["paper", "mesh"])[0]
 
 
 def _mae(

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.errors import BackendUnavailable, ConfigurationError, last_line
+from withme.pose.meshmirror import MIRROR_MAP
 
 FloatArray = NDArray[np.float64]
 
@@ -460,10 +461,38 @@ def weighted_nms(dets: list[Detection], threshold: float) -> list[Detection]:
 
 
 class FaceLandmarker:
-    """The 468-vertex face mesh in a crop, mapped back to image pixels."""
+    """The 468-vertex face mesh in a crop, mapped back to image pixels.
 
-    def __init__(self, model: Path, runtime: str | None = None) -> None:
+    With ``mirror`` (the default) the network runs twice, on the crop and on its mirror
+    image about the crop's centre, and the second mesh, mirrored back with the mesh's own
+    vertex pairing (:data:`~withme.pose.meshmirror.MIRROR_MAP`), is averaged with the
+    first: a mirrored image then gives the mirrored mesh whatever the network's own
+    left-right bias, and any horizontal offset of the network's coordinates (the pixel
+    convention) cancels. It costs a second run of the network (about 4 ms of CPU with
+    LiteRT)."""
+
+    def __init__(self, model: Path, runtime: str | None = None, mirror: bool = True) -> None:
         self.net = Network(model, runtime)
+        self.mirror = bool(mirror)
+
+    def _run(
+        self, rgb: NDArray[np.uint8], m: FloatArray, bgr: bool
+    ) -> tuple[FloatArray, float]:
+        """The network on the crop of affine map ``m``: (468, 3) crop positions and the
+        face-presence logit."""
+        import cv2
+
+        # MediaPipe's face_landmark graph: ImageToTensorCalculator, border replicated (its
+        # default, BORDER_UNSPECIFIED)
+        crop = _crop_rgb(
+            rgb, m, LANDMARK_SIZE, bgr, flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        )
+        blob = crop.astype(np.float32) * np.float32(1 / 255.0)
+        outs = self.net(blob)
+        pts = next(o for o in outs if o.size == 468 * 3).reshape(468, 3).astype(np.float64)
+        flag = float(next(o for o in outs if o.size == 1).reshape(-1)[0])
+        return pts, flag
 
     def mesh(
         self, rgb: NDArray[np.uint8], roi: Roi, *, bgr: bool = False
@@ -471,18 +500,18 @@ class FaceLandmarker:
         """(468, 3) vertices (x, y in image pixels; z depth in the same scale, smaller =
         nearer the camera) and the face-presence score in [0, 1]. ``rgb`` an RGB image (BGR
         with ``bgr``)."""
-        import cv2
-
-        # MediaPipe's face_landmark graph: ImageToTensorCalculator, border replicated (its
-        # default, BORDER_UNSPECIFIED)
-        crop = _crop_rgb(
-            rgb, roi.corner_matrix(LANDMARK_SIZE), LANDMARK_SIZE, bgr,
-            flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE,
-        )
-        blob = crop.astype(np.float32) * np.float32(1 / 255.0)
-        outs = self.net(blob)
-        pts = next(o for o in outs if o.size == 468 * 3).reshape(468, 3).astype(np.float64)
-        flag = float(next(o for o in outs if o.size == 1).reshape(-1)[0])
+        m = roi.corner_matrix(LANDMARK_SIZE)
+        pts, flag = self._run(rgb, m, bgr)
+        if self.mirror:
+            # the crop mirrored about its centre (crop pixel out / 2 in this convention):
+            # x -> out - x, the same map that takes its landmarks back
+            flip = np.array([[-1.0, 0.0, float(LANDMARK_SIZE)], [0.0, 1.0, 0.0]])
+            mirrored = flip[:, :2] @ m
+            mirrored[:, 2] += flip[:, 2]
+            pts2, flag2 = self._run(rgb, mirrored, bgr)
+            pts2[:, 0] = LANDMARK_SIZE - pts2[:, 0]
+            pts = 0.5 * (pts + pts2[MIRROR_MAP])
+            flag = 0.5 * (flag + flag2)
         presence = 1.0 / (1.0 + math.exp(-max(-80.0, min(80.0, flag))))
         xy = roi.to_image(pts, LANDMARK_SIZE)
         z = pts[:, 2] * (roi.size / LANDMARK_SIZE)
