@@ -83,6 +83,19 @@ class Detection:
     keypoints: FloatArray
     score: float
 
+    def mirrored(self, width: int) -> Detection:
+        """This detection of the mirror image of an image ``width`` pixels wide (x ->
+        ``width - 1 - x``, pixel centres) read back in the image: its box and key points
+        mirrored, the subject's right and left key points swapped."""
+        x, y, w, h = self.box
+        kps = self.keypoints[list(MIRRORED_KEYPOINTS)].copy()
+        kps[:, 0] = width - 1 - kps[:, 0]
+        return Detection((width - 1 - x - w, y, w, h), kps, self.score)
+
+
+#: Each BlazeFace key point's mirror image: the eyes (0, 1) and tragions (4, 5) swap.
+MIRRORED_KEYPOINTS = (1, 0, 2, 3, 5, 4)
+
 
 @dataclass(frozen=True)
 class Roi:
@@ -146,6 +159,15 @@ class Roi:
         return np.column_stack(
             [self.cx + c * u[:, 0] - si * u[:, 1], self.cy + si * u[:, 0] + c * u[:, 1]]
         )
+
+
+def mirrored_matrix(m: FloatArray, out: int) -> FloatArray:
+    """The crop map ``m`` of :meth:`Roi.corner_matrix` followed by the mirror image about
+    the crop's centre (crop pixel ``out / 2`` in that convention): x -> ``out - x``."""
+    flipped = np.array(m, dtype=np.float64)
+    flipped[0] = -flipped[0]
+    flipped[0, 2] += out
+    return flipped
 
 
 def square_matrix(x0: float, y0: float, side: float, out: int) -> FloatArray:
@@ -495,24 +517,24 @@ class FaceLandmarker:
         return pts, flag
 
     def mesh(
-        self, rgb: NDArray[np.uint8], roi: Roi, *, bgr: bool = False
+        self, rgb: NDArray[np.uint8], roi: Roi, *, bgr: bool = False, min_presence: float = 0.0
     ) -> tuple[FloatArray, float]:
         """(468, 3) vertices (x, y in image pixels; z depth in the same scale, smaller =
         nearer the camera) and the face-presence score in [0, 1]. ``rgb`` an RGB image (BGR
-        with ``bgr``)."""
+        with ``bgr``).
+
+        The presence score is the crop's own run's, as MediaPipe's (its thresholds are
+        made for that score), not an average with the mirror image's; when it is below
+        ``min_presence`` the mirror image is not run (the face will not be kept)."""
         m = roi.corner_matrix(LANDMARK_SIZE)
         pts, flag = self._run(rgb, m, bgr)
-        if self.mirror:
-            # the crop mirrored about its centre (crop pixel out / 2 in this convention):
-            # x -> out - x, the same map that takes its landmarks back
-            flip = np.array([[-1.0, 0.0, float(LANDMARK_SIZE)], [0.0, 1.0, 0.0]])
-            mirrored = flip[:, :2] @ m
-            mirrored[:, 2] += flip[:, 2]
-            pts2, flag2 = self._run(rgb, mirrored, bgr)
+        presence = 1.0 / (1.0 + math.exp(-max(-80.0, min(80.0, flag))))
+        if self.mirror and presence >= min_presence:
+            # the crop mirrored about its centre: x -> out - x, the same map that takes its
+            # landmarks back
+            pts2, _ = self._run(rgb, mirrored_matrix(m, LANDMARK_SIZE), bgr)
             pts2[:, 0] = LANDMARK_SIZE - pts2[:, 0]
             pts = 0.5 * (pts + pts2[MIRROR_MAP])
-            flag = 0.5 * (flag + flag2)
-        presence = 1.0 / (1.0 + math.exp(-max(-80.0, min(80.0, flag))))
         xy = roi.to_image(pts, LANDMARK_SIZE)
         z = pts[:, 2] * (roi.size / LANDMARK_SIZE)
         return np.column_stack([xy, z]), presence
