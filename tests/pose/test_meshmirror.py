@@ -142,51 +142,6 @@ def test_rendered_face_mirrored_gives_mirrored_angles() -> None:
 
 
 @needs_mesh
-def test_a_detection_mirrored_back(astronaut: np.ndarray) -> None:
-    """The detection in the mirrored image, read back with :meth:`Detection.mirrored`, is
-    the image's own detection within two input pixels (the detector is not exactly symmetric),
-    with its eyes on the same sides; mirrored twice, it is itself."""
-    from withme.pose import create_estimator
-
-    detector = create_estimator("mesh").detector  # type: ignore[attr-defined]
-    w = astronaut.shape[1]
-    (det,) = detector.detect(astronaut, bgr=True)
-    (other,) = detector.detect(np.ascontiguousarray(astronaut[:, ::-1]), bgr=True)
-    back = other.mirrored(w)
-    # within two of the detector's input pixels (2.7 image pixels each here)
-    np.testing.assert_allclose(back.box, det.box, atol=5.4)
-    np.testing.assert_allclose(back.keypoints, det.keypoints, atol=5.4)
-    assert back.keypoints[0, 0] < back.keypoints[1, 0]  # her right eye left in the image
-    twice = back.mirrored(w)
-    assert np.allclose(twice.box, other.box) and np.allclose(twice.keypoints, other.keypoints)
-
-
-@needs_mesh
-def test_a_still_without_a_face_is_looked_at_mirrored(astronaut: np.ndarray) -> None:
-    """Where the detectors find no face on a still, they look at its mirror image: with the
-    threshold set between the face's score in the image and in its mirror image, the face
-    is found only by that second look, and meshed on the image itself."""
-    from withme.pose import create_estimator
-
-    est = create_estimator("mesh")
-    scores = []
-    for img in (astronaut, np.ascontiguousarray(astronaut[:, ::-1])):
-        found = est._detect(img, True, bgr=True)  # type: ignore[attr-defined]
-        scores.append(max(d.score for d in found))
-    assert scores[0] != scores[1]
-    image = astronaut if scores[0] < scores[1] else np.ascontiguousarray(astronaut[:, ::-1])
-    (pose,) = create_estimator("mesh").estimate(image)
-    for detector in (est.detector, est.near_detector):  # type: ignore[attr-defined]
-        detector.min_score = float(np.mean(scores))
-    assert not [d for d in est._detect(image, True, bgr=True)]  # type: ignore[attr-defined]
-    (again,) = est.estimate(image)
-    # another crop of the same face: the angles within the 1-2 degrees a crop moved by a
-    # pixel or two changes them
-    assert np.allclose(again.angles, pose.angles, atol=2.0)
-    assert abs(again.box[0] - pose.box[0]) < 4.0
-
-
-@needs_mesh
 def test_presence_is_the_crops_own_run(astronaut: np.ndarray) -> None:
     """The averaged mesh keeps the presence score of the crop's own run (MediaPipe's, for
     which its thresholds are made); below ``min_presence`` the mirror image is not run and

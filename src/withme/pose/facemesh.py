@@ -83,19 +83,6 @@ class Detection:
     keypoints: FloatArray
     score: float
 
-    def mirrored(self, width: int) -> Detection:
-        """This detection of the mirror image of an image ``width`` pixels wide (x ->
-        ``width - 1 - x``, pixel centres) read back in the image: its box and key points
-        mirrored, the subject's right and left key points swapped."""
-        x, y, w, h = self.box
-        kps = self.keypoints[list(MIRRORED_KEYPOINTS)].copy()
-        kps[:, 0] = width - 1 - kps[:, 0]
-        return Detection((width - 1 - x - w, y, w, h), kps, self.score)
-
-
-#: Each BlazeFace key point's mirror image: the eyes (0, 1) and tragions (4, 5) swap.
-MIRRORED_KEYPOINTS = (1, 0, 2, 3, 5, 4)
-
 
 @dataclass(frozen=True)
 class Roi:

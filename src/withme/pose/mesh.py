@@ -68,12 +68,11 @@ class MeshEstimator(PoseEstimator):
     Still images: BlazeFace full-range runs on the whole image (letterboxed to 192x192) and,
     for images larger than ``2 * 192`` pixels, also on half-overlapping square tiles of half
     the long side (a 2x zoom, as dlib's one upsampling), so that faces of a few dozen
-    pixels in a large photo are found; where no face is found, the detectors look again at
-    the image's mirror image (they are not left-right symmetric). Each face's mesh is
-    computed in the crop MediaPipe places from the detection (on the crop and on its mirror
-    image, averaged: :class:`~withme.pose.facemesh.FaceLandmarker`), and the pose fitted
-    with :func:`fit_mesh`. The zero pose is
-    the paper's model's (see :mod:`withme.pose.headmodel`), not a fit to any labelled data.
+    pixels in a large photo are found. Each face's mesh is computed in the crop MediaPipe
+    places from the detection (on the crop and on its mirror image, averaged: see
+    :class:`~withme.pose.facemesh.FaceLandmarker`), and the pose fitted with
+    :func:`fit_mesh`. The zero pose is the paper's model's (see
+    :mod:`withme.pose.headmodel`), not a fit to any labelled data.
 
     Video: the mesh network runs on keyframes, at least every ``mesh_every`` (3) frames and
     every ``mesh_interval`` (0.1 s: the same at 24-30 fps; every frame at 10 fps, where a
@@ -260,18 +259,7 @@ class MeshEstimator(PoseEstimator):
             t1 = time.perf_counter()
             rois = [self.detector.roi(d) for d in dets]
             found = self._from_rois(rgb, rois, camera, self.min_presence[1], bgr=bgr)
-            if not found:
-                # no face: the detectors look again at the mirror image (they are not
-                # symmetric: a face turned one way may score under the threshold and its
-                # mirror image over it); the meshes are made on the image itself
-                w = rgb.shape[1]
-                t2 = time.perf_counter()
-                again = self._detect(np.ascontiguousarray(rgb[:, ::-1]), True, bgr=bgr)
-                t0 -= time.perf_counter() - t2  # counted as detection
-                rois = [self.detector.roi(d.mirrored(w)) for d in again]
-                found = self._from_rois(rgb, rois, camera, self.min_presence[1], bgr=bgr)
-            det_ms = (t1 - t0) * 1e3
-            self.times = StageTimes(det_ms, (time.perf_counter() - t0) * 1e3 - det_ms, 0.0)
+            self.times = StageTimes((t1 - t0) * 1e3, (time.perf_counter() - t1) * 1e3, 0.0)
             return [c for c, _ in found]
         flow = None
         t = self.frame_t if self.frame_t is not None else 0.0
