@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from withme.errors import BackendUnavailable, ConfigurationError, last_line
+from withme.pose.meshmirror import MIRROR_MAP
 
 FloatArray = NDArray[np.float64]
 
@@ -145,6 +146,15 @@ class Roi:
         return np.column_stack(
             [self.cx + c * u[:, 0] - si * u[:, 1], self.cy + si * u[:, 0] + c * u[:, 1]]
         )
+
+
+def mirrored_matrix(m: FloatArray, out: int) -> FloatArray:
+    """The crop map ``m`` of :meth:`Roi.corner_matrix` followed by the mirror image about
+    the crop's centre (crop pixel ``out / 2`` in that convention): x -> ``out - x``."""
+    flipped = np.array(m, dtype=np.float64)
+    flipped[0] = -flipped[0]
+    flipped[0, 2] += out
+    return flipped
 
 
 def square_matrix(x0: float, y0: float, side: float, out: int) -> FloatArray:
@@ -460,30 +470,58 @@ def weighted_nms(dets: list[Detection], threshold: float) -> list[Detection]:
 
 
 class FaceLandmarker:
-    """The 468-vertex face mesh in a crop, mapped back to image pixels."""
+    """The 468-vertex face mesh in a crop, mapped back to image pixels.
 
-    def __init__(self, model: Path, runtime: str | None = None) -> None:
+    With ``mirror`` (the default) the network runs twice, on the crop and on its mirror
+    image about the crop's centre, and the second mesh, mirrored back with the mesh's own
+    vertex pairing (:data:`~withme.pose.meshmirror.MIRROR_MAP`), is averaged with the
+    first: a mirrored image then gives the mirrored mesh whatever the network's own
+    left-right bias, and any horizontal offset of the network's coordinates (the pixel
+    convention) cancels. It costs a second run of the network (about 4 ms of CPU with
+    LiteRT)."""
+
+    def __init__(self, model: Path, runtime: str | None = None, mirror: bool = True) -> None:
         self.net = Network(model, runtime)
+        self.mirror = bool(mirror)
 
-    def mesh(
-        self, rgb: NDArray[np.uint8], roi: Roi, *, bgr: bool = False
+    def _run(
+        self, rgb: NDArray[np.uint8], m: FloatArray, bgr: bool
     ) -> tuple[FloatArray, float]:
-        """(468, 3) vertices (x, y in image pixels; z depth in the same scale, smaller =
-        nearer the camera) and the face-presence score in [0, 1]. ``rgb`` an RGB image (BGR
-        with ``bgr``)."""
+        """The network on the crop of affine map ``m``: (468, 3) crop positions and the
+        face-presence logit."""
         import cv2
 
         # MediaPipe's face_landmark graph: ImageToTensorCalculator, border replicated (its
         # default, BORDER_UNSPECIFIED)
         crop = _crop_rgb(
-            rgb, roi.corner_matrix(LANDMARK_SIZE), LANDMARK_SIZE, bgr,
-            flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE,
+            rgb, m, LANDMARK_SIZE, bgr, flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
         )
         blob = crop.astype(np.float32) * np.float32(1 / 255.0)
         outs = self.net(blob)
         pts = next(o for o in outs if o.size == 468 * 3).reshape(468, 3).astype(np.float64)
         flag = float(next(o for o in outs if o.size == 1).reshape(-1)[0])
+        return pts, flag
+
+    def mesh(
+        self, rgb: NDArray[np.uint8], roi: Roi, *, bgr: bool = False, min_presence: float = 0.0
+    ) -> tuple[FloatArray, float]:
+        """(468, 3) vertices (x, y in image pixels; z depth in the same scale, smaller =
+        nearer the camera) and the face-presence score in [0, 1]. ``rgb`` an RGB image (BGR
+        with ``bgr``).
+
+        The presence score is the crop's own run's, as MediaPipe's (its thresholds are
+        made for that score), not an average with the mirror image's; when it is below
+        ``min_presence`` the mirror image is not run (the face will not be kept)."""
+        m = roi.corner_matrix(LANDMARK_SIZE)
+        pts, flag = self._run(rgb, m, bgr)
         presence = 1.0 / (1.0 + math.exp(-max(-80.0, min(80.0, flag))))
+        if self.mirror and presence >= min_presence:
+            # the crop mirrored about its centre: x -> out - x, the same map that takes its
+            # landmarks back
+            pts2, _ = self._run(rgb, mirrored_matrix(m, LANDMARK_SIZE), bgr)
+            pts2[:, 0] = LANDMARK_SIZE - pts2[:, 0]
+            pts = 0.5 * (pts + pts2[MIRROR_MAP])
         xy = roi.to_image(pts, LANDMARK_SIZE)
         z = pts[:, 2] * (roi.size / LANDMARK_SIZE)
         return np.column_stack([xy, z]), presence

@@ -69,8 +69,10 @@ class MeshEstimator(PoseEstimator):
     for images larger than ``2 * 192`` pixels, also on half-overlapping square tiles of half
     the long side (a 2x zoom, as dlib's one upsampling), so that faces of a few dozen
     pixels in a large photo are found. Each face's mesh is computed in the crop MediaPipe
-    places from the detection, and the pose fitted with :func:`fit_mesh`. The zero pose is
-    the paper's model's (see :mod:`withme.pose.headmodel`), not a fit to any labelled data.
+    places from the detection (on the crop and on its mirror image, averaged: see
+    :class:`~withme.pose.facemesh.FaceLandmarker`), and the pose fitted with
+    :func:`fit_mesh`. The zero pose is the paper's model's (see
+    :mod:`withme.pose.headmodel`), not a fit to any labelled data.
 
     Video: the mesh network runs on keyframes, at least every ``mesh_every`` (3) frames and
     every ``mesh_interval`` (0.1 s: the same at 24-30 fps; every frame at 10 fps, where a
@@ -177,7 +179,7 @@ class MeshEstimator(PoseEstimator):
         upright crop (:meth:`~withme.pose.facemesh.FaceDetector.face_score`) scores it
         below ``min_face_check``. ``rgb`` is BGR with ``bgr`` (the networks' crops are
         converted, not the frame)."""
-        mesh, presence = self.landmarker.mesh(rgb, roi, bgr=bgr)
+        mesh, presence = self.landmarker.mesh(rgb, roi, bgr=bgr, min_presence=min_presence)
         if presence < min_presence:
             return None
         if check and self.face_check(rgb, mesh, bgr) < self.min_face_check:
