@@ -35,7 +35,7 @@ import pytest
 
 import hardening as h
 from fuzz.engine import TALLY, Tally, assert_no_findings, count, rng_for, run_one
-from fuzz.test_faults import FPS, _digest, _env, _face_video, _group, check_folder
+from fuzz.test_faults import FPS, _digest, _env, _face_video, _group, _whole_run, check_folder
 
 pytestmark = pytest.mark.filterwarnings("ignore::withme.errors.WithmeWarning")
 
@@ -95,13 +95,6 @@ def _recipes(root: Path) -> dict[str, Recipe]:
     }
 
 
-def _run(argv: list[str], timeout: float = 600) -> tuple[float, subprocess.CompletedProcess[str]]:
-    start = time.monotonic()
-    done = subprocess.run([sys.executable, "-m", "withme", *argv], capture_output=True,
-                          text=True, env=_env(), timeout=timeout)
-    return time.monotonic() - start, done
-
-
 def _assert_result(done: subprocess.CompletedProcess[str], codes: tuple[int, ...]) -> None:
     assert done.returncode in codes and "Traceback" not in done.stderr, \
         (done.returncode, done.stderr[-2000:])
@@ -126,7 +119,7 @@ def _faults(name: str, root: Path, one: Callable[[random.Random, str, Recipe, Pa
         recipe = recipes[command]
         if command not in took:
             recipe.make(root / f"calibrate-{command}")
-            took[command], done = _run(recipe.argv(root / f"calibrate-{command}",
+            took[command], done = _whole_run(recipe.argv(root / f"calibrate-{command}",
                                                    root / f"calibrate-{command}" / "out"))
             _assert_result(done, recipe.codes)
         run = root / f"run{k}"
@@ -177,7 +170,7 @@ def test_a_stopping_signal_at_a_random_moment(tmp_path: Path) -> None:
         check_folder(run)
         if proc.returncode in recipe.codes:
             return "ok"
-        _, again = _run(recipe.argv(run, run / "out"))
+        _, again = _whole_run(recipe.argv(run, run / "out"))
         _assert_result(again, recipe.codes)
         assert _digest(inputs) == before, (what, "an input changed on the rerun")
         check_folder(run)
@@ -221,7 +214,7 @@ def test_a_disk_that_fills_up_at_a_random_point(tmp_path: Path) -> None:
         disk = run / "disk"
         assert _mount(disk, size)
         try:
-            _, done = _run(recipe.argv(run, disk / "out"))
+            _, done = _whole_run(recipe.argv(run, disk / "out"))
             what = f"a {size} B disk, {needs[command]} B written by a whole run"
             assert "Traceback" not in done.stderr, (what, done.stderr[-2000:])
             if done.returncode not in recipe.codes:
@@ -234,7 +227,7 @@ def test_a_disk_that_fills_up_at_a_random_point(tmp_path: Path) -> None:
             if done.returncode == 0:
                 return "ok"
             subprocess.run(["mount", "-o", "remount,size=256m", str(disk)], check=True)
-            _, again = _run(recipe.argv(run, disk / "out"))
+            _, again = _whole_run(recipe.argv(run, disk / "out"))
             _assert_result(again, (0,))
             assert _digest(inputs) == before, (what, "an input changed on the rerun")
             check_folder(disk)

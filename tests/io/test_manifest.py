@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -99,6 +102,23 @@ def test_cli_reports_manifest_problems_before_work(files: Path, capsys: pytest.C
     err = capsys.readouterr().err
     assert "error: Manifest" in err and "clips/none.mp4" in err and "does not exist" in err
     assert not out.exists()  # no work started
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+def test_a_pipe_as_video_is_refused_before_work(files: Path) -> None:
+    """A named pipe that nobody writes, given as a session's video: the batch hashed its
+    inputs whole before any work, and hung there for ever; now the manifest check names it
+    (a real ``withme batch`` process, bounded by a timeout)."""
+    os.mkfifo(files / "clips" / "pipe.mp4")
+    m = files / "study.csv"
+    m.write_text("session,video,scene\ns1,clips/pipe.mp4,hri2016\ns2,clips/a.mp4,hri2016\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    done = subprocess.run([sys.executable, "-m", "withme", "batch", str(m), "--out",
+                           str(files / "out"), "--quiet"], capture_output=True, text=True,
+                          timeout=120, env=env)
+    assert done.returncode == 2, done.stderr
+    assert "clips/pipe.mp4" in done.stderr and "neither a file nor a folder" in done.stderr
+    assert "Traceback" not in done.stderr and not (files / "out").exists()
 
 
 def test_empty_manifest(files: Path) -> None:

@@ -117,6 +117,15 @@ def _exists(path: Path) -> bool:
         return False
 
 
+def _readable_kind(path: Path) -> bool:
+    """Whether ``path`` is a regular file or a folder (a pipe, a socket or a device would
+    block the batch's input hashes, which read every input whole before any work)."""
+    try:
+        return path.is_file() or path.is_dir()
+    except OSError:
+        return False
+
+
 def read_manifest(path: str | Path) -> Manifest:
     """Read and check a manifest (``.csv``, or ``.toml``); every problem in one WithmeError."""
     from withme.data.config import PRESETS
@@ -180,6 +189,9 @@ def read_manifest(path: str | Path) -> Manifest:
             if not _exists(full):
                 problems.append(f"{where}: {col} {shorten(value)}: {shorten(str(full), 200)} "
                                 "does not exist")
+            elif not _readable_kind(full):
+                problems.append(f"{where}: {col} {shorten(value)}: {shorten(str(full), 200)} "
+                                "is neither a file nor a folder (a pipe or a device?)")
             paths[col] = full
         scene_value = row["scene"]
         scene: Path | str = scene_value

@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from withme.io.files import write_text_atomic
 from withme.io.manifest import SessionSpec
 
 #: The stamp in each session folder: the session's record.
@@ -169,9 +169,8 @@ def write_stamp(folder: Path, key: str, inputs: Mapping[str, InputRecord],
         "with_face": with_face,
         "outputs": output_records(folder),
     }
-    tmp = folder / (STAMP + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(tmp, folder / STAMP)
+    write_text_atomic(folder / STAMP, json.dumps(data, indent=1, sort_keys=True) + "\n",
+                      "session record")
 
 
 def is_complete(folder: Path, key: str) -> tuple[bool, str]:

@@ -46,8 +46,7 @@ def lock_session_folder(out_dir: str | Path, write_pose: bool = True) -> FolderL
     from withme.io.lock import FolderLock
 
     out = check_output_folder(out_dir)
-    for name in (*SESSION_FILES, "probabilities.csv", "phases.csv", "phases.csv.tmp",
-                 "session.json", "session.json.tmp"):
+    for name in (*SESSION_FILES, "probabilities.csv", "phases.csv", "session.json"):
         if name != "pose.csv" or write_pose:
             check_output_file(out / name, f"session file {name}")
     lock = FolderLock(make_folder(out)).acquire()
@@ -230,9 +229,7 @@ class SessionWriter(ClosingWriter):
     def _write_rows(self, rows: Sequence[tuple[float, float, str]]) -> None:
         from withme.io.phases import write_phases_csv
 
-        tmp = self.out / "phases.csv.tmp"
-        write_phases_csv(tmp, rows)
-        os.replace(tmp, self.out / "phases.csv")
+        write_phases_csv(self.out / "phases.csv", rows)  # atomically
 
     def close(self) -> None:
         t0, t = self._first_t, self._last_t
