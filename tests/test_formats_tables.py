@@ -1,6 +1,8 @@
 """The table convention (docs/formats-tables.md): every table every command writes reads
 with pandas (and polars) with the dtypes it documents, no label as a missing value, rows in
-time order; and session folders in withme 0.1's formats analyse to the numbers 0.1 gave."""
+time order; one person key ``person_<n>`` in every table, the role in its own column; and
+session folders in withme 0.1's formats, and role sessions written before the role column,
+analyse to the numbers they gave."""
 
 from __future__ import annotations
 
@@ -15,9 +17,10 @@ from conftest import TESTS, shared_path
 from withme.cli import main
 
 OLD = TESTS / "fixtures" / "session_0_1"
+ROLES = TESTS / "fixtures" / "session_0_2_roles"
 
 #: columns that hold labels: strings in every row, never a missing value
-LABELS = {"person", "targets", "target", "label", "phase", "expected", "robot_raw", "robot",
+LABELS = {"person", "role", "targets", "target", "label", "phase", "expected", "robot_raw", "robot",
           "coding", "session", "statistic", "source"}
 #: columns that hold integers
 INTEGERS = {"frame", "face", "ticks", "robot_counted", "robot_with_me", "coding_counted",
@@ -161,9 +164,17 @@ def test_every_table_of_every_command_reads_with_pandas_and_polars(tmp_path: Pat
         df = _check_table(path)
         _check_polars(path)
         if path.name == "focus.csv":
-            assert list(df.columns) == ["t", "person", "targets"]
-        if path.name == "pose.csv":
-            assert df["person"].str.fullmatch(r"person_\d+").all()
+            assert list(df.columns) == ["t", "person", "role", "targets"]
+        if path.name in ("pose.csv", "focus.csv", "withmeness.csv", "probabilities.csv"):
+            assert df["person"].str.fullmatch(r"person_\d+").all(), path
+    # the demo's tracked folder: two people seated as Child and Facilitator, by key and role
+    demo = tmp_path / "demo" / "track"
+    for name in ("pose.csv", "focus.csv", "withmeness.csv", "probabilities.csv"):
+        df = pd.read_csv(demo / name)
+        assert set(df["person"]) == {"person_1", "person_2"}, name
+        if name != "pose.csv":
+            assert dict(df[["person", "role"]].drop_duplicates().to_numpy().tolist()) == {
+                "person_1": "Child", "person_2": "Facilitator"}, name
     focus = pd.read_csv(track / "focus.csv")
     assert (focus["targets"] == "other").sum() > 0  # the faces that look at no target
     persons = set(focus["person"])
@@ -189,3 +200,166 @@ def test_every_table_of_every_command_reads_with_pandas_and_polars(tmp_path: Pat
             ).abs().max().max() < 1e-4
     assert folder.record["frames"] == len(set(folder.focus["t"]))
     assert set(folder.record["persons"]) == persons
+
+
+def _old_form(folder: Path, out: Path) -> None:
+    """``folder``'s tables as written before the role column: a person with a role named by
+    the role (where the row has one), no ``role`` column; the other files as they are."""
+    out.mkdir()
+    for path in folder.iterdir():
+        if path.suffix != ".csv" or "role" not in _rows(path)[0]:
+            shutil.copy(path, out / path.name)
+            continue
+        rows = _rows(path)
+        i, r = rows[0].index("person"), rows[0].index("role")
+        with (out / path.name).open("w", encoding="utf-8", newline="") as f:
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow([c for k, c in enumerate(rows[0]) if k != r])
+            for row in rows[1:]:
+                named = row[r] if row[r] != "-" else row[i]
+                w.writerow([named if k == i else c for k, c in enumerate(row) if k != r])
+
+
+def _analysis(folder: Path, out: Path) -> dict[str, list[list[str]]]:
+    """The tables ``withme analyze`` writes from ``folder`` with the role fixture's
+    configuration (a coding tier per role)."""
+    assert main(["analyze", str(folder), "--config", str(ROLES / "config.toml"), "--out",
+                 str(out), "--quiet", "--no-report"]) == 0
+    return {p.name: _rows(p) for p in sorted(out.rglob("*.csv"))}
+
+
+def _tiers(path: Path) -> dict[str, list[tuple[float, float, str]]]:
+    import xml.etree.ElementTree as ET
+
+    from withme.io.elan import read_elan
+
+    names = [t.get("TIER_ID") for t in ET.parse(path).getroot().iter("TIER")]
+    return read_elan(path, [n for n in names if n])
+
+
+def test_a_role_session_written_before_the_role_column_gives_the_numbers_it_gave(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The fixture (see its README) names the seated people by role in focus.csv,
+    withmeness.csv and probabilities.csv; analyze, export-elan and evaluate-focus give what
+    the code before the role column gave, and read_session gives the keys and roles."""
+    from withme.io.sessiontables import read_session
+
+    assert _rows(ROLES / "track" / "focus.csv")[:2] == [["t", "person", "targets"],
+                                                         ["0.0000", "Child", "Robot"]]
+    got = _analysis(ROLES / "track", tmp_path / "an")
+    for name in ("summary.csv", "study.csv", "confusion.csv", "phases.csv",
+                 "track_Child_ticks.csv", "track_Facilitator_ticks.csv"):
+        assert got[name] == _rows(ROLES / "expected" / name), name
+    summary = {r[1]: r for r in got["summary.csv"][1:]}
+    assert summary["Child"][2:4] == ["99.375", "98.125"]  # agreement with the role's tier
+    (tmp_path / "demo.mp4").write_bytes(b"")  # the video the ELAN file links to
+    assert main(["export-elan", str(ROLES / "track"), "--config", str(ROLES / "config.toml"),
+                 "--video", str(tmp_path / "demo.mp4"), "--out", str(tmp_path / "x.eaf")]) == 0
+    assert _tiers(tmp_path / "x.eaf") == _tiers(ROLES / "expected" / "export.eaf")
+    capsys.readouterr()
+    assert main(["evaluate-focus", str(ROLES / "track" / "focus.csv"),
+                 str(ROLES / "track" / "coding.eaf"), "--config", str(ROLES / "config.toml"),
+                 "--tier", "Gaze child", "--person", "Child"]) == 0
+    assert capsys.readouterr().out == (ROLES / "expected" / "evaluate_focus_child.txt"
+                                       ).read_text()
+    tables = read_session(ROLES / "track")
+    assert tables.roles == {"person_1": "Child", "person_2": "Facilitator"}
+    for df in (tables.focus, tables.withmeness, tables.probabilities):
+        assert set(df["person"]) == set(tables.poses["person"]) == {"person_1", "person_2"}
+        assert list(df.columns[:3]) == ["t", "person", "role"]
+    child = tables.person("Child")
+    assert child.equals(tables.person("person_1")) and len(child) == 240
+    assert set(child["role"]) == {"Child"}
+
+
+def _seated_pose_table(path: Path) -> None:
+    """The generated two-person video's true head poses as a pose table, 10 frames/s; the
+    Facilitator (person 2) sits 0.5 m right of their seat until 2 s, then in it."""
+    import numpy as np
+
+    from withme.io.posecsv import PoseCsvWriter
+    from withme.pose.types import HeadPose
+    from withme.synthetic.session import two_person_video
+
+    video = two_person_video(fps=10.0)
+    ids = {"Child": 1, "Facilitator": 2}
+    with PoseCsvWriter(path, persons=True) as out:
+        for k in range(video.n):
+            t = k / video.fps
+            poses, persons = [], []
+            for name, (r, sellion) in video.truth[k].items():
+                where = np.asarray(sellion, dtype=float).copy()
+                if name == "Facilitator" and t < 2.0:
+                    where[1] -= 0.5
+                poses.append(HeadPose(ids[name], r, where, (0.0, 0.0, 1.0, 1.0),
+                                      np.zeros((68, 2)), 1.0))
+                persons.append(ids[name])
+            out.write("video", k, t, poses, persons)
+
+
+def test_a_role_session_has_one_person_key_and_a_role_column(tmp_path: Path) -> None:
+    """``withme attend`` with a seated scene: pose.csv, focus.csv, withmeness.csv and
+    probabilities.csv name the people ``person_1``, ``person_2`` (pandas and polars); the
+    ``role`` column says the role from the row where the head first sits in the seat
+    (``-`` before); and analyze and export-elan give, from the folder, exactly what they give
+    from the same tables in the form written before the role column."""
+    from withme.io.sessiontables import read_session
+    from withme.synthetic.session import TWO_PERSON_PHASES, TWO_PERSON_SCENE
+
+    (tmp_path / "scene.toml").write_text(TWO_PERSON_SCENE)
+    with (tmp_path / "phases.csv").open("w", encoding="utf-8") as f:
+        f.write("start,end,phase\n" + "".join(f"{a},{b},{p}\n" for a, b, p in TWO_PERSON_PHASES))
+    _seated_pose_table(tmp_path / "pose.csv")
+    new = tmp_path / "new" / "session"  # (the analysis names a session by its folder)
+    assert main(["attend", str(tmp_path / "pose.csv"), "--scene", str(tmp_path / "scene.toml"),
+                 "--config", str(ROLES / "config.toml"), "--phases", str(tmp_path / "phases.csv"),
+                 "--out", str(new), "--quiet"]) == 0
+    shutil.copy(tmp_path / "pose.csv", new / "pose.csv")
+    shutil.copy(ROLES / "track" / "coding.eaf", new / "coding.eaf")
+    pl = pytest.importorskip("polars")
+    for name in ("pose.csv", "focus.csv", "withmeness.csv", "probabilities.csv"):
+        _check_table(new / name)
+        _check_polars(new / name)
+        assert set(pd.read_csv(new / name)["person"]) == {"person_1", "person_2"}, name
+        assert set(pl.read_csv(new / name, infer_schema_length=None)["person"]) == {
+            "person_1", "person_2"}, name
+    focus = pd.read_csv(new / "focus.csv", keep_default_na=False)
+    assert list(focus.columns) == ["t", "person", "role", "targets"]
+    child, facilitator = (focus[focus["person"] == k] for k in ("person_1", "person_2"))
+    assert set(child["role"]) == {"Child"}
+    start = facilitator.loc[facilitator["role"] == "Facilitator", "t"].min()
+    assert 2.0 <= start < 2.2  # the first frame with the head in the seat
+    assert (facilitator.loc[facilitator["t"] < start, "role"] == "-").all()
+    assert (facilitator.loc[facilitator["t"] >= start, "role"] == "Facilitator").all()
+    assert focus["targets"].str.contains("Facilitator").any()  # a role as a target
+    for name in ("withmeness.csv", "probabilities.csv"):
+        other = pd.read_csv(new / name, keep_default_na=False)
+        assert set(map(tuple, other[["t", "person", "role"]].to_numpy().tolist())) <= set(
+            map(tuple, focus[["t", "person", "role"]].to_numpy().tolist())), name
+    record = read_session(new).record["persons"]
+    assert record["person_1"]["role"] == "Child" and record["person_1"]["role_from"] == 0.0
+    assert record["person_2"]["role"] == "Facilitator"
+    assert record["person_2"]["role_from"] == start
+    # the analyses: the same from the new form as from the old one
+    old = tmp_path / "old" / "session"
+    old.parent.mkdir()
+    _old_form(new, old)
+    assert _rows(old / "focus.csv")[0] == ["t", "person", "targets"]
+    got, before = _analysis(new, tmp_path / "an_new"), _analysis(old, tmp_path / "an_old")
+    assert got == before
+    persons = [r[1] for r in got["summary.csv"][1:]]
+    assert sorted(persons) == ["Child", "Facilitator", "person_2"]  # person_2: before the seat
+    agreement = {r[1]: r[2] for r in got["summary.csv"][1:]}
+    assert agreement["Child"] and agreement["Facilitator"]  # compared with their tiers
+    (tmp_path / "v.mp4").write_bytes(b"")  # the video the ELAN file links to
+    for folder in (new, old):
+        assert main(["export-elan", str(folder), "--config", str(ROLES / "config.toml"),
+                     "--video", str(tmp_path / "v.mp4"),
+                     "--out", str(tmp_path / f"{folder.parent.name}.eaf")]) == 0
+    assert _tiers(tmp_path / "new.eaf") == _tiers(tmp_path / "old.eaf")
+    tables, old_tables = read_session(new), read_session(old)
+    assert tables.roles == {"person_1": "Child", "person_2": "Facilitator"}
+    assert tables.person("person_2")["role"].tolist()[0] == "-"
+    assert len(tables.person("Facilitator")) < len(tables.person("person_2"))
+    # the old form read back: the keys from session.json, the roles in their column
+    assert old_tables.focus.equals(tables.focus)

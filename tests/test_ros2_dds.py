@@ -176,4 +176,4 @@ def test_track_ros2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     got = json.loads(out.read_text())["samples"]["/withme/focus"]
     rows = (tmp_path / "s" / "focus.csv").read_text().splitlines()[1:]
     assert len(got) == len(rows) == 72
-    assert ["|".join(f["targets"]) for f in got] == [r.split(",")[2] for r in rows]
+    assert ["|".join(f["targets"]) for f in got] == [r.split(",")[3] for r in rows]

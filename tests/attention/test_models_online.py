@@ -132,7 +132,7 @@ def test_attend_cli_writes_probabilities_and_checks_the_tolerance(tmp_path: Path
     assert main(["attend", str(poses), "--scene", str(scene_path), "--out", str(out)]) == 0
     with (out / "focus.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == ["t", "person", "targets"]
+    assert list(rows[0]) == ["t", "person", "role", "targets"]
     by_row: dict[tuple[str, str], dict[str, float]] = {}
     with (out / "probabilities.csv").open(encoding="utf-8") as f:
         for r in csv.DictReader(f):
@@ -297,5 +297,5 @@ def test_analyze_reads_the_focus_log_with_probabilities(tmp_path: Path, capsys) 
     bad.write_text("t,person,targets,probs\n0,p,Robot,\n", encoding="utf-8")
     from withme.errors import WithmeError
 
-    with pytest.raises(WithmeError, match="expected the header 't,person,targets'"):
+    with pytest.raises(WithmeError, match="expected the header 't,person,role,targets'"):
         read_person_focus(bad, read_config(config))

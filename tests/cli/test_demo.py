@@ -26,9 +26,10 @@ def test_demo_checks_the_known_answer_and_runs_the_tracker(
     track = tmp_path / "track"
     with (track / "focus.csv").open() as f:
         rows = list(csv.reader(f))
-    assert rows[0] == ["t", "person", "targets"]
-    assert (track / "probabilities.csv").read_text().startswith("t,person,target,p\n")
-    assert {r[1] for r in rows[1:]} == {"Child", "Facilitator"}
+    assert rows[0] == ["t", "person", "role", "targets"]
+    assert (track / "probabilities.csv").read_text().startswith("t,person,role,target,p\n")
+    assert {(r[1], r[2]) for r in rows[1:]} == {("person_1", "Child"),
+                                                ("person_2", "Facilitator")}
     assert (track / "annotated.mp4").stat().st_size > 0
 
 

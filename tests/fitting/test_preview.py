@@ -150,7 +150,7 @@ def test_the_scene_check_rows_of_attend(tmp_path, capsys):
     a = (tmp_path / "a" / "scene_check.csv").read_text()
     assert a == (tmp_path / "c" / "scene_check.csv").read_text()
     # the share in focus is that of attend's focus.csv
-    focus = [r.split(",")[2] for r in
+    focus = [r.split(",")[3] for r in
              (tmp_path / "a" / "focus.csv").read_text().splitlines()[1:]]
     share = f"{100 * sum('Tablet' in f.split('|') for f in focus) / len(focus):.1f}"
     tablet = [r for r in a.splitlines() if r.startswith("Tablet,Tablet,person_0")]

@@ -141,7 +141,8 @@ def test_focus_log_errors(tmp_path: Path, abc_config: StudyConfig) -> None:
     with pytest.raises(WithmeError, match="the focus log is empty"):
         read_focus_log(put(tmp_path, "f.csv", ""), abc_config)
     with pytest.raises(WithmeError,
-                       match=r"f.csv:1: expected the header 't,person,targets' or 't,targets'"):
+                       match=r"f.csv:1: expected the header 't,person,role,targets', "
+                             r"'t,person,targets' or 't,targets'"):
         read_focus_log(put(tmp_path, "f.csv", "time,focus\n0,A\n"), abc_config)
     with pytest.raises(WithmeError, match=r"f.csv:3: expected 't,targets'"):
         read_focus_log(put(tmp_path, "f.csv", "t,targets\n0,A\nabc,A\n"), abc_config)

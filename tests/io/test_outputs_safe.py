@@ -216,12 +216,12 @@ def test_a_full_disk_under_a_frame_by_frame_log_names_the_file(tmp_path: Path) -
         pytest.skip("needs a small tmpfs (root): the file-size limit acts in a subprocess")
     try:
         log = disk / "focus.csv"
-        rows = [(f"{k / 10:.4f}", "p1", "Robot", "") for k in range(1000)]
+        rows = [(f"{k / 10:.4f}", "person_1", "-", "Robot") for k in range(1000)]
         with pytest.raises(WithmeError, match=r"focus\.csv: cannot write the CSV file \(No "
                                               r"space left on device\)"):
             with PersonFocusWriter(log) as writer:
                 for _ in range(100):  # 2.5 MB, on 64 kB
                     writer.write_rows(rows)
-        assert log.read_text(encoding="utf-8").startswith("t,person,targets")
+        assert log.read_text(encoding="utf-8").startswith("t,person,role,targets")
     finally:
         subprocess.run(["umount", str(disk)], check=False)

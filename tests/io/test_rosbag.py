@@ -61,7 +61,7 @@ def reference(clip: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_reference_focus_changes(reference: Path) -> None:
     """The study is a real test: the toy enters and leaves the focus."""
-    rows = [r.split(",")[2] for r in _rows(reference / "focus.csv")[1:]]
+    rows = [r.split(",")[3] for r in _rows(reference / "focus.csv")[1:]]
     assert len(rows) == 72
     with_toy = sum("Toy" in r for r in rows)
     assert 5 < with_toy < 60, with_toy
@@ -110,10 +110,11 @@ def test_bag_gives_the_focus_of_the_video_and_bag_out_round_trips(
         assert tf.transforms[0].header.frame_id == OPTICAL
         assert _stamp(tf.transforms[0]) == ts
         assert focus.person == "person_1" and focus.known  # the key of focus.csv
-        assert w.person == row[1] == "person_1"
-        assert "|".join(focus.targets) == row[2]
-        assert w.phase == read_phase_cell(wrow[2])  # no phase: "-" in the table, "" on the bus
-        assert (math.isnan(w.w) and wrow[3] == "") or f"{w.w:.6f}" == wrow[3]
+        assert w.person == row[1] == wrow[1] == "person_1"
+        assert row[2] == wrow[2] == "-"  # no seat: no role
+        assert "|".join(focus.targets) == row[3]
+        assert w.phase == read_phase_cell(wrow[3])  # no phase: "-" in the table, "" on the bus
+        assert (math.isnan(w.w) and wrow[4] == "") or f"{w.w:.6f}" == wrow[4]
     assert [ids.ids for _, ids in got["/humans/faces/tracked"]] == [["1"]] * 72
     # REP-155's person: the tables' key, linked once (latched) to its face id
     assert [ids.ids for _, ids in got["/humans/persons/tracked"]] == [["person_1"]] * 72
@@ -332,7 +333,7 @@ def test_probabilistic_model_in_the_bag(frames: list[np.ndarray], tmp_path: Path
                 for c in reader.connections}
     assert len(msgs["/withme/focus"]) == len(focus_rows) == 15
     probs: dict[tuple[str, str], dict[str, str]] = {}
-    for t, person, target, p in (r.split(",") for r in _rows(out / "probabilities.csv")[1:]):
+    for t, person, _, target, p in (r.split(",") for r in _rows(out / "probabilities.csv")[1:]):
         probs.setdefault((t, person), {})[target] = p
     for m, row in zip(msgs["/withme/focus"], focus_rows, strict=True):
         cells = probs[(row[0], row[1])]
@@ -340,4 +341,4 @@ def test_probabilistic_model_in_the_bag(frames: list[np.ndarray], tmp_path: Path
         assert np.allclose(m.probabilities, [float(v) for v in cells.values()], atol=1e-4)
         assert abs(sum(m.probabilities) - 1) < 1e-4
     for m, row in zip(msgs["/withme/withmeness"], w_rows, strict=True):
-        assert (math.isnan(m.w_expected) and row[4] == "") or f"{m.w_expected:.6f}" == row[4]
+        assert (math.isnan(m.w_expected) and row[5] == "") or f"{m.w_expected:.6f}" == row[5]

@@ -140,7 +140,7 @@ def test_a_frame_opencv_cannot_decode_in_the_command(tmp_path: Path) -> None:
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and "bad.avi: frame 2 cannot be decoded" in errors[0], proc.stderr
     # the logs of the frames before it are complete files (no face on these test cards)
-    assert (out / "focus.csv").read_text().splitlines() == ["t,person,targets"]
+    assert (out / "focus.csv").read_text().splitlines() == ["t,person,role,targets"]
 
 
 def test_truncated_video(tmp_path: Path) -> None:

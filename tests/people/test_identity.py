@@ -337,6 +337,10 @@ def test_seat_problems_name_file_and_line(tmp_path: Path,
         scene_from_dict({"camera": {}, "targets": {"A": {}}, "seats": {
             "a": {"radius": 0.1, "role": "X"}, "b": {"position": [1, 1, 1], "radius": 0.1,
                                                    "role": "X"}}})
+    for role in ("-", "person_2"):  # the tables' "no role", and a person's key
+        with pytest.raises(WithmeError, match=rf"seats.s.role: expected a name .*{role!r}"):
+            scene_from_dict({"camera": {}, "targets": {"A": {}}, "seats": {
+                "s": {"radius": 0.1, "role": role}}})
 
 
 def test_two_person_video_known_answers(tmp_path: Path) -> None:
@@ -357,8 +361,9 @@ def test_two_person_video_known_answers(tmp_path: Path) -> None:
                           progress=False)
     assert summary.frames == video.n == 160
     rows = list(csv.DictReader((tmp_path / "run" / "focus.csv").open()))
-    assert {r["person"] for r in rows} == {"Child", "Facilitator"}  # two ids, both in seats
-    got = {(float(r["t"]), r["person"]): r["targets"] for r in rows}
+    assert {(r["person"], r["role"]) for r in rows} == {("person_1", "Child"),
+                                                        ("person_2", "Facilitator")}
+    got = {(float(r["t"]), r["role"]): r["targets"] for r in rows}  # both in seats
     truth = truth_focus(video, scene)
     for name in ("Child", "Facilitator"):
         keys = [k for k in truth if k[1] == name]

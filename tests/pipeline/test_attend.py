@@ -348,6 +348,11 @@ def test_attention_models_equal_the_online_core(attention, seated: bool) -> None
     if seated:
         names3 = [r[2] for r in expected if r[1] == 3]
         assert names3[0] == "person_3" and names3[-1] == "Facilitator"
+        # the tables' cells: the key always, the role from the row where it starts
+        roles3 = [role for role, p in zip(result.roles, result.person.tolist(), strict=True)
+                  if p == 3]
+        assert roles3 == [None if n == "person_3" else n for n in names3]
+        assert result.keys == [f"person_{r[1]}" for r in expected]
         assert looked & {"Child", "Facilitator"}  # people by their role
     if model == "probabilistic":
         top = [max(p.values()) for p in result.probabilities if p]

@@ -136,7 +136,7 @@ def test_malformed_tables(tmp_path: Path, capsys) -> None:
     bad = tmp_path / "bad.csv"
     bad.write_text("time,who\n1,2\n", encoding="utf-8")
     assert main(["evaluate-focus", str(bad), str(coding), "--config", str(config)]) == 2
-    assert "bad.csv:1: expected the header 't,person,targets'" in capsys.readouterr().err
+    assert "bad.csv:1: expected the header 't,person,role,targets'" in capsys.readouterr().err
     assert main(["evaluate-focus", str(focus), str(bad), "--config", str(config)]) == 2
     assert "bad.csv:1: expected the header 'frame,t,person,vfoa'" in capsys.readouterr().err
     bad.write_text("t,person,targets,probabilities\nx,p,A,\n0.1,p,A,A=2\n", encoding="utf-8")

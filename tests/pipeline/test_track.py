@@ -120,8 +120,9 @@ def test_tracker_focus_and_logs(tmp_path: Path, scene, abc_config: StudyConfig) 
                           appearance=None, cuts=None, attention="paper")
     assert summary.frames == n and summary.with_face == 80
     focus = read_rows(tmp_path / "run" / "focus.csv")
-    assert list(focus[0]) == ["t", "person", "targets"] and len(focus) == n
+    assert list(focus[0]) == ["t", "person", "role", "targets"] and len(focus) == n
     assert {r["person"] for r in focus} == {"person_1"}  # one face, one person throughout
+    assert {r["role"] for r in focus} == {"-"}  # no seat, no role
     labels = [row["targets"] for row in focus]
     assert labels[:20] == ["A"] * 20
     assert labels[20:40] == ["C"] * 20
@@ -145,7 +146,8 @@ def test_tracker_focus_and_logs(tmp_path: Path, scene, abc_config: StudyConfig) 
     # W online = W offline from the logs
     offline = offline_w(focus, abc_config, phases, "person_1")
     w_rows = read_rows(tmp_path / "run" / "withmeness.csv")
-    assert list(w_rows[0]) == ["t", "person", "phase", "w", "w_expected"] and len(w_rows) == n
+    assert list(w_rows[0]) == ["t", "person", "role", "phase", "w", "w_expected"]
+    assert len(w_rows) == n
     for row in w_rows:
         tick = round(float(row["t"]) / 0.1)
         got = float(row["w"]) if row["w"] else math.nan
@@ -482,13 +484,14 @@ def test_sigkill_mid_video_leaves_readable_logs(tmp_path: Path) -> None:
     last = reported[-1]
     assert last["frame"] < 471  # killed mid-video
     focus_rows = list(csv.reader((out / "focus.csv").open()))[1:]
-    focus_rows = [r for r in focus_rows if len(r) == 3]
+    focus_rows = [r for r in focus_rows if len(r) == 4]
     expected_rows = [(rec["t"], p) for rec in reported for p in rec["persons"]]
     assert len(focus_rows) >= len(expected_rows)
     for (t, person), row in zip(expected_rows, focus_rows, strict=False):
         assert float(row[0]) == pytest.approx(t, abs=1e-4)
-        assert row[1] == person["name"]
-        assert row[2] == ("?" if person["focus"] is None else "|".join(person["focus"]))
+        assert row[1] == f"person_{person['person']}"  # the key, whatever the role
+        assert row[2] == (person["role"] or "-")
+        assert row[3] == ("?" if person["focus"] is None else "|".join(person["focus"]))
     w_rows = list(csv.DictReader((out / "withmeness.csv").open()))
     assert len(w_rows) >= len(expected_rows)
     pose_rows = list(csv.DictReader((out / "pose.csv").open()))

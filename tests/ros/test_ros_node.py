@@ -67,12 +67,12 @@ def test_node_publishes_what_track_gives(ros: Ros, tmp_path: Path, clip: Path,
     assert re.fullmatch("[a-z]{5}", pid), pid
     for i, (frow, wrow) in enumerate(zip(reference["focus.csv"], reference["withmeness.csv"],
                                          strict=True)):
-        t, person, targets = frow.split(",")[:3]
-        assert float(t) == frame_time(i) and person == "person_1"
+        t, person, role, targets = frow.split(",")[:4]
+        assert float(t) == frame_time(i) and person == "person_1" and role == "-"
         assert focus[stamps[i]]["person"] == person and focus[stamps[i]]["known"]
         assert ("|".join(focus[stamps[i]]["targets"]) or OTHER_TEXT) == targets, i
         assert focus[stamps[i]]["frame_id"] == OPTICAL
-        phase, wv = wrow.split(",")[2:4]
+        phase, wv = wrow.split(",")[3:5]
         assert w[stamps[i]]["phase"] == read_phase_cell(phase), i
         assert (w[stamps[i]]["w"] is None and wv == "") or f"{w[stamps[i]]['w']:.6f}" == wv, i
     assert any("Toy" in focus[s]["targets"] for s in stamps)  # TF moved the toy into focus
@@ -129,7 +129,7 @@ def _track_first_frames(clip: Path, folder: Path, camera: Any) -> list[tuple[str
     scene, config, phases = write_study(folder, tf=False)
     run_tracker(clip, scene, config, folder / "out", phases=phases, progress=False,
                 camera=camera, max_frames=12, attention="paper")
-    focus = [r.split(",")[2] for r in (folder / "out" / "focus.csv").read_text()
+    focus = [r.split(",")[3] for r in (folder / "out" / "focus.csv").read_text()
              .splitlines()[1:]]
     with (folder / "out" / "pose.csv").open() as f:
         poses = [[float(r["x"]), float(r["y"]), float(r["z"])] for r in csv.DictReader(f)]

@@ -89,8 +89,8 @@ def test_live_page_shows_the_run_and_sends_phases(demo: DemoFiles, browser: Any,
     with (out / "withmeness.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     for name in ("Child", "Facilitator"):
-        before = [r["w"] for r in rows if r["person"] == name and float(r["t"]) < start]
-        after = [float(r["w"]) for r in rows if r["person"] == name
+        before = [r["w"] for r in rows if r["role"] == name and float(r["t"]) < start]
+        after = [float(r["w"]) for r in rows if r["role"] == name
                  and float(r["t"]) > start + 1.0]
         assert before and all(w in ("", "nan") for w in before)
         assert after and all(0.0 <= w <= 1.0 and not math.isnan(w) for w in after)

@@ -23,7 +23,8 @@ CHANGED = (3.0, 4.0)
 
 def write_coding(run: Path, path: Path) -> list[float]:
     """A frame,t,person,vfoa coding equal to the run's estimate, except Child's frames in
-    :data:`CHANGED`, coded as whatever the estimate is not; their times."""
+    :data:`CHANGED`, coded as whatever the estimate is not; their times. A coder codes a
+    seated person by their role (the ``role`` column), else by their key."""
     changed = []
     with (run / "focus.csv").open(encoding="utf-8") as f, path.open("w", newline="") as g:
         out = csv.writer(g)
@@ -33,10 +34,11 @@ def write_coding(run: Path, path: Path) -> list[float]:
             if label == "?":
                 continue
             t = float(row["t"])
-            if row["person"] == "Child" and CHANGED[0] <= t < CHANGED[1]:
+            person = row["role"] if row["role"] != "-" else row["person"]
+            if person == "Child" and CHANGED[0] <= t < CHANGED[1]:
                 label = "Facilitator" if label != "Facilitator" else "Robot"
                 changed.append(t)
-            out.writerow([k, row["t"], row["person"], label])
+            out.writerow([k, row["t"], person, label])
     return changed
 
 

@@ -15,9 +15,10 @@ pose.csv (`withme pose`, `withme track`) or an OpenFace 2.x CSV (FeatureExtracti
 FaceLandmarkVidMulti; recognised by its pose_Rx column). The table's camera is the scene's
 camera; its ids (the person column, else face, or OpenFace's face_id) are the person ids,
 and the people are targets for each other. Writes DIR/focus.csv
-(t,person,targets,probabilities: one row per pose row, plus an unknown row for a known
-person missing from a frame) and DIR/withmeness.csv (t,person,phase,w,w_expected),
-plus DIR/phases.csv when phases are given, in the formats of `withme track`.
+(t,person,role,targets: one row per pose row, plus an unknown row for a known person
+missing from a frame), DIR/probabilities.csv (t,person,role,target,p; the probabilistic
+model) and DIR/withmeness.csv (t,person,role,phase,w,w_expected), plus DIR/phases.csv
+when phases are given, in the formats of `withme track`.
 """
 
 
@@ -89,7 +90,7 @@ def attend_file(
     ``session.json``; ``scene_arg``/``config_arg`` in ``options``: the scene and
     configuration as given, a path or a built-in name, for the record); with ``check`` also
     the scene check (:mod:`withme.fitting.check`; returned last, else ``None``)."""
-    from withme.data.cells import format_targets, phase_cell
+    from withme.data.cells import format_targets, phase_cell, role_cell
     from withme.io.files import atomic_path, left_out_counts, make_folder
     from withme.io.phases import read_phases_csv, write_phases_csv
     from withme.io.posetable import read_pose_table
@@ -119,22 +120,23 @@ def attend_file(
         if targets not in cells:
             cells[targets] = format_targets(targets)
     ws = ["" if math.isnan(w) else f"{w:.6f}" for w in result.w.tolist()]
+    keys, roles = result.keys, [role_cell(r) for r in result.roles]
     # each table whole or not at all: written beside, renamed into place
     with atomic_path(files[0], "focus log") as focus_tmp, \
             atomic_path(files[1], "with-me-ness log") as w_tmp, \
             PersonFocusWriter(focus_tmp) as focus, PersonWithmenessWriter(w_tmp) as w:
-        focus.write_rows(zip(times, result.names, [cells[c] for c in result.targets],
+        focus.write_rows(zip(times, keys, roles, [cells[c] for c in result.targets],
                              strict=True))
         we = ([""] * len(result) if result.w_expected is None else
               ["" if math.isnan(x) else f"{x:.6f}" for x in result.w_expected.tolist()])
-        w.write_rows(zip(times, result.names, [phase_cell(p) for p in result.phases], ws, we,
+        w.write_rows(zip(times, keys, roles, [phase_cell(p) for p in result.phases], ws, we,
                          strict=True))
     if result.probabilities is not None:
         files.append(folder / PROBABILITIES_CSV)
         with atomic_path(files[-1], "probabilities table") as p_tmp, \
                 ProbabilitiesWriter(p_tmp) as probs:
-            probs.write_rows((cell, name, target, f"{p:.4f}") for cell, name, row in
-                             zip(times, result.names, result.probabilities, strict=True)
+            probs.write_rows((cell, key, role, target, f"{p:.4f}") for cell, key, role, row in
+                             zip(times, keys, roles, result.probabilities, strict=True)
                              if row for target, p in row.items())
     files.append(_write_attend_record(folder, result, poses, phases, options, started, {
         "scene": scene_arg, "config": config_arg}, left_out))
@@ -179,6 +181,6 @@ def _write_attend_record(folder: Path, result: Any, poses: Path, phases: Path | 
         "inputs": inputs_of(poses=poses, phases=phases, **named),
         "started": started, "ended": now(), "frames": len(set(t.tolist())),
         "t_first": float(t[0]) if len(t) else None, "t_last": float(t[-1]) if len(t) else None,
-        "persons": persons_in_view(t, result.person, result.names,
+        "persons": persons_in_view(t, result.person, result.roles,
                                    [x is not None for x in result.targets]),
         **({"left_out": left_out} if left_out else {})})

@@ -74,6 +74,7 @@ def run_tracker_demo(out: Path, method: str | None = None,
     import csv
     import math
 
+    from withme.data.cells import read_role_cell, subject_name
     from withme.errors import BackendUnavailable
     from withme.io.scenefile import scene_from_toml
     from withme.pipeline.track import run_tracker
@@ -103,7 +104,8 @@ def run_tracker_demo(out: Path, method: str | None = None,
                           method=method, progress=progress)
     truth = truth_focus(video, scene, config, TWO_PERSON_PHASES)
     with (track_dir / "focus.csv").open(encoding="utf-8") as f:
-        got = {(float(r["t"]), r["person"]): r["targets"] for r in csv.DictReader(f)}
+        got = {(float(r["t"]), subject_name(r["person"], read_role_cell(r["role"]))):
+               r["targets"] for r in csv.DictReader(f)}  # the persons by role, as the truth
     print(f"{summary.frames} frames, {summary.fps:.0f} frames/s, persons: "
           f"{', '.join(sorted({name for _, name in got}))}")
     print("\nperson        focus agrees   final W (truth)   final W (measured)")

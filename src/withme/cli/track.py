@@ -15,10 +15,12 @@ DESCRIPTION = """\
 Frame by frame, for every face (up to --max-people) with a stable person id: head pose,
 the targets of the scene and the other people in the field of attention, and each person's
 with-me-ness over the trailing window. Writes, flushed at every frame, DIR/pose.csv (the
-columns of `withme pose` plus person), DIR/focus.csv (t,person,targets: the log `withme
-analyze DIR` reads), DIR/probabilities.csv (t,person,target,p; the probabilistic model)
-and DIR/withmeness.csv (t,person,phase,w,w_expected), plus DIR/phases.csv when phases are
-given, and at the end DIR/session.json (the record of the run).
+columns of `withme pose` plus person), DIR/focus.csv (t,person,role,targets: the log `withme
+analyze DIR` reads), DIR/probabilities.csv (t,person,role,target,p; the probabilistic
+model) and DIR/withmeness.csv (t,person,role,phase,w,w_expected), plus DIR/phases.csv when
+phases are given, and at the end DIR/session.json (the record of the run). A person is
+person_<id> in every table; the role a seat of the scene gives them is the role column (-
+for none).
 
 Phases: --phases FILE (start,end,phase in seconds), or --phases - to read phase changes live
 from stdin, one per line: `phase Story telling`, `phase` (no phase), or JSON

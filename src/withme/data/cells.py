@@ -3,8 +3,9 @@
 
 Every cell a CSV reader (pandas, polars, a spreadsheet) takes as written: *other* (an
 estimate, no target) is :data:`OTHER_TEXT`, *unknown* (no estimate) :data:`UNKNOWN_TEXT`,
-no phase :data:`NO_PHASE_TEXT`, a person :func:`person_key` (``person_<id>``), the targets
-in focus :func:`format_targets` (``a|b``); no label is
+no phase :data:`NO_PHASE_TEXT`, a person :func:`person_key` (``person_<id>``, in every table,
+with or without a role), a person's role :func:`role_cell` (:data:`NO_ROLE_TEXT` for no
+role), the targets in focus :func:`format_targets` (``a|b``); no label is
 an empty cell, which readers would take for a missing value. Empty cells are undefined
 numbers only. The readers also take the 0.1 spellings: an empty ``targets`` cell
 (*other*), an empty phase, a bare person id (``1``).
@@ -20,6 +21,8 @@ OTHER_TEXT = "other"
 UNKNOWN_TEXT = "?"
 #: no phase active (known time without a phase).
 NO_PHASE_TEXT = "-"
+#: no role (a person whom no seat of the scene gave one, or not yet).
+NO_ROLE_TEXT = "-"
 #: the prefix of a person's key.
 PERSON_PREFIX = "person_"
 #: between the targets of a ``targets`` cell (``Robot|Tablet``).
@@ -31,6 +34,12 @@ def person_key(person: int) -> str:
     return f"{PERSON_PREFIX}{person}"
 
 
+def is_person_key(text: str) -> bool:
+    """Whether ``text`` is a person's key ``person_<id>`` (ASCII digits)."""
+    digits = text[len(PERSON_PREFIX):]
+    return text.startswith(PERSON_PREFIX) and digits.isascii() and digits.isdigit()
+
+
 def person_id(cell: str) -> int:
     """The integer id of a person cell, ``person_<id>`` or a bare ``<id>`` (0.1);
     ``ValueError`` otherwise."""
@@ -40,6 +49,25 @@ def person_id(cell: str) -> int:
     if not text.isascii() or not text.isdigit():
         raise ValueError(cell)
     return int(text)
+
+
+def role_cell(role: str | None) -> str:
+    """The ``role`` cell of a person's role (``None`` or ``""``: no role,
+    :data:`NO_ROLE_TEXT`)."""
+    return role if role else NO_ROLE_TEXT
+
+
+def read_role_cell(cell: str) -> str | None:
+    """The role of a ``role`` cell: ``None`` for no role (:data:`NO_ROLE_TEXT`, or empty)."""
+    text = cell.strip()
+    return None if text in ("", NO_ROLE_TEXT) else text
+
+
+def subject_name(person: str, role: str | None) -> str:
+    """The name the analyses give a person of a session's tables: their role when they have
+    one (the name of their coding, ``[tiers.roles]``, and of them as a target), else their
+    key ``person``."""
+    return role if role else person
 
 
 def format_targets(targets: Iterable[str] | None) -> str:

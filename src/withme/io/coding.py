@@ -74,7 +74,7 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
         for row in read_frame_coding(p):
             frames.setdefault(row.person, []).append((row.t, row.label, f"{p}:{row.line}"))
         return Coding(str(p), "frames", frames=frames)
-    if head[:3] == ["t", "person", "targets"]:
+    if head[:3] == ["t", "person", "targets"] or head[:4] == ["t", "person", "role", "targets"]:
         from withme.io.files import RowTally
         from withme.io.focustable import read_focus_table
 
@@ -85,7 +85,7 @@ def read_coding(path: str | Path, tier: str | None = None, person: str | None = 
                 tally.drop("with targets '?' (not coded)", r.line)
                 continue
             label = "|".join(r.targets)  # "" = no target (an empty cell)
-            frames.setdefault(r.person, []).append((r.t, label, f"{p}:{r.line}"))
+            frames.setdefault(r.subject, []).append((r.t, label, f"{p}:{r.line}"))
             tally.keep()
         tally.report()
         return Coding(str(p), "focus", frames=frames)

@@ -1,11 +1,14 @@
-"""withme's own focus log: CSV with the header ``t,person,targets`` (or ``t,targets``).
+"""withme's own focus log: CSV with the header ``t,person,role,targets`` (or, as withme
+wrote it before the ``role`` column, ``t,person,targets``; or ``t,targets``).
 
 A trailing ``probabilities`` column (withme 0.1's packed probabilities, see
 :mod:`withme.io.tracklogs`) is allowed and not read.
 
 ``t`` is in seconds; ``targets`` lists the targets in focus separated by ``|``; ``other``
 (or, as withme 0.1 wrote it, an empty field) means *other* (an estimate, no target) and
-``?`` means *unknown* (no estimate).
+``?`` means *unknown* (no estimate). A person is read under the name the analyses give
+them (:func:`withme.data.cells.subject_name`): their role where the row has one, else their
+key ``person_<id>``; the older form named them so already.
 This is what ``withme track`` writes, one row per frame, and ``withme analyze`` reads.
 """
 
@@ -20,7 +23,14 @@ from typing import IO
 
 import numpy as np
 
-from withme.data.cells import OTHER_TEXT, TARGET_SEPARATOR, UNKNOWN_TEXT, format_targets
+from withme.data.cells import (
+    OTHER_TEXT,
+    TARGET_SEPARATOR,
+    UNKNOWN_TEXT,
+    format_targets,
+    read_role_cell,
+    subject_name,
+)
 from withme.data.config import StudyConfig
 from withme.data.session import ONE_PERSON
 from withme.data.timeline import MAX_SESSION, UNKNOWN, FocusTimeline
@@ -35,6 +45,8 @@ HEADER = ("t", "targets")
 
 #: Header of the per-person focus log (``withme track`` since 0.2).
 PERSON_HEADER = ("t", "person", "targets")
+#: Header of the per-person focus log with the person's role (the form written now).
+ROLE_HEADER = ("t", "person", "role", "targets")
 
 
 def _is_person_name(name: str, persons: set[str]) -> bool:
@@ -101,28 +113,39 @@ def read_person_focus_span(
     if not rows:
         raise InputFileError(f"{p}: the focus log is empty.")
     head = tuple(c.strip() for c in rows[0])
-    if head[:3] == PERSON_HEADER and head[3:] in ((), ("probabilities",)):
+    col_role = None
+    if head == ROLE_HEADER:
+        width, col_role, col_targets = 4, 2, 3
+    elif head[:3] == PERSON_HEADER and head[3:] in ((), ("probabilities",)):
         width = len(head)  # the probabilities of the probabilistic attention model: not read
+        col_targets = 2
     elif head[:2] == HEADER and len(head) == 2:
-        width = 2
+        width, col_targets = 2, 1
     else:
         raise InputFileError(
-            f"{p}:1: expected the header 't,person,targets' or 't,targets', got "
-            f"{','.join(rows[0])!r}."
+            f"{p}:1: expected the header 't,person,role,targets', 't,person,targets' or "
+            f"'t,targets', got {','.join(rows[0])!r}."
         )
-    persons = {row[1].strip() for row in rows[1:] if width >= 3 and len(row) == width}
+
+    def person_of(row: list[str]) -> str:
+        """The person of a row (of the right width), under the analyses' name."""
+        key = row[1].strip()
+        return key if col_role is None or not key else subject_name(
+            key, read_role_cell(row[col_role]))
+
+    persons = {person_of(row) for row in rows[1:] if width >= 3 and len(row) == width}
+    persons |= {row[1].strip() for row in rows[1:] if width >= 3 and len(row) == width}
     samples: dict[str, tuple[list[float], list[int]]] = {}
     problems: list[str] = []
     unknown: dict[str, int] = {}
     first_line: dict[str, int] = {}
     codes_of: dict[str, int] = {}
-    expected_row = ("'t,targets'" if width == 2 else "'t,person,targets'" if width == 3
-                    else "'t,person,targets,probabilities'")
+    expected_row = "'" + ",".join(head) + "'"
     for lineno, row in enumerate(rows[1:], start=2):
         if not row or (len(row) == 1 and not row[0].strip()):
             continue
         t = parse_seconds(row[0])  # ASCII decimal only: no '1_0', no other scripts' digits
-        person = row[1].strip() if width >= 3 and len(row) == width else one_person
+        person = person_of(row) if width >= 3 and len(row) == width else one_person
         if len(row) != width or not math.isfinite(t) or not person:
             problems.append(f"{p}:{lineno}: expected {expected_row} with t in seconds, got "
                             f"{shorten(str(row))}")
@@ -136,7 +159,7 @@ def read_person_focus_span(
             who = f" for {person!r}" if width >= 3 else ""
             problems.append(f"{p}:{lineno}: time {t} s comes after {times[-1]} s{who}")
             continue
-        field = row[1 if width == 2 else 2].strip()
+        field = row[col_targets].strip()
         code = codes_of.get(field)
         if code is None:
             code, bad = _code_of_field(field, config, persons)

@@ -1,10 +1,12 @@
 """Focus tables and per-frame codings, as CSV.
 
 A **focus table** is what ``withme attend`` and ``withme track`` write as ``focus.csv``:
-the header ``t,person,targets`` (or withme's older single-person ``t,targets``), ``t`` in
-seconds, ``targets`` the targets in focus joined by ``|`` (``other`` = *other*, ``?`` =
-*unknown*; an empty cell, as withme 0.1 wrote *other*, is read as *other*). withme 0.1
-also wrote a ``probabilities`` column: ``name=p`` pairs joined by ``|`` with
+the header ``t,person,role,targets`` (or the older ``t,person,targets``, which named a person
+with a role by the role, or withme's older single-person ``t,targets``), ``t`` in
+seconds, ``role`` ``-`` for none, ``targets`` the targets in focus joined by ``|``
+(``other`` = *other*, ``?`` = *unknown*; an empty cell, as withme 0.1 wrote *other*, is
+read as *other*). withme 0.1 also wrote a ``probabilities`` column: ``name=p`` pairs joined
+by ``|`` with
 :data:`NO_TARGET_KEY` (``none``) for *no target*, summing to 1 (empty when unknown or for
 a model without probabilities), e.g. ``Robot=0.9120|person_2=0.0510|none=0.0370``; withme
 now writes them to ``probabilities.csv`` (:mod:`withme.io.tracklogs`), and this reader
@@ -25,7 +27,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from withme.data.cells import OTHER_TEXT, TARGET_SEPARATOR, UNKNOWN_TEXT
+from withme.data.cells import (
+    OTHER_TEXT,
+    TARGET_SEPARATOR,
+    UNKNOWN_TEXT,
+    read_role_cell,
+    subject_name,
+)
 from withme.data.timeline import MAX_SESSION
 from withme.errors import InputFileError, collect
 from withme.io.files import parse_csv, read_text
@@ -59,13 +67,21 @@ def parse_probabilities(text: str) -> dict[str, float] | None:
 
 @dataclass(frozen=True)
 class FocusRow:
-    """One row of a focus table: ``targets`` ``None`` = unknown, ``()`` = other."""
+    """One row of a focus table: ``person`` as written (the key ``person_<id>``; the role
+    in the older form), ``role`` (``None``: none, or the older form), ``targets`` ``None``
+    = unknown, ``()`` = other."""
 
     line: int
     t: float
     person: str
     targets: tuple[str, ...] | None
     probabilities: dict[str, float] | None
+    role: str | None = None
+
+    @property
+    def subject(self) -> str:
+        """The name the analyses give the row's person: the role, else the key."""
+        return subject_name(self.person, self.role)
 
 
 @dataclass(frozen=True)
@@ -108,9 +124,12 @@ def read_focus_table(path: str | Path) -> list[FocusRow]:
         col_targets = 1
     elif header[:3] == ["t", "person", "targets"]:
         col_person, col_targets = 1, 2
+    elif header[:4] == ["t", "person", "role", "targets"]:
+        col_person, col_targets = 1, 3
     else:
         raise InputFileError(
-            f"{p}:1: expected the header 't,person,targets' (or 't,targets'), "
+            f"{p}:1: expected the header 't,person,role,targets' (or 't,person,targets', "
+            "'t,targets'), "
             f"got {','.join(header)!r}."
         )
     col_prob = header.index("probabilities") if "probabilities" in header else None
@@ -137,7 +156,8 @@ def read_focus_table(path: str | Path) -> list[FocusRow]:
                 problems.append(f"{p}:{line}: bad probability {exc.args[0]!r} (expected "
                                 "name=p with p in [0, 1])")
                 continue
-        out.append(FocusRow(line, t, person, targets, probs))
+        role = read_role_cell(r[2]) if col_targets == 3 else None
+        out.append(FocusRow(line, t, person, targets, probs, role))
     if problems:
         raise collect(problems, f"Focus table {p}", kind=InputFileError)
     return out

@@ -87,9 +87,20 @@ def inputs_of(**named: Any) -> dict[str, dict[str, Any]]:
     return out
 
 
-def persons_in_view(t: Any, person: Any, name: Any, in_view: Any) -> dict[str, dict[str, Any]]:
+def person_entry(key: str, role: tuple[str, float] | None, seconds: float) -> dict[str, Any]:
+    """A person of a record's ``persons`` (under their key ``person_<id>``): ``name`` (the
+    role, else the key: the name the analyses give them, as withme wrote it before the
+    ``role`` column), ``role`` (``None``: none), ``role_from`` (the time of the first row with
+    the role, s; ``None`` without one) and ``seconds_in_view``."""
+    return {"name": key if role is None else role[0],
+            "role": None if role is None else role[0],
+            "role_from": None if role is None else role[1],
+            "seconds_in_view": round(float(seconds), 4)}
+
+
+def persons_in_view(t: Any, person: Any, role: Any, in_view: Any) -> dict[str, dict[str, Any]]:
     """The ``persons`` of a record from rows (one per frame and person, in time order):
-    ``t`` (s), ``person`` ids, their ``name`` in the logs, and whether each row is in view;
+    ``t`` (s), ``person`` ids, their ``role`` (``None``: none), and whether each row is in view;
     a frame's rows count until the next frame's time, at most the median frame period (the
     table may leave out frames without a face), the last frame's for that period."""
     import numpy as np
@@ -107,9 +118,9 @@ def persons_in_view(t: Any, person: Any, name: Any, in_view: Any) -> dict[str, d
     for pid in sorted({int(p) for p in person}):
         rows = (np.asarray(person) == pid)
         seen = rows & np.asarray(in_view, dtype=bool)
-        first = int(np.flatnonzero(rows)[0])
-        out[person_key(pid)] = {"name": str(name[first]),
-                                "seconds_in_view": round(float(span[seen].sum()), 4)}
+        with_role = [k for k in np.flatnonzero(rows).tolist() if role[k] is not None]
+        first = (str(role[with_role[0]]), float(t[with_role[0]])) if with_role else None
+        out[person_key(pid)] = person_entry(person_key(pid), first, float(span[seen].sum()))
     return out
 
 

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from withme.data.cells import NO_ROLE_TEXT, is_person_key
 from withme.errors import ConfigurationError, WithmeError, collect
 from withme.geometry.scene import (
     CAMERA,
@@ -199,8 +200,11 @@ def _frame(
     role: str | None = None
     if is_seat:
         raw = data.get("role", name)
-        if not isinstance(raw, str) or not raw.strip() or "|" in raw or raw.strip() == "?":
-            problems.append(f"{key}.role: expected a name (no '|', not '?'), but got {raw!r}")
+        if not isinstance(raw, str) or not raw.strip() or "|" in raw or raw.strip() in (
+                "?", NO_ROLE_TEXT) or is_person_key(raw.strip()):
+            # '-' is no role in the tables' role column, person_<n> a person's key
+            problems.append(f"{key}.role: expected a name (no '|', not '?', '-' or "
+                            f"person_<n>), but got {raw!r}")
         else:
             role = raw.strip()
         if shape is None and "radius" not in data and "box" not in data:

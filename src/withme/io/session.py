@@ -66,7 +66,8 @@ def _is_focus_csv(path: Path) -> bool:
     except OSError as exc:
         raise InputFileError(f"Cannot read focus log {path}: {exc.strerror or exc}") from None
     first = decode_text(head, path).strip()
-    return first.replace(" ", "").startswith(("t,targets", "t,person,targets"))
+    return first.replace(" ", "").startswith(("t,targets", "t,person,targets",
+                                              "t,person,role,targets"))
 
 
 def one_person_name(config: StudyConfig) -> str:

@@ -4,19 +4,23 @@ Every row is flushed to the OS as it is written, so that a killed process loses 
 had written. The cells follow :mod:`withme.data.cells` (docs/formats-tables.md); rows come in
 time order, one frame after the other.
 
-* ``focus.csv``: ``t,person,targets``, one row per frame per person in view, plus a ``?``
-  row per known person out of view. ``t`` in seconds (4 decimals); ``person`` the person's
-  name (their role, else ``person_<id>``); ``targets`` the targets in focus separated by
+* ``focus.csv``: ``t,person,role,targets``, one row per frame per person in view, plus a
+  ``?`` row per known person out of view. ``t`` in seconds (4 decimals); ``person`` the
+  person's key ``person_<id>`` (:func:`withme.data.cells.person_key`, with or without a
+  role); ``role`` the role a seat of the scene gave them, from the row where their head
+  first sat in it, ``-`` before that and without one; ``targets`` the targets in focus
+  separated by
   ``|``, nearest the cone's axis first (study targets, and people the configuration does
   not know by their name ``person_<id>``); ``other`` = *other* (a face, no target); ``?``
   = *unknown* (the person is out of view). A person first seen after the run began has no
   row before that (read: unknown since the run's first row). withme 0.1 wrote *other* as an
   empty cell, a back-dated ``?`` row, and a ``probabilities`` column of packed ``name=p``
-  pairs; the readers take those too.
-* ``probabilities.csv`` (the probabilistic attention model only): ``t,person,target,p``, one
+  pairs; the readers take those too, and the form written before the ``role`` column
+  (``t,person,targets``, a person with a role named by the role).
+* ``probabilities.csv`` (the probabilistic attention model only): ``t,person,role,target,p``, one
   row per frame, person in view and candidate target (``none`` = no target), the
   probabilities of one frame and person summing to 1.
-* ``withmeness.csv``: ``t,person,phase,w,w_expected``, one row per frame per person as in
+* ``withmeness.csv``: ``t,person,role,phase,w,w_expected``, one row per frame per person as in
   ``focus.csv``; ``phase`` ``-`` for no phase; ``w`` the person's W over the trailing window,
   empty when undefined; ``w_expected`` the expected W from the probabilistic model's
   probabilities (:mod:`withme.withmeness.expected`), empty when undefined or for the other models.
@@ -32,17 +36,17 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from withme._moved import renamed
-from withme.data.cells import format_targets, phase_cell
+from withme.data.cells import format_targets, phase_cell, role_cell
 from withme.errors import WithmeWarning
 from withme.io.files import CsvLog, read_text
 
-FOCUS_HEADER = ("t", "person", "targets")
-PROBABILITIES_HEADER = ("t", "person", "target", "p")
-WITHMENESS_HEADER = ("t", "person", "phase", "w", "w_expected")
+FOCUS_HEADER = ("t", "person", "role", "targets")
+PROBABILITIES_HEADER = ("t", "person", "role", "target", "p")
+WITHMENESS_HEADER = ("t", "person", "role", "phase", "w", "w_expected")
 
 
 class PersonFocusWriter(CsvLog):
-    """``focus.csv`` rows ``t,person,targets``; :meth:`flush` after each frame. The
+    """``focus.csv`` rows ``t,person,role,targets``; :meth:`flush` after each frame. The
     probabilities given to :meth:`write` go to ``probabilities.csv`` beside it (made at the
     first, :class:`ProbabilitiesWriter`)."""
 
@@ -50,14 +54,15 @@ class PersonFocusWriter(CsvLog):
         super().__init__(path, FOCUS_HEADER)
         self.probabilities: ProbabilitiesWriter | None = None
 
-    def write(self, t: float, person: str, targets: Iterable[str] | None,
+    def write(self, t: float, person: str, role: str | None, targets: Iterable[str] | None,
               probabilities: Mapping[str, float] | None = None) -> None:
-        self._writer.writerow((f"{t:.4f}", person, format_targets(targets)))
+        """One row: ``person`` the key, ``role`` the role (``None``: none)."""
+        self._writer.writerow((f"{t:.4f}", person, role_cell(role), format_targets(targets)))
         self.rows += 1
         if probabilities:
             if self.probabilities is None:
                 self.probabilities = ProbabilitiesWriter(self.path.with_name(PROBABILITIES_CSV))
-            self.probabilities.write(t, person, probabilities)
+            self.probabilities.write(t, person, role, probabilities)
 
     def flush(self) -> None:
         super().flush()
@@ -75,30 +80,32 @@ PROBABILITIES_CSV = "probabilities.csv"
 
 
 class ProbabilitiesWriter(CsvLog):
-    """``probabilities.csv`` rows ``t,person,target,p`` (4 decimals), one per target."""
+    """``probabilities.csv`` rows ``t,person,role,target,p`` (4 decimals), one per target."""
 
     def __init__(self, path: str | Path) -> None:
         super().__init__(path, PROBABILITIES_HEADER)
 
-    def write(self, t: float, person: str, probabilities: Mapping[str, float]) -> None:
-        cell = f"{t:.4f}"
-        self._writer.writerows((cell, person, name, f"{p:.4f}")
+    def write(self, t: float, person: str, role: str | None,
+              probabilities: Mapping[str, float]) -> None:
+        cell, role_text = f"{t:.4f}", role_cell(role)
+        self._writer.writerows((cell, person, role_text, name, f"{p:.4f}")
                                for name, p in probabilities.items())
         self.rows += len(probabilities)
 
 
 class PersonWithmenessWriter(CsvLog):
-    """``withmeness.csv`` rows ``t,person,phase,w,w_expected`` (numbers empty when NaN,
-    ``-`` for no phase)."""
+    """``withmeness.csv`` rows ``t,person,role,phase,w,w_expected`` (numbers empty when NaN,
+    ``-`` for no phase and no role)."""
 
     def __init__(self, path: str | Path) -> None:
         super().__init__(path, WITHMENESS_HEADER)
 
-    def write(self, t: float, person: str, phase: str | None, w: float,
+    def write(self, t: float, person: str, role: str | None, phase: str | None, w: float,
               w_expected: float = math.nan) -> None:
         cell = "" if math.isnan(w) else f"{w:.6f}"
         cell_e = "" if math.isnan(w_expected) else f"{w_expected:.6f}"
-        self._writer.writerow((f"{t:.4f}", person, phase_cell(phase), cell, cell_e))
+        self._writer.writerow((f"{t:.4f}", person, role_cell(role), phase_cell(phase), cell,
+                               cell_e))
         self.rows += 1
 
 def read_log_text(path: str | Path, what: str) -> str:

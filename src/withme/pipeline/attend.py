@@ -49,6 +49,7 @@ from withme.attention.models import (
     with_scene_gaze,
 )
 from withme.attention.probabilistic import float_sum
+from withme.data.cells import person_key
 from withme.data.config import StudyConfig
 from withme.data.poses import PoseTable
 from withme.defaults import DEFAULT_FOV, MAX_HOLD
@@ -76,10 +77,12 @@ FloatArray = NDArray[np.float64]
 @dataclass(frozen=True, eq=False)
 class AttendResult:
     """The rows of ``focus.csv`` and ``withmeness.csv``: ``t`` (s), ``person`` (id),
-    ``name``, ``targets`` (``None`` = unknown) and ``phase``, ``w`` (NaN = undefined) per
-    row, in time order (per frame: the table's rows, then the unknown rows by id);
-    ``probabilities`` per row from the probabilistic model, and ``w_expected`` its
-    expected W (NaN = undefined; both ``None``: another model)."""
+    ``name`` (the role from the row where the person's head first sat in its seat, else
+    ``person_<id>``), ``targets`` (``None`` = unknown) and ``phase``, ``w`` (NaN =
+    undefined) per row, in time order (per frame: the table's rows, then the unknown rows
+    by id); ``probabilities`` per row from the probabilistic model, and ``w_expected`` its
+    expected W (NaN = undefined; both ``None``: another model). :attr:`keys` and
+    :attr:`roles` are the ``person`` and ``role`` cells of the tables."""
 
     t: FloatArray
     person: NDArray[np.int64]
@@ -92,6 +95,17 @@ class AttendResult:
 
     def __len__(self) -> int:
         return int(self.t.size)
+
+    @property
+    def keys(self) -> list[str]:
+        """The person key of each row, ``person_<id>`` (with or without a role)."""
+        return [person_key(p) for p in self.person.tolist()]
+
+    @property
+    def roles(self) -> list[str | None]:
+        """The role of each row (``None``: none yet, or none)."""
+        return [None if name == key else name
+                for name, key in zip(self.names, self.keys, strict=True)]
 
     def tables(self) -> SessionTables:
         """The rows as DataFrames, as :func:`withme.read_session` gives a folder's."""

@@ -38,10 +38,10 @@ def _estimates(path: Path, config: StudyConfig) -> dict[str, tuple[list[float], 
             problems.append(f"{path}:{row.line}: unknown target or label {exc.args[0]!r} "
                             f"(configuration {config.source})")
             continue
-        times, codes = out[row.person]
+        times, codes = out[row.subject]  # a person with a role is coded under the role
         if times and row.t < times[-1]:
             problems.append(f"{path}:{row.line}: time {row.t} s goes back (person "
-                            f"{row.person or '-'})")
+                            f"{row.subject or '-'})")
             continue
         times.append(row.t)
         codes.append(code)

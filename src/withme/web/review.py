@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 from urllib.parse import quote
 
+from withme.data.cells import read_role_cell, subject_name
 from withme.errors import InputFileError
 
 if TYPE_CHECKING:
@@ -105,7 +106,8 @@ def _read_w(path: Path) -> dict[str, list[tuple[float, float | None]]]:
                     f"{path}:{line}: expected numbers in t and w, got "
                     f"{row.get('t')!r}, {row.get('w')!r}."
                 ) from None
-            out[row["person"]].append((t, None if math.isnan(w) else round(w, 4)))
+            out[subject_name(row["person"] or "", read_role_cell(row.get("role") or ""))
+                ].append((t, None if math.isnan(w) else round(w, 4)))
     return out
 
 
@@ -211,7 +213,7 @@ def review_data(folder: str | Path, coding: str | Path | None = None,
     duration = times[-1] + _frame_step(times)
     estimates: dict[str, list[tuple[float, tuple[str, ...] | None]]] = defaultdict(list)
     for r in rows:
-        estimates[r.person].append((r.t, r.targets))
+        estimates[r.subject].append((r.t, r.targets))  # a person with a role: the role
     persons = sorted(estimates)
     phases: list[Interval] = []
     if (root / "phases.csv").is_file():

@@ -68,7 +68,7 @@ class Reader(threading.Thread):
 def focus_times(path: Path) -> list[float]:
     with path.open(encoding="utf-8") as f:
         rows = list(csv.reader(f))
-    assert rows[0][:3] == ["t", "person", "targets"]
+    assert rows[0][:4] == ["t", "person", "role", "targets"]
     return [float(r[0]) for r in rows[1:] if len(r) == len(rows[0])]
 
 

@@ -142,7 +142,7 @@ class SessionWriter(ClosingWriter):
         self._last_t: float | None = None
         self.frames = 0
         self._seconds: dict[str, float] = {}  # person key -> seconds in view
-        self._names: dict[str, str] = {}  # person key -> the name in the logs
+        self._roles: dict[str, tuple[str, float]] = {}  # person key -> role, from when
         self._in_view: list[str] = []  # the person keys of the last frame
         self._given_on_disk: list[tuple[float, float, str]] = list(self._given)
         if self._given:
@@ -172,11 +172,13 @@ class SessionWriter(ClosingWriter):
                 key = person_key(p.person)
                 self._in_view.append(key)
                 self._seconds.setdefault(key, 0.0)
-                self._names.setdefault(key, p.name)
         for p in frame.persons:
-            self.focus.write(frame.t, p.name, p.targets, p.probabilities)
+            key = person_key(p.person)
+            if p.role is not None and key not in self._roles:
+                self._roles[key] = (p.role, frame.t)
+            self.focus.write(frame.t, key, p.role, p.targets, p.probabilities)
             w_expected = p.expected.w if p.expected is not None else math.nan
-            self.withmeness.write(frame.t, p.name, p.update.phase, p.update.w, w_expected)
+            self.withmeness.write(frame.t, key, p.role, p.update.phase, p.update.w, w_expected)
         self.focus.flush()
         self.withmeness.flush()
         if self._first_t is None:
@@ -259,7 +261,9 @@ class SessionWriter(ClosingWriter):
             period = (t - t0) / (self.frames - 1) if self.frames > 1 else 0.0
             for key in self._in_view:
                 self._seconds[key] += period
-        persons = {k: {"name": self._names[k], "seconds_in_view": round(self._seconds[k], 4)}
+        from withme.io.record import person_entry
+
+        persons = {k: person_entry(k, self._roles.get(k), self._seconds[k])
                    for k in sorted(self._seconds, key=lambda k: int(k.rpartition("_")[2]))}
         write_record(self.out, {**self.record, "started": self._started, "ended": now(),
                                 "frames": self.frames, "t_first": t0, "t_last": t,
