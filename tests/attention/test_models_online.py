@@ -265,7 +265,7 @@ def test_withmeness_csv_carries_the_expected_w(tmp_path: Path) -> None:
                      "--attention", model]) == 0
         with (out / "withmeness.csv").open(encoding="utf-8") as f:
             rows = list(csv.DictReader(f))
-        assert list(rows[0]) == ["t", "person", "phase", "w", "w_expected"]
+        assert list(rows[0]) == ["t", "person", "role", "phase", "w", "w_expected"]
         assert any(r["w_expected"] for r in rows) is filled
 
 
