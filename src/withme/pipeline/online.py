@@ -12,7 +12,9 @@ The person model:
 * every face followed gets a person id (:mod:`withme.people.identity`: stable, never reused);
 * a person whose head (the sellion) is in a seat of the scene takes the seat's role, once
   and for the session, unless another person holds it already; their **name** is the role,
-  else ``person_<id>``;
+  else ``person_<id>`` (the name as a target, and the one the analyses give them; the tables
+  key every person ``person_<id>`` and give the role in a column of its own, see
+  :mod:`withme.io.tracklogs`);
 * every person in view is a moving target for the others: a sphere of
   :data:`HEAD_RADIUS` m centred :data:`HEAD_CENTRE_BEHIND` m behind the sellion, named by
   the person's name. Nobody is a target of their own attention;
