@@ -363,3 +363,52 @@ def test_a_role_session_has_one_person_key_and_a_role_column(tmp_path: Path) -> 
     assert len(tables.person("Facilitator")) < len(tables.person("person_2"))
     # the old form read back: the keys from session.json, the roles in their column
     assert old_tables.focus.equals(tables.focus)
+
+
+def test_the_session_writer_of_track_writes_the_key_and_the_role_as_attend(
+        tmp_path: Path) -> None:
+    """The online core (``withme track``'s) through the session writer, on the seated pose
+    table: the same rows of focus.csv, withmeness.csv and probabilities.csv as ``withme
+    attend`` writes (key, role from the row where it starts, targets, W), and the same
+    persons in session.json."""
+    import json
+
+    from pipeline.test_attend import _steps
+    from withme.data.phases import PhaseFeed
+    from withme.io.posetable import read_pose_table
+    from withme.io.scenefile import scene_from_toml
+    from withme.pipeline.online import OnlineCore
+    from withme.pipeline.outputs.session import SessionWriter
+    from withme.synthetic.session import (
+        TWO_PERSON_PHASES,
+        TWO_PERSON_SCENE,
+        two_person_config,
+    )
+
+    _seated_pose_table(tmp_path / "pose.csv")
+    (tmp_path / "scene.toml").write_text(TWO_PERSON_SCENE)
+    with (tmp_path / "phases.csv").open("w", encoding="utf-8") as f:
+        f.write("start,end,phase\n" + "".join(f"{a},{b},{p}\n" for a, b, p in TWO_PERSON_PHASES))
+    attend = tmp_path / "attend"
+    config = tmp_path / "config.toml"
+    shutil.copy(ROLES / "config.toml", config)
+    assert main(["attend", str(tmp_path / "pose.csv"), "--scene", str(tmp_path / "scene.toml"),
+                 "--config", str(config), "--phases", str(tmp_path / "phases.csv"),
+                 "--out", str(attend), "--quiet"]) == 0
+    table = read_pose_table(tmp_path / "pose.csv")
+    core = OnlineCore(scene_from_toml(TWO_PERSON_SCENE, "two-person"), two_person_config(),
+                      phases=PhaseFeed.from_intervals(list(TWO_PERSON_PHASES)))
+    writer = SessionWriter(tmp_path / "track", "video", write_pose=False)
+    for frame in _steps(core, table):  # frame by frame, the table's ids, as track's writer
+        writer.write(frame)
+    writer.close()
+    for name in ("focus.csv", "withmeness.csv", "probabilities.csv"):
+        got, want = _rows(tmp_path / "track" / name), _rows(attend / name)
+        assert got[0] == want[0] and sorted(got[1:]) == sorted(want[1:]), name
+    roles = {r[1]: r[2] for r in _rows(tmp_path / "track" / "focus.csv")[1:40]}
+    assert roles == {"person_1": "Child", "person_2": "-"}  # not yet in the seat
+    persons = json.loads((tmp_path / "track" / "session.json").read_text())["persons"]
+    expected = json.loads((attend / "session.json").read_text())["persons"]
+    assert {k: {x: v[x] for x in ("name", "role", "role_from")} for k, v in persons.items()} \
+        == {k: {x: v[x] for x in ("name", "role", "role_from")} for k, v in expected.items()}
+    assert persons["person_2"]["role"] == "Facilitator" and persons["person_2"]["role_from"] == 2
