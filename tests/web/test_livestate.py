@@ -51,6 +51,8 @@ def test_session_w_is_the_cores_while_the_window_holds_the_session() -> None:
         state = view.state()
         for p in frame.persons:
             shown = next(s for s in state["persons"] if s["name"] == p.name)
+            assert (shown["key"], shown["role"]) == (f"person_{p.person}", p.role)
+            assert shown["role"] == {1: "Child", 2: "Facilitator"}[p.person]
             if math.isnan(p.update.w):
                 assert shown["w"] is None and shown["w_session"] is None
             else:

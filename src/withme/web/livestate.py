@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from withme.data.cells import person_key
 from withme.data.phases import PhaseFeed
 from withme.defaults import DEFAULT_FOV
 from withme.errors import ConfigurationError, WithmeError
@@ -353,6 +354,8 @@ class LiveView:
                         person.spark.popleft()
                 person.json = {
                     "person": pf.person,
+                    "key": person_key(pf.person),  # the key of the session's tables
+                    "role": pf.role,
                     "name": pf.name,
                     "in_view": pf.in_view,
                     "focus": None if pf.targets is None else list(pf.targets),
