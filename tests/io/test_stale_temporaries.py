@@ -152,7 +152,7 @@ def test_attend_removes_a_killed_runs_temporary_and_says_so(tmp_path: Path,
     assert not left & set(stale) and set(held) <= left
     assert {n: (out / n).read_bytes() for n in user if n != "focus.csv"} == \
         {n: d for n, d in user.items() if n != "focus.csv"}
-    assert (out / "focus.csv").read_bytes().startswith(b"t,person,targets")  # the new one
+    assert (out / "focus.csv").read_bytes().startswith(b"t,person,role,targets")  # the new one
 
 
 def test_a_run_killed_mid_write_leaves_a_temporary_that_the_next_run_removes(
