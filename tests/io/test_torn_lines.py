@@ -39,6 +39,19 @@ def test_an_open_quote_is_a_torn_line(tmp_path: Path) -> None:
         assert drop_torn_line(FOCUS + '3.0000,person_1,"rob', tmp_path / "f.csv") == FOCUS
 
 
+def test_a_header_that_is_no_csv_line_is_left_to_its_reader(tmp_path: Path) -> None:
+    """A header with a cell over the csv module's field limit (a corrupt file, found by the
+    fuzz suite, seed 228974317) and no final line end: the torn-line check leaves the text
+    as it is (it raised UnboundLocalError), and the pose table's reader names the file."""
+    from withme.errors import WithmeError
+    from withme.io.posetable import read_pose_table
+
+    text = "source,frame" + "x" * 200_000 + ",t\nv.mp4,0,0.0"
+    assert drop_torn_line(text, tmp_path / "pose.csv") == text
+    with pytest.raises(WithmeError, match=r"pose\.csv"):
+        read_pose_table(h.write(tmp_path / "pose.csv", text))
+
+
 def test_a_whole_last_line_without_line_end_is_kept(tmp_path: Path) -> None:
     """A hand-made file without a final line end: no record, or a record of a run that
     ended: the line is data."""

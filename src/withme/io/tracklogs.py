@@ -127,7 +127,6 @@ def drop_torn_line(text: str, path: str | Path) -> str:
     import csv
     import warnings
 
-
     if not text or text.endswith(("\n", "\r")):
         return text
     head_end = text.find("\n")
@@ -135,7 +134,10 @@ def drop_torn_line(text: str, path: str | Path) -> str:
         return text  # a header only: its reader says what is wrong with it
     start = text.rfind("\n") + 1
     try:
-        header = next(csv.reader([text[:head_end].rstrip("\r")]))
+        header = next(csv.reader([text[:head_end].rstrip("\r")]), [])
+    except csv.Error:  # a cell over the csv module's field limit (128 KiB)
+        return text  # a header that is no CSV line: its reader says what is wrong with it
+    try:
         cells = next(csv.reader([text[start:]], strict=True), [])
         short = len(cells) < len(header)
     except csv.Error:
