@@ -163,6 +163,9 @@ def _built_case(rng: Any, path: Path, ros2: bool) -> Path:
         w, hh = rng.choice([(0, 0), (4, 3), (10**6, 10**6), (2**31 - 1, 1), (1, 2**31 - 1)])
         step = rng.choice([None, 0, 1, w * 3 + 1, 2**32 - 1])
         size = rng.choice([None, 0, 5, 36])
+        if size is None and (w * 3 if step is None else step) * hh > 1 << 24:
+            size = 36  # sizes that claim gigabytes, without writing them (a 2 GB bag took
+            #            longer than the time bound to write and read back under load)
         msg = _image(store, ros2, 1, 0, width=w, height=hh, step=step, size=size,
                      encoding=rng.choice(["bgr8", "rgb8", "mono8", "bgra8", "8UC3", "", "yuv422"]))
         return _write(path, ros2, [(IMAGE_TOPIC, IMG, stamp_ns(0), msg)])
