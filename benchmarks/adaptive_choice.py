@@ -1,7 +1,8 @@
 """How the ``adaptive`` attention model's defaults were chosen: on generated people only.
 
 Usage: python benchmarks/adaptive_choice.py [--recordings N] [--first-seed S] [--duration S]
-                                           [--no-fit | --fit-only] [--conversation]
+                                           [--no-fit | --fit-only]
+                                           [--conversation | --redetected] [--models LABELS]
 
 Generates ``N`` recordings (:func:`withme.synthetic.gaze.generate_recording`: a robot's head
 camera, two or three seated people with eye-head shares drawn from 0.35 to 0.95 in pan and
@@ -19,7 +20,10 @@ on seeds 4000-4015 (``--first-seed 4000``). ``--conversation`` generates
 :data:`withme.synthetic.gaze.CONVERSATION` sessions instead (the robot opens, then the
 people talk with each other; choice seeds 5000-5015, check seeds 6000-6015): where the
 learnt offsets went stale and ``adaptive`` lost to ``probabilistic``, and what
-``follow_reference`` and ``narrow`` were chosen on.
+``follow_reference`` and ``narrow`` were chosen on. ``--redetected`` generates
+:data:`withme.synthetic.gaze.REDETECTED` sessions (conversations whose tracker re-detects
+faces at another distance, so that another person's tracked direction jumps; choice seeds
+8000-8015, check seeds 9000-9015): what ``anchor`` and ``jump`` were tried on.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ import numpy as np
 
 from withme.attention.adaptive import AdaptSettings
 from withme.attention.models import AttentionSettings
-from withme.synthetic.gaze import agreement, generate_recording, run_attention
+from withme.synthetic.gaze import agreement, generate_recording
 
 
 def settings_grid() -> list[tuple[str, AttentionSettings]]:
@@ -64,6 +68,27 @@ def settings_grid() -> list[tuple[str, AttentionSettings]]:
                          f"narrow {narrow:g}",
                          AttentionSettings("adaptive", adapt=AdaptSettings(
                              follow_reference=follow, narrow=narrow))))
+    # a target's tracked direction that moves while the head does not (REDETECTED)
+    for anchor in (0.5, 1.0):
+        grid.append((f"adaptive, anchor {anchor:g}",
+                     AttentionSettings("adaptive", adapt=AdaptSettings(anchor=anchor))))
+    for jump in (8.0, 12.0, 16.0):
+        grid.append((f"adaptive, jump {jump:g} deg",
+                     AttentionSettings("adaptive", adapt=AdaptSettings(jump=jump))))
+    options = {"follow_reference": True, "narrow": 0.6}
+    grid.append(("adaptive, the two options, anchor 1",
+                 AttentionSettings("adaptive", adapt=AdaptSettings(
+                     anchor=1.0, **options))))  # type: ignore[arg-type]
+    grid.append(("adaptive, the two options, jump 12 deg",
+                 AttentionSettings("adaptive", adapt=AdaptSettings(
+                     jump=12.0, **options))))  # type: ignore[arg-type]
+    # the learnt offsets' focus averaged with the fixed model's by recent evidence
+    for fallback in (5.0, 20.0):
+        grid.append((f"adaptive, fallback {fallback:g} s",
+                     AttentionSettings("adaptive", adapt=AdaptSettings(fallback=fallback))))
+    grid.append(("adaptive, follow reference, fallback 20 s",
+                 AttentionSettings("adaptive", adapt=AdaptSettings(
+                     follow_reference=True, fallback=20.0))))
     return grid
 
 
@@ -85,15 +110,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--conversation", action="store_true",
                     help="sessions where the robot opens, then the people talk with each "
                     "other (withme.synthetic.gaze.CONVERSATION)")
+    ap.add_argument("--redetected", action="store_true",
+                    help="conversations whose tracker re-detects faces at another distance "
+                    "(withme.synthetic.gaze.REDETECTED)")
     ap.add_argument("--models", default=None, metavar="LABELS",
                     help="only the models whose label contains one of these |-separated "
                     "words (e.g. 'probabilistic|narrow')")
     args = ap.parse_args(argv)
     from dataclasses import replace
 
-    from withme.synthetic.gaze import CONVERSATION, PopulationRanges
+    from withme.synthetic.gaze import CONVERSATION, REDETECTED, PopulationRanges
 
-    ranges = CONVERSATION if args.conversation else PopulationRanges()
+    if args.conversation and args.redetected:
+        ap.error("--conversation and --redetected are two populations: give one")
+    ranges = (CONVERSATION if args.conversation else REDETECTED if args.redetected
+              else PopulationRanges())
     if args.unfocused_clearance is not None:
         ranges = replace(ranges, unfocused_clearance=args.unfocused_clearance)
     recordings = [generate_recording(args.first_seed + i, duration=args.duration,
@@ -106,12 +137,19 @@ def main(argv: list[str] | None = None) -> int:
           f"{int(low.sum())} with a pan share below 0.6, {args.duration:g} s each")
     print(f"{'model':<50} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
     if not args.fit_only:
+        from withme.fitting.fit import focus_codes, person_samples
+        from withme.synthetic.gaze import recording_config, recording_scene, recording_table
+
+        prepared = [person_samples(recording_table(rec), recording_scene(rec),
+                                   recording_config()) for rec in recordings]
         words = None if args.models is None else args.models.split("|")
         for label, settings in settings_grid():
             if words is not None and not any(w in label for w in words):
                 continue
-            scores = np.array([a for rec in recordings
-                               for a in agreement(rec, run_attention(rec, settings)).values()])
+            scores = np.array([a for rec, samples in zip(recordings, prepared, strict=True)
+                               for a in agreement(rec, {
+                                   name: focus_codes(s, None, settings)
+                                   for name, s in samples.items()}).values()])
             print(f"{label:<50} {scores.mean():>6.3f} {np.percentile(scores, 10):>6.3f} "
                   f"{_mean(scores[low]):>9}", flush=True)
     if not args.no_fit:

@@ -169,3 +169,68 @@ def test_in_a_conversation_the_offsets_follow_the_reference_and_learnt_targets_n
     mean = {k: float(np.mean(v)) for k, v in scores.items()}
     assert mean["default"] > mean["before"] + 0.03, mean
     assert mean["default"] > mean["probabilistic"], mean
+
+
+def test_an_anchored_offset_keeps_the_place_looked_at_when_the_target_moves() -> None:
+    """``anchor=1``: the person looked at a place while the target was tracked there; when
+    the tracked target jumps (a face re-detected at another distance) the learnt place stays
+    put, so the offset takes the jump; ``anchor=0``: it moves with the target."""
+    for anchor, expected in ((1.0, 5.0 - 17.0), (0.5, 5.0 - 8.5), (0.0, 5.0)):
+        off = TargetOffsets(AdaptSettings(prior_seconds=1e-6, forget=math.inf, anchor=anchor))
+        for k in range(20):  # the gaze misses person_2, tracked at -95 pan, by +5
+            off.learn(0.1 * k, {"person_2": (5.0, 0.0)}, {"person_2": 1.0}, None,
+                      {"person_2": (-95.0, -4.0)})
+        assert off.offset("person_2", None, (-95.0, -4.0)) == pytest.approx((5.0, 0.0), abs=1e-4)
+        pan, tilt = off.offset("person_2", None, (-78.0, -4.0))  # tracked 17 deg further on
+        assert pan == pytest.approx(expected, abs=1e-4)
+        assert tilt == pytest.approx(0.0, abs=1e-4)
+    with pytest.raises(WithmeError, match="anchor"):
+        AdaptSettings(anchor=1.5)
+
+
+def test_a_target_that_jumps_drops_its_learnt_offset() -> None:
+    off = TargetOffsets(AdaptSettings(prior_seconds=1e-6, forget=math.inf, jump=10.0))
+    for k in range(40):  # learnt at +6 while the target stays near -95 (2 deg of wobble)
+        off.learn(0.05 * k, {"B": (6.0, 0.0)}, {"B": 1.0}, None,
+                  {"B": (-95.0 + 2.0 * (k % 2), -4.0)})
+    assert off.offset("B")[0] == pytest.approx(6.0, abs=1e-3)
+    off.learn(2.0, {"B": (-12.0, 0.0)}, {}, None, {"B": (-78.0, -4.0)})  # a 17-degree jump
+    assert off.offset("B") == (0.0, 0.0)  # back to the prior, learnt anew from here
+    off.learn(2.05, {"B": (-12.0, 0.0)}, {"B": 1.0}, None, {"B": (-78.0, -4.0)})
+    assert off.offset("B")[0] == pytest.approx(-12.0, abs=1e-3)
+    with pytest.raises(WithmeError, match="jump"):
+        AdaptSettings(jump=0.0)
+
+
+def test_the_fallback_takes_the_fixed_model_where_the_offsets_explain_the_looks_worse() -> None:
+    """A person started from a wrong offset (the robot 30 degrees aside, fitted on many
+    seconds, so it hardly moves) who looks straight at the robot: the learnt model says no
+    target; with the fallback the fixed model, which explains those looks better, takes
+    over within a second; on the first frame the two are averaged half and half."""
+    from withme.geometry.scene import SceneView, Sphere
+
+    names = ("Robot",)
+    view = SceneView(0.0, names, names, np.zeros((1, 3)), np.eye(3)[None], (Sphere(0.12),))
+    position = np.array([0.3, 0.0, 1.2])
+    forward = -position / np.linalg.norm(position)  # the face looks at the camera
+    up = np.array([0.0, -1.0, 0.0])  # optical frame: y down
+    y = np.cross(up, forward)
+    y /= np.linalg.norm(y)
+    head = Transform(np.column_stack([forward, y, np.cross(forward, y)]), position)
+    wrong = PersonGaze({"Robot": (30.0, 0.0)}, {"Robot": 1e4})
+    plain = AttentionSettings("adaptive", people={"p": wrong})
+    mixed = AttentionSettings("adaptive", adapt=AdaptSettings(fallback=5.0), people={"p": wrong})
+    a, b = PersonAttention(plain, "p"), PersonAttention(mixed, "p")
+    first_a, first_b = a.update(0.0, head, view), b.update(0.0, head, view)
+    fixed = PersonAttention(AttentionSettings("probabilistic")).update(0.0, head, view)
+    assert first_a.probabilities is not None and first_b.probabilities is not None
+    assert fixed.probabilities is not None
+    low, high = first_a.probabilities["Robot"], fixed.probabilities["Robot"]
+    assert low < 0.5 < high
+    assert (low + high) / 2 < first_b.probabilities["Robot"] < high
+    for k in range(1, 22):
+        ea, eb = a.update(0.05 * k, head, view), b.update(0.05 * k, head, view)
+    assert ea.focus is not None and eb.focus is not None
+    assert ea.focus.targets == () and eb.focus.targets == ("Robot",)
+    with pytest.raises(WithmeError, match="fallback"):
+        AdaptSettings(fallback=-1.0)

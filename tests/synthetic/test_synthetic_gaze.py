@@ -40,3 +40,36 @@ def test_without_the_script_a_seed_gives_the_same_recording_as_before() -> None:
     scripted = generate_recording(3, duration=5.0, ranges=replace(PopulationRanges(),
                                                                   opening=2.0))
     assert scripted.people[0].focus[:44] == [ROBOT] * 44  # 2 s at 22 Hz
+
+
+def test_redetections_make_a_tracked_person_jump_while_the_people_stay_the_same() -> None:
+    """REDETECTED: the people of CONVERSATION of the same seed (the same focus, the same head
+    rotations), their measured positions scaled along the camera's ray by an error that
+    holds between re-detections and steps at them; the other person's tracked direction
+    then jumps by tens of degrees at most."""
+    from withme.attention.eyehead import pan_tilt, person_frame
+    from withme.synthetic.gaze import REDETECTED
+
+    plain = generate_recording(8, duration=240.0, ranges=CONVERSATION)
+    jumpy = generate_recording(8, duration=240.0, ranges=REDETECTED)
+    up = np.array([0.0, -1.0, 0.0])
+    steps = 0
+    for a, b in zip(plain.people, jumpy.people, strict=True):
+        assert a.focus == b.focus
+        assert np.array_equal(a.rotations, b.rotations)
+        assert not a.depth_error.any()
+        np.testing.assert_allclose(b.positions, a.positions * (1 + b.depth_error)[:, None])
+        changes = np.flatnonzero(np.diff(b.depth_error))
+        steps += changes.size
+        assert 0.01 < np.abs(b.depth_error).max() < 0.4
+    # 1.5 re-detections a minute per person: 12 expected over 4 min and two people
+    assert 5 <= steps <= 22, steps
+    # person_2 as person_1 sees them: the tracked direction jumps, the true one does not
+    def seen(rec: object) -> np.ndarray:
+        p1, p2 = rec.people  # type: ignore[attr-defined]
+        return np.array([pan_tilt(p2.positions[j] - p1.positions[j],
+                                  person_frame(p1.positions[j], up))[0]
+                         for j in range(0, len(p1.focus), 11)])
+    true_moves = np.abs(np.diff(seen(plain))).max()
+    tracked_moves = np.abs(np.diff(seen(jumpy))).max()
+    assert true_moves < 3.0 and 8.0 < tracked_moves < 60.0, (true_moves, tracked_moves)

@@ -77,6 +77,18 @@ DEFAULT_NARROW: float = 1.0
 #: Whether an offset follows the eye-head model's reference (see :meth:`TargetOffsets.offset`):
 #: no by default, for the reason of :data:`DEFAULT_NARROW`.
 DEFAULT_FOLLOW_REFERENCE: bool = False
+#: The share of a target's own move since a look by which the look's miss counts moved
+#: (see :meth:`TargetOffsets.offset`): 0, the offset is relative to the target wherever it goes.
+DEFAULT_ANCHOR: float = 0.0
+#: Degrees a target's direction may move away from its mean of the last second before its
+#: learnt offset is dropped (a tracker's jump; see :meth:`TargetOffsets.learn`): ``None``, never.
+DEFAULT_JUMP: float | None = None
+#: Time constant (s) over which the learnt offsets and no offsets (the fixed model) are
+#: compared by how well they explain the samples, to average their focus by it (see
+#: :class:`AdaptSettings`): ``None``, no comparison (the learnt offsets alone).
+DEFAULT_FALLBACK: float | None = None
+#: Time constant (s) of the mean direction a target's jump is measured from.
+JUMP_WINDOW: float = 1.0
 #: The largest offset learnt, degrees per axis (beyond, a "target" is another place).
 MAX_OFFSET: float = 45.0
 #: The longest a single sample counts for, seconds (a gap in the tracking is not a look).
@@ -114,9 +126,25 @@ class AdaptSettings:
     gate: float = 2.0
     follow_reference: bool = DEFAULT_FOLLOW_REFERENCE
     narrow: float = DEFAULT_NARROW
+    anchor: float = DEFAULT_ANCHOR
+    jump: float | None = DEFAULT_JUMP
+    fallback: float | None = DEFAULT_FALLBACK
 
     def __post_init__(self) -> None:
         _finite_positive(self.prior_seconds, "prior_seconds")
+        if self.fallback is not None:
+            _finite_positive(self.fallback, "fallback")
+        if not (isinstance(self.anchor, (int, float)) and 0 <= self.anchor <= 1):
+            raise ConfigurationError(
+                f"Expected 'anchor' (a share of a target's move) from 0 to 1, but got "
+                f"{self.anchor!r}."
+            )
+        if self.jump is not None and not (isinstance(self.jump, (int, float))
+                                          and 0 < self.jump < 180):
+            raise ConfigurationError(
+                f"Expected 'jump' (degrees) above 0 and below 180, or None, but got "
+                f"{self.jump!r}."
+            )
         _finite_positive(self.forget, "forget", allow_inf=True)
         if not (isinstance(self.gate, (int, float)) and 0 < self.gate < 10):
             raise ConfigurationError(
@@ -189,8 +217,11 @@ class TargetOffsets:
             for name, (pan, tilt) in start.offsets.items():
                 n0 = max(start.seconds.get(name, 0.0), self.settings.prior_seconds)
                 self._prior[name] = (pan, tilt, n0)
-        # name -> [seconds, pan * s, tilt * s, reference pan * s, reference tilt * s]
+        # name -> [seconds, pan * s, tilt * s, reference pan * s, reference tilt * s,
+        #          target pan * s, target tilt * s] (target pans from the target's first pan)
         self._sums: dict[str, list[float]] = {}
+        self._target0: dict[str, float] = {}  # name -> the target's first pan (degrees)
+        self._recent: dict[str, tuple[float, float]] = {}  # name -> mean direction, last 1 s
         self._t: float | None = None
         self._origin: float | None = None  # the first reference pan (pans are kept from it)
         self._reference = (0.0, 0.0)  # the last reference, pan from the origin, and tilt
@@ -204,8 +235,13 @@ class TargetOffsets:
             self._origin = float(reference[0])
         return wrap(float(reference[0]) - self._origin), float(reference[1])
 
-    def offset(self, name: str, reference: tuple[float, float] | None = None
-               ) -> tuple[float, float]:
+    def _target(self, name: str, where: tuple[float, float]) -> tuple[float, float]:
+        """A target's direction (pan, tilt; degrees) with its pan from its first one."""
+        origin = self._target0.setdefault(name, float(where[0]))
+        return wrap(float(where[0]) - origin), float(where[1])
+
+    def offset(self, name: str, reference: tuple[float, float] | None = None,
+               target: tuple[float, float] | None = None) -> tuple[float, float]:
         """The offset (pan, tilt; degrees) of target ``name`` now, the eye-head model's
         reference (pan, tilt; degrees) being ``reference`` (``None``: the last one given).
 
@@ -214,7 +250,13 @@ class TargetOffsets:
         share``, so while the person's head points the same way at a target, the gaze's
         miss of it moves by ``(1 - 1 / share)`` degrees per degree the reference (the mean
         head direction of the last seconds) moves; a look at one target for long moves the
-        reference toward it, and an offset learnt before would be stale by that much."""
+        reference toward it, and an offset learnt before would be stale by that much.
+
+        With ``settings.anchor`` (``c``) and the target's direction now, ``target`` (pan,
+        tilt; degrees; ``None``: no anchoring), each miss also counts moved by ``-c`` times
+        the target's own move since the sample: with ``c = 1`` the place the person looked
+        at stays put when the target's tracked direction moves (a tracker's error), with
+        ``c = 0`` it moves with the target (a person who moves and is followed)."""
         r_pan, r_tilt = self._relative(reference)
         p_pan, p_tilt, n0 = self._prior.get(name, (0.0, 0.0, self.settings.prior_seconds))
         s = self._sums.get(name)
@@ -224,6 +266,11 @@ class TargetOffsets:
         a_pan, a_tilt = self.shift
         pan = s[1] + a_pan * (r_pan * s[0] - s[3])
         tilt = s[2] + a_tilt * (r_tilt * s[0] - s[4])
+        c = self.settings.anchor
+        if c and target is not None and name in self._target0:
+            t_pan, t_tilt = self._target(name, target)
+            pan -= c * (t_pan * s[0] - s[5])
+            tilt -= c * (t_tilt * s[0] - s[6])
         pan = (pan + n0 * p_pan) / total
         tilt = (tilt + n0 * p_tilt) / total
         return (min(max(pan, -MAX_OFFSET), MAX_OFFSET), min(max(tilt, -MAX_OFFSET), MAX_OFFSET))
@@ -247,12 +294,17 @@ class TargetOffsets:
         return narrow + (1.0 - narrow) * n0 / (n0 + seconds)
 
     def learn(self, t: float, misses: Mapping[str, tuple[float, float]],
-              weights: Mapping[str, float], reference: tuple[float, float] | None = None
-              ) -> None:
+              weights: Mapping[str, float], reference: tuple[float, float] | None = None,
+              targets: Mapping[str, tuple[float, float]] | None = None) -> None:
         """Add the sample at ``t`` (s): per target, the gaze's miss vector (gaze minus the
         target's direction, pan and tilt, degrees, the offset not included) and its E-step
         weight (the posterior; they sum to at most 1); ``reference``: the eye-head model's
-        reference (pan, tilt; degrees) of the sample (``None``: the last one given)."""
+        reference (pan, tilt; degrees) of the sample (``None``: the last one given);
+        ``targets``: each target's direction (pan, tilt; degrees) in the sample, for
+        ``settings.anchor`` and ``settings.jump`` (``None``: neither). With ``jump``, a target
+        whose direction is more than ``jump`` degrees from its mean of the last
+        :data:`JUMP_WINDOW` s (the person's head did not make it move: a tracker's jump, a face
+        re-detected at another distance) drops its learnt offset, which is then learnt anew."""
         if not self.learning:
             return
         dt = 0.0 if self._t is None else t - self._t
@@ -264,9 +316,25 @@ class TargetOffsets:
         if dt > 0 and math.isfinite(self.settings.forget):
             f = math.exp(-dt / self.settings.forget)
             for s in self._sums.values():
-                for j in range(5):
+                for j in range(7):
                     s[j] *= f
         self._t = t
+        jump = self.settings.jump
+        if jump is not None and targets is not None:
+            keep = math.exp(-dt / JUMP_WINDOW)
+            for name, (d_pan, d_tilt) in targets.items():
+                last = self._recent.get(name)
+                if last is None:
+                    self._recent[name] = (d_pan, d_tilt)
+                    continue
+                m_pan = d_pan - wrap(d_pan - last[0])  # the mean on this pan's branch
+                if math.hypot(d_pan - m_pan, d_tilt - last[1]) > jump:
+                    self._sums.pop(name, None)  # a jump: what was learnt no longer holds
+                    self._target0.pop(name, None)
+                    self._recent[name] = (d_pan, d_tilt)
+                else:
+                    self._recent[name] = (keep * m_pan + (1 - keep) * d_pan,
+                                          keep * last[1] + (1 - keep) * d_tilt)
         span = min(dt, MAX_SAMPLE_WEIGHT) if dt > 0 else MAX_SAMPLE_WEIGHT / 5.0
         for name, w in weights.items():
             if w <= 0:
@@ -274,10 +342,14 @@ class TargetOffsets:
             pan, tilt = misses[name]
             pan = min(max(pan, -MAX_OFFSET), MAX_OFFSET)
             tilt = min(max(tilt, -MAX_OFFSET), MAX_OFFSET)
-            s = self._sums.setdefault(name, [0.0, 0.0, 0.0, 0.0, 0.0])
+            s = self._sums.setdefault(name, [0.0] * 7)
             ws = w * span
             s[0] += ws
             s[1] += ws * pan
             s[2] += ws * tilt
             s[3] += ws * r_pan
             s[4] += ws * r_tilt
+            if targets is not None and name in targets:
+                t_pan, t_tilt = self._target(name, targets[name])
+                s[5] += ws * t_pan
+                s[6] += ws * t_tilt

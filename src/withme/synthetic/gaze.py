@@ -23,6 +23,14 @@ behaviour drawn from the ranges the literature reports, then plays a focus proce
 * **Head motion and measurement**: the head moves toward its goal with a first-order lag
   (0.1 s), and the measured head direction adds white noise (``noise`` degrees, drawn per
   person) and a slow drift (an Ornstein-Uhlenbeck process, 2 degrees, 5 s).
+* **Tracker re-detections** (``redetect`` per minute and person, 0 by default): a monocular
+  tracker reads a face's distance from its size, and reads it anew, with a new error, each
+  time it re-detects the face. Each person's measured position is their true one scaled
+  along the camera's ray by ``1 + e``, ``e`` drawn (standard deviation ``depth_error``) at the
+  start and again at each re-detection (a Poisson process): another person's tracked
+  direction then jumps while the observer's head, which looks at the true person, stays
+  put. The head rotations are measured as before (a tracker reads them from the face's
+  appearance, not its distance); the generated focus follows the true positions.
 
 The answer is the focus that generated each frame. Only numpy: no file or image library.
 """
@@ -30,7 +38,7 @@ The answer is the focus that generated each frame. Only numpy: no file or image 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -71,6 +79,8 @@ class PopulationRanges:
     with_object: float = 0.5
     opening: float = 0.0
     talk: float | None = None
+    redetect: float = 0.0
+    depth_error: float = 0.0
 
 
 #: A session like ``vfoa_idiap``'s (the variation ``benchmarks/adaptive_choice.py
@@ -81,12 +91,24 @@ class PopulationRanges:
 #: the opening is stale after it.
 CONVERSATION = PopulationRanges(opening=10.0, talk=0.8, episode=3.0, share_pan=(0.6, 0.8))
 
+#: :data:`CONVERSATION` with tracker re-detections (the variation ``benchmarks/adaptive_choice.py
+#: --redetected`` scores): 1.5 per minute and person, each a new depth error of standard
+#: deviation 8 %. Read off the pose inputs of ``vfoa_idiap`` (not its coding): each person's
+#: tracked distance holds for tens of seconds and then steps, person 1's from 1.11 to 1.23 m
+#: at 27 s (+11 %), person 2's from 1.30 to 1.14 m at 24-27 s (-12 %; a fresh error of
+#: standard deviation ``s`` steps by ``s * sqrt(2)`` on average), one or two steps per person
+#: in 49 s; together they turn person 2's direction from person 1 by 19 degrees (-94 to -75)
+#: while person 1's head, on them before and after, moves by 4 (-72 to -76).
+REDETECTED = replace(CONVERSATION, redetect=1.5, depth_error=0.08)
+
 
 @dataclass
 class GeneratedPerson:
     """One generated person: ``share`` (pan, tilt), ``bias`` (tilt, degrees), ``noise``
     (degrees), and per frame the head pose ``rotations`` (n, 3, 3) and ``positions`` (n, 3)
-    (``T_optical_face``, m) and the true ``focus`` (a target name, ``None`` = no target)."""
+    (``T_optical_face`` as the tracker measures it, m), the true ``focus`` (a target name,
+    ``None`` = no target) and the tracker's relative ``depth_error`` (n,) (the measured
+    position is the true one times ``1 + depth_error``; zeros without re-detections)."""
 
     name: str
     share: tuple[float, float]
@@ -95,6 +117,7 @@ class GeneratedPerson:
     rotations: FloatArray
     positions: FloatArray
     focus: list[str | None] = field(default_factory=list)
+    depth_error: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass
@@ -150,7 +173,28 @@ def generate_recording(
         noise = float(rng.uniform(*r.noise))
         people.append(_play(rng, times, name, i, names, positions, targets, share, bias,
                             noise, r, up))
+    for i, person in enumerate(people):
+        # a stream of its own, so that the people are those of the same seed without it
+        person.depth_error = _depth_error(np.random.default_rng([seed, 1, i]), times, r)
+        person.positions = person.positions * (1.0 + person.depth_error)[:, None]
     return GeneratedRecording(times, targets, people)
+
+
+def _depth_error(rng: np.random.Generator, times: FloatArray, r: PopulationRanges
+                 ) -> FloatArray:
+    """The tracker's relative depth error per frame (see the module): ``N(0, depth_error)``
+    drawn at the start and at each re-detection (``redetect`` per minute); zeros without."""
+    n = times.size
+    if r.redetect <= 0 or r.depth_error <= 0 or n == 0:
+        return np.zeros(n)
+    out = np.empty(n)
+    t, k = float(times[0]), 0
+    while k < n:
+        t += rng.exponential(60.0 / r.redetect)
+        end = int(np.searchsorted(times, t))
+        out[k:end] = rng.normal(0.0, r.depth_error)
+        k = end
+    return out
 
 
 def _play(rng: np.random.Generator, times: FloatArray, name: str, i: int, names: list[str],
@@ -213,7 +257,7 @@ def _play(rng: np.random.Generator, times: FloatArray, name: str, i: int, names:
     rotations = np.array([_face_rotation(direction(measured[j], person_frame(own[j], up)), up)
                           for j in range(n)])
     return GeneratedPerson(name, (float(s[0]), float(s[1])), bias, noise, rotations,
-                           own.copy(), focus)
+                           own.copy(), focus, np.zeros(n))
 
 
 def _free_direction(rng: np.random.Generator, k: int, own: FloatArray, choices: list[str],
