@@ -23,7 +23,10 @@ learnt offsets went stale and ``adaptive`` lost to ``probabilistic``, and what
 ``follow_reference`` and ``narrow`` were chosen on. ``--redetected`` generates
 :data:`withme.synthetic.gaze.REDETECTED` sessions (conversations whose tracker re-detects
 faces at another distance, so that another person's tracked direction jumps; choice seeds
-8000-8015, check seeds 9000-9015): what ``anchor`` and ``jump`` were tried on.
+8000-8015, check seeds 9000-9015): what ``anchor``, ``jump`` and ``fallback`` were tried
+on; ``--settling``, :data:`withme.synthetic.gaze.SETTLING` (those sessions, of people whose
+resting head direction settles toward where they attend; choice seeds 10000-10015, check
+seeds 11000-11015).
 """
 
 from __future__ import annotations
@@ -113,18 +116,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--redetected", action="store_true",
                     help="conversations whose tracker re-detects faces at another distance "
                     "(withme.synthetic.gaze.REDETECTED)")
+    ap.add_argument("--settling", action="store_true",
+                    help="REDETECTED sessions whose people settle toward where they attend "
+                    "(withme.synthetic.gaze.SETTLING)")
     ap.add_argument("--models", default=None, metavar="LABELS",
                     help="only the models whose label contains one of these |-separated "
                     "words (e.g. 'probabilistic|narrow')")
     args = ap.parse_args(argv)
     from dataclasses import replace
 
-    from withme.synthetic.gaze import CONVERSATION, REDETECTED, PopulationRanges
+    from withme.synthetic.gaze import CONVERSATION, REDETECTED, SETTLING, PopulationRanges
 
-    if args.conversation and args.redetected:
-        ap.error("--conversation and --redetected are two populations: give one")
+    if args.conversation + args.redetected + args.settling > 1:
+        ap.error("--conversation, --redetected and --settling are populations: give one")
     ranges = (CONVERSATION if args.conversation else REDETECTED if args.redetected
-              else PopulationRanges())
+              else SETTLING if args.settling else PopulationRanges())
     if args.unfocused_clearance is not None:
         ranges = replace(ranges, unfocused_clearance=args.unfocused_clearance)
     recordings = [generate_recording(args.first_seed + i, duration=args.duration,

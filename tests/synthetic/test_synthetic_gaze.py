@@ -73,3 +73,34 @@ def test_redetections_make_a_tracked_person_jump_while_the_people_stay_the_same(
     true_moves = np.abs(np.diff(seen(plain))).max()
     tracked_moves = np.abs(np.diff(seen(jumpy))).max()
     assert true_moves < 3.0 and 8.0 < tracked_moves < 60.0, (true_moves, tracked_moves)
+
+
+def test_settling_people_turn_their_resting_head_toward_whom_they_attend() -> None:
+    """SETTLING: the people and focus of REDETECTED, their resting head direction moving
+    toward the mean gaze of the last 30 s: after the robot's opening and a conversation, a
+    look at the robot is made with the head turned further toward the other people than
+    during the opening (a person who keeps their posture turns it back as far)."""
+    from withme.attention.eyehead import pan_tilt, person_frame
+    from withme.synthetic.gaze import REDETECTED, SETTLING
+
+    up = np.array([0.0, -1.0, 0.0])
+    moved: dict[str, list[float]] = {"kept": [], "settled": []}
+    for seed in (1, 2, 3):
+        for label, ranges in (("kept", REDETECTED), ("settled", SETTLING)):
+            rec = generate_recording(seed, duration=120.0, ranges=ranges)
+            for person in rec.people:
+                pans = np.array([pan_tilt(r[:, 0], person_frame(p, up))[0]
+                                 for r, p in zip(person.rotations, person.positions,
+                                                 strict=True)])
+                at_robot = np.array([f == ROBOT for f in person.focus])
+                late = at_robot & (rec.times > 60.0)
+                if late.sum() < 10:
+                    continue
+                others = np.mean([pan_tilt(o.positions[0] - person.positions[0],
+                                           person_frame(person.positions[0], up))[0]
+                                  for o in rec.people if o is not person])
+                side = np.sign(others)  # toward the other people
+                opening = at_robot & (rec.times < CONVERSATION.opening)
+                moved[label].append(side * (pans[late].mean() - pans[opening].mean()))
+    assert len(moved["settled"]) >= 3
+    assert np.mean(moved["settled"]) > np.mean(moved["kept"]) + 5.0, moved

@@ -19,7 +19,11 @@ behaviour drawn from the ranges the literature reports, then plays a focus proce
   share drawn in ``share_pan`` / ``share_tilt`` (Freedman & Sparks 1997: the head's share
   of a shift grows from near 0 to near 1 with its amplitude; Stiefelhagen & Zhu 2002: 0.69
   on average in meetings), the reference near the middle of the targets, a tilt ``bias``
-  (a head pitched down or up, degrees, standard deviation ``tilt_bias``).
+  (a head pitched down or up, degrees, standard deviation ``tilt_bias``). With ``settle``
+  (a range, ``(0, 0)`` by default) the reference is not fixed: a person settles toward
+  where they attend, their reference moving by ``m`` (drawn in ``settle``) of the way from
+  its start to the mean gaze of the last 30 s (the eye-head model's own assumption with
+  ``m = 1``; a person who keeps their posture, ``m = 0``).
 * **Head motion and measurement**: the head moves toward its goal with a first-order lag
   (0.1 s), and the measured head direction adds white noise (``noise`` degrees, drawn per
   person) and a slow drift (an Ornstein-Uhlenbeck process, 2 degrees, 5 s).
@@ -81,6 +85,7 @@ class PopulationRanges:
     talk: float | None = None
     redetect: float = 0.0
     depth_error: float = 0.0
+    settle: tuple[float, float] = (0.0, 0.0)
 
 
 #: A session like ``vfoa_idiap``'s (the variation ``benchmarks/adaptive_choice.py
@@ -100,6 +105,14 @@ CONVERSATION = PopulationRanges(opening=10.0, talk=0.8, episode=3.0, share_pan=(
 #: in 49 s; together they turn person 2's direction from person 1 by 19 degrees (-94 to -75)
 #: while person 1's head, on them before and after, moves by 4 (-72 to -76).
 REDETECTED = replace(CONVERSATION, redetect=1.5, depth_error=0.08)
+
+#: :data:`REDETECTED` whose people settle toward where they attend (``settle`` 0 to 1; the
+#: variation ``benchmarks/adaptive_choice.py --settling`` scores). Read off the pose inputs
+#: of ``vfoa_idiap``: person 1's head toward the robot's side points at -10 degrees pan in
+#: the first 10 s and at -29 to -35 after 20 s on the other person, while their head toward
+#: the other person moves by 4: the head's resting direction itself moved, which a fixed
+#: reference (``settle`` 0) does not make.
+SETTLING = replace(REDETECTED, settle=(0.0, 1.0))
 
 
 @dataclass
@@ -171,8 +184,11 @@ def generate_recording(
         share = (rng.uniform(*r.share_pan), rng.uniform(*r.share_tilt))
         bias = float(rng.normal(0, r.tilt_bias))
         noise = float(rng.uniform(*r.noise))
+        # a stream of its own, so that a population without settling draws as before
+        settle = (float(np.random.default_rng([seed, 2, i]).uniform(*r.settle))
+                  if r.settle[1] > 0 else 0.0)
         people.append(_play(rng, times, name, i, names, positions, targets, share, bias,
-                            noise, r, up))
+                            noise, r, up, settle))
     for i, person in enumerate(people):
         # a stream of its own, so that the people are those of the same seed without it
         person.depth_error = _depth_error(np.random.default_rng([seed, 1, i]), times, r)
@@ -200,7 +216,7 @@ def _depth_error(rng: np.random.Generator, times: FloatArray, r: PopulationRange
 def _play(rng: np.random.Generator, times: FloatArray, name: str, i: int, names: list[str],
           positions: list[FloatArray], targets: dict[str, tuple[FloatArray, float]],
           share: tuple[float, float], bias: float, noise: float, r: PopulationRanges,
-          up: FloatArray) -> GeneratedPerson:
+          up: FloatArray, settle: float = 0.0) -> GeneratedPerson:
     n = times.size
     dt = float(times[1] - times[0]) if n > 1 else 0.05
     own = positions[i]
@@ -243,7 +259,14 @@ def _play(rng: np.random.Generator, times: FloatArray, name: str, i: int, names:
             focus.append(what)
         k += span
     s = np.array(share)
-    head_goal = reference + s * (goal - reference) + np.array([0.0, bias])
+    rest = np.broadcast_to(reference, goal.shape)
+    if settle > 0:  # the reference moves toward the mean gaze of the last 30 s
+        window = max(1, round(30.0 / dt))
+        c = np.cumsum(np.vstack([np.zeros((1, 2)), goal]), axis=0)
+        lo_k = np.maximum(np.arange(n) + 1 - window, 0)
+        mean = (c[1:] - c[lo_k]) / (np.arange(n) + 1 - lo_k)[:, None]
+        rest = reference + settle * (mean - reference)
+    head_goal = rest + s * (goal - rest) + np.array([0.0, bias])
     head = np.empty_like(head_goal)
     head[0] = head_goal[0]
     lag = 1.0 - math.exp(-dt / 0.1)
