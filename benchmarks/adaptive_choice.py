@@ -16,14 +16,15 @@ prints, per setting, the mean agreement with the generated focus over every pers
 fixed model does worst on); then the ``withme scene fit`` protocol (fit on the first third
 with the generated focus as the coding, score the rest). No coded recording is read: the
 defaults of :mod:`withme.attention.adaptive` were read off this table (seeds 3000-3015) and checked
-on seeds 4000-4015 (``--first-seed 4000``). ``--conversation`` generates
+on seeds 4000-4015 (``--first-seed 4000``); the default since (the last row) on the choice
+seeds of all four populations below, checked on their check seeds. ``--conversation`` generates
 :data:`withme.synthetic.gaze.CONVERSATION` sessions instead (the robot opens, then the
 people talk with each other; choice seeds 5000-5015, check seeds 6000-6015): where the
 learnt offsets went stale and ``adaptive`` lost to ``probabilistic``, and what
 ``follow_reference`` and ``narrow`` were chosen on. ``--redetected`` generates
 :data:`withme.synthetic.gaze.REDETECTED` sessions (conversations whose tracker re-detects
 faces at another distance, so that another person's tracked direction jumps; choice seeds
-8000-8015, check seeds 9000-9015): what ``anchor``, ``jump`` and ``fallback`` were tried
+8000-8015, check seeds 9000-9015): what ``anchor`` was tried
 on; ``--settling``, :data:`withme.synthetic.gaze.SETTLING` (those sessions, of people whose
 resting head direction settles toward where they attend; choice seeds 10000-10015, check
 seeds 11000-11015).
@@ -46,8 +47,11 @@ def settings_grid() -> list[tuple[str, AttentionSettings]]:
     """The models compared: the two fixed ones, ``adaptive`` with constant offsets (as it
     was chosen first) with each sample teaching by the filter's posterior (EM proper), then
     by the nearest target over its prior's weight, forgetting and gate; then offsets that
-    follow the reference or not, over ``narrow`` (the last row the default)."""
-    before = {"follow_reference": False, "narrow": 1.0}  # constant offsets, no narrowing
+    follow the reference or not, over ``narrow``; then offsets anchored where the person
+    looked when a target moves, alone and with the two (the last row, the default). Every
+    row names its settings, so that it keeps its meaning when a default changes."""
+    # constant offsets, no narrowing, no anchoring: the model as it was chosen first
+    before = {"follow_reference": False, "narrow": 1.0, "anchor": 0.0}
     grid: list[tuple[str, AttentionSettings]] = [
         ("paper", AttentionSettings("paper")),
         ("probabilistic", AttentionSettings("probabilistic")),
@@ -70,28 +74,16 @@ def settings_grid() -> list[tuple[str, AttentionSettings]]:
             grid.append((f"adaptive, follow reference {'yes' if follow else 'no'}, "
                          f"narrow {narrow:g}",
                          AttentionSettings("adaptive", adapt=AdaptSettings(
-                             follow_reference=follow, narrow=narrow))))
+                             follow_reference=follow, narrow=narrow, anchor=0.0))))
     # a target's tracked direction that moves while the head does not (REDETECTED)
     for anchor in (0.5, 1.0):
         grid.append((f"adaptive, anchor {anchor:g}",
-                     AttentionSettings("adaptive", adapt=AdaptSettings(anchor=anchor))))
-    for jump in (8.0, 12.0, 16.0):
-        grid.append((f"adaptive, jump {jump:g} deg",
-                     AttentionSettings("adaptive", adapt=AdaptSettings(jump=jump))))
+                     AttentionSettings("adaptive", adapt=AdaptSettings(
+                         anchor=anchor, follow_reference=False, narrow=1.0))))
     options = {"follow_reference": True, "narrow": 0.6}
-    grid.append(("adaptive, the two options, anchor 1",
+    grid.append(("adaptive, the two options, anchor 1 (the default)",
                  AttentionSettings("adaptive", adapt=AdaptSettings(
                      anchor=1.0, **options))))  # type: ignore[arg-type]
-    grid.append(("adaptive, the two options, jump 12 deg",
-                 AttentionSettings("adaptive", adapt=AdaptSettings(
-                     jump=12.0, **options))))  # type: ignore[arg-type]
-    # the learnt offsets' focus averaged with the fixed model's by recent evidence
-    for fallback in (5.0, 20.0):
-        grid.append((f"adaptive, fallback {fallback:g} s",
-                     AttentionSettings("adaptive", adapt=AdaptSettings(fallback=fallback))))
-    grid.append(("adaptive, follow reference, fallback 20 s",
-                 AttentionSettings("adaptive", adapt=AdaptSettings(
-                     follow_reference=True, fallback=20.0))))
     return grid
 
 

@@ -148,23 +148,22 @@ def test_a_learnt_target_narrows_its_tolerance() -> None:
         AdaptSettings(narrow=1.5)
 
 
-def test_in_a_conversation_the_offsets_follow_the_reference_and_learnt_targets_narrow() -> None:
+def test_in_a_conversation_the_default_beats_constant_offsets_and_the_fixed_model() -> None:
     """Sessions where the robot opens, then the people talk with each other (the mean head
     direction, the eye-head reference, swings from the robot to the other person), of
     people whose pan share is near the fixed model's: offsets learnt as constants went
-    stale there and the adaptive model lost to the fixed one; with the two options (offsets
-    that follow the reference, learnt tolerances that narrow) it does not. (The options are
-    not the default: they lost on the held-out coded person, docs/attention.md.)"""
+    stale there and the adaptive model lost to the fixed one; the default (offsets that
+    follow the reference and stay anchored where the person looked, learnt tolerances that
+    narrow) does not."""
     before = AttentionSettings("adaptive", adapt=AdaptSettings(follow_reference=False,
-                                                               narrow=1.0))
-    options = AttentionSettings("adaptive", adapt=AdaptSettings(follow_reference=True,
-                                                                narrow=0.6))
-    assert AttentionSettings().adapt == AdaptSettings(follow_reference=False, narrow=1.0)
+                                                               narrow=1.0, anchor=0.0))
+    assert AttentionSettings().adapt == AdaptSettings(follow_reference=True, narrow=0.6,
+                                                      anchor=1.0)
     scores: dict[str, list[float]] = {"probabilistic": [], "before": [], "default": []}
     for seed in (81, 82, 83):
         rec = generate_recording(seed, duration=60.0, ranges=CONVERSATION)
         for label, settings in (("probabilistic", AttentionSettings("probabilistic")),
-                                ("before", before), ("default", options)):
+                                ("before", before), ("default", AttentionSettings())):
             scores[label] += agreement(rec, run_attention(rec, settings)).values()
     mean = {k: float(np.mean(v)) for k, v in scores.items()}
     assert mean["default"] > mean["before"] + 0.03, mean
@@ -186,51 +185,3 @@ def test_an_anchored_offset_keeps_the_place_looked_at_when_the_target_moves() ->
         assert tilt == pytest.approx(0.0, abs=1e-4)
     with pytest.raises(WithmeError, match="anchor"):
         AdaptSettings(anchor=1.5)
-
-
-def test_a_target_that_jumps_drops_its_learnt_offset() -> None:
-    off = TargetOffsets(AdaptSettings(prior_seconds=1e-6, forget=math.inf, jump=10.0))
-    for k in range(40):  # learnt at +6 while the target stays near -95 (2 deg of wobble)
-        off.learn(0.05 * k, {"B": (6.0, 0.0)}, {"B": 1.0}, None,
-                  {"B": (-95.0 + 2.0 * (k % 2), -4.0)})
-    assert off.offset("B")[0] == pytest.approx(6.0, abs=1e-3)
-    off.learn(2.0, {"B": (-12.0, 0.0)}, {}, None, {"B": (-78.0, -4.0)})  # a 17-degree jump
-    assert off.offset("B") == (0.0, 0.0)  # back to the prior, learnt anew from here
-    off.learn(2.05, {"B": (-12.0, 0.0)}, {"B": 1.0}, None, {"B": (-78.0, -4.0)})
-    assert off.offset("B")[0] == pytest.approx(-12.0, abs=1e-3)
-    with pytest.raises(WithmeError, match="jump"):
-        AdaptSettings(jump=0.0)
-
-
-def test_the_fallback_takes_the_fixed_model_where_the_offsets_explain_the_looks_worse() -> None:
-    """A person started from a wrong offset (the robot 30 degrees aside, fitted on many
-    seconds, so it hardly moves) who looks straight at the robot: the learnt model says no
-    target; with the fallback the fixed model, which explains those looks better, takes
-    over within a second; on the first frame the two are averaged half and half."""
-    from withme.geometry.scene import SceneView, Sphere
-
-    names = ("Robot",)
-    view = SceneView(0.0, names, names, np.zeros((1, 3)), np.eye(3)[None], (Sphere(0.12),))
-    position = np.array([0.3, 0.0, 1.2])
-    forward = -position / np.linalg.norm(position)  # the face looks at the camera
-    up = np.array([0.0, -1.0, 0.0])  # optical frame: y down
-    y = np.cross(up, forward)
-    y /= np.linalg.norm(y)
-    head = Transform(np.column_stack([forward, y, np.cross(forward, y)]), position)
-    wrong = PersonGaze({"Robot": (30.0, 0.0)}, {"Robot": 1e4})
-    plain = AttentionSettings("adaptive", people={"p": wrong})
-    mixed = AttentionSettings("adaptive", adapt=AdaptSettings(fallback=5.0), people={"p": wrong})
-    a, b = PersonAttention(plain, "p"), PersonAttention(mixed, "p")
-    first_a, first_b = a.update(0.0, head, view), b.update(0.0, head, view)
-    fixed = PersonAttention(AttentionSettings("probabilistic")).update(0.0, head, view)
-    assert first_a.probabilities is not None and first_b.probabilities is not None
-    assert fixed.probabilities is not None
-    low, high = first_a.probabilities["Robot"], fixed.probabilities["Robot"]
-    assert low < 0.5 < high
-    assert (low + high) / 2 < first_b.probabilities["Robot"] < high
-    for k in range(1, 22):
-        ea, eb = a.update(0.05 * k, head, view), b.update(0.05 * k, head, view)
-    assert ea.focus is not None and eb.focus is not None
-    assert ea.focus.targets == () and eb.focus.targets == ("Robot",)
-    with pytest.raises(WithmeError, match="fallback"):
-        AdaptSettings(fallback=-1.0)

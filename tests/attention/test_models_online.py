@@ -154,14 +154,17 @@ def test_attend_cli_writes_probabilities_and_checks_the_tolerance(tmp_path: Path
 
 
 def test_vfoa_idiap_person_1_through_withme_attend(tmp_path: Path, capsys) -> None:
-    """The default model beats the paper's cone on person 1 in withme attend's geometry
-    (a person's head a 0.10 m sphere centred 0.10 m behind the sellion)."""
+    """On person 1 in withme attend's geometry (a person's head a 0.10 m sphere centred
+    0.10 m behind the sellion) the default model, chosen on generated people only, agrees
+    with the coding on as many frames as ``probabilistic`` (936 of 1067), both well above
+    the paper's cone."""
     from conftest import shared_path
+    from withme.attention.models import AttentionSettings
 
     data = shared_path("vfoa_idiap")
     config = Path(__file__).resolve().parents[2] / "examples" / "vfoa_idiap.toml"
     agreement = {}
-    for model in ("paper", "probabilistic"):
+    for model in ("paper", "probabilistic", "adaptive"):
         out = tmp_path / model
         assert main(["attend", str(data / "pose.csv"), "--scene", str(data / "scene.toml"),
                      "--config", str(config), "--out", str(out), "--attention", model]) == 0
@@ -171,7 +174,9 @@ def test_vfoa_idiap_person_1_through_withme_attend(tmp_path: Path, capsys) -> No
         text = capsys.readouterr().out
         agreement[model] = float(text.split("agreement ")[1].split(",")[0])
     assert agreement == {"paper": pytest.approx(0.805, abs=5e-4),
-                         "probabilistic": pytest.approx(0.877, abs=5e-4)}
+                         "probabilistic": pytest.approx(0.877, abs=5e-4),
+                         "adaptive": pytest.approx(0.877, abs=5e-4)}
+    assert AttentionSettings().model == "adaptive"
 
 
 def test_the_phase_prior_tips_a_frame_toward_the_expected_target(tmp_path: Path) -> None:

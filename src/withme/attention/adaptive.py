@@ -27,7 +27,7 @@ attention from head pose in natural meetings"; Gauvain & Lee 1994 for MAP adapta
   :data:`MAX_SAMPLE_WEIGHT`), with exponential forgetting (time constant ``forget`` s) and
   a prior: ``prior_seconds`` of pseudo-observations at no offset. With no data the adapted
   model is the fixed one exactly.
-* **the reference** (``follow_reference``, an option; off by default): the eye-head model
+* **the reference** (``follow_reference``, on by default): the eye-head model
   puts the gaze at ``reference + (head - reference) / share``, its reference the mean head
   direction of the last 30 s. A person who looks at one target for long (the robot while it
   opens the session, then the other person) moves that reference by tens of degrees, and the
@@ -35,19 +35,23 @@ attention from head pose in natural meetings"; Gauvain & Lee 1994 for MAP adapta
   of reference (-0.45 in pan at the share of 0.69; 0 in tilt, share 1): each learnt miss
   counts moved by that much since its sample, so that an offset learnt before the swing is
   not stale after it.
-* **the tolerance** (``narrow``, an option; 1, never, by default): a target whose offset is
+* **the tolerance** (``narrow``, 0.6 by default; 1, never): a target whose offset is
   learnt from ``n`` seconds of looks has ``narrow + (1 - narrow) * prior / (prior + n)`` of
   its tolerance (the whole of it with no look): the fixed model's tolerance covers where a
   person's looks at a target may land as well as their spread about it; once the offset says
   where, the spread remains, and a narrower tolerance leaves the looks near a target that
   are not at it to *no target*.
+* **the target's own move** (``anchor``, 1 by default; 0, none): each learnt miss also
+  counts moved by ``-anchor`` times the target's tracked move since its sample, so that
+  with 1 the place the person looked at stays put when a target's tracked direction moves
+  while their head does not (a tracker that re-detects a face at another distance), and
+  with 0 the offset moves with the target.
 
-How the defaults were chosen (on generated people only), and why the two options are not
-the default (they lost on the held-out coded person): ``docs/attention.md`` and
-``benchmarks/adaptive_choice.py``.
+How the defaults were chosen (on generated people only, then run once on the coded person):
+``docs/attention.md`` and ``benchmarks/adaptive_choice.py``.
 
-An offset is kept within :data:`MAX_OFFSET` degrees. Targets are known by name: a moving
-target keeps its offset, a person who leaves the view keeps theirs. Fitted offsets
+An offset is kept within :data:`MAX_OFFSET` degrees. Targets are known by name: a person
+who leaves the view keeps their offsets. Fitted offsets
 (``withme scene fit``) are a :class:`PersonGaze`; the adaptive model starts from them (a
 fitted offset, the prior, does not follow the reference: the fit does not record one). Only
 the standard library: no file or image library.
@@ -69,26 +73,19 @@ DEFAULT_PRIOR_SECONDS: float = 8.0
 #: Chosen with :data:`DEFAULT_PRIOR_SECONDS`.
 DEFAULT_FORGET: float = 120.0
 #: The share of its tolerance a target keeps once its offset is well learnt (see
-#: :meth:`TargetOffsets.tolerance_share`): 1, never narrowed. ``narrow=0.6`` with
-#: ``follow_reference=True`` won on generated people (``benchmarks/adaptive_choice.py``,
-#: seeds 3000-3015 and ``--conversation`` 5000-5015, checked on 4000-4015 and 6000-6015) and
-#: lost on the held-out coded person (docs/attention.md), so it is an option, not the default.
-DEFAULT_NARROW: float = 1.0
+#: :meth:`TargetOffsets.tolerance_share`; 1 would never narrow). 0.6, with
+#: :data:`DEFAULT_FOLLOW_REFERENCE` and :data:`DEFAULT_ANCHOR`, was chosen on generated people
+#: only (``benchmarks/adaptive_choice.py``: the choice seeds of four populations, checked on
+#: four others; docs/attention.md), then run once on the coded person.
+DEFAULT_NARROW: float = 0.6
 #: Whether an offset follows the eye-head model's reference (see :meth:`TargetOffsets.offset`):
-#: no by default, for the reason of :data:`DEFAULT_NARROW`.
-DEFAULT_FOLLOW_REFERENCE: bool = False
+#: yes, chosen with :data:`DEFAULT_NARROW`.
+DEFAULT_FOLLOW_REFERENCE: bool = True
 #: The share of a target's own move since a look by which the look's miss counts moved
-#: (see :meth:`TargetOffsets.offset`): 0, the offset is relative to the target wherever it goes.
-DEFAULT_ANCHOR: float = 0.0
-#: Degrees a target's direction may move away from its mean of the last second before its
-#: learnt offset is dropped (a tracker's jump; see :meth:`TargetOffsets.learn`): ``None``, never.
-DEFAULT_JUMP: float | None = None
-#: Time constant (s) over which the learnt offsets and no offsets (the fixed model) are
-#: compared by how well they explain the samples, to average their focus by it (see
-#: :class:`AdaptSettings`): ``None``, no comparison (the learnt offsets alone).
-DEFAULT_FALLBACK: float | None = None
-#: Time constant (s) of the mean direction a target's jump is measured from.
-JUMP_WINDOW: float = 1.0
+#: (see :meth:`TargetOffsets.offset`): 1, the place looked at stays put when the target's
+#: tracked direction moves (0: the offset is relative to the target wherever it goes). Chosen
+#: with :data:`DEFAULT_NARROW`.
+DEFAULT_ANCHOR: float = 1.0
 #: The largest offset learnt, degrees per axis (beyond, a "target" is another place).
 MAX_OFFSET: float = 45.0
 #: The longest a single sample counts for, seconds (a gap in the tracking is not a look).
@@ -118,7 +115,9 @@ class AdaptSettings:
     7000 --recordings 8 [--unfocused-clearance 4]``). ``follow_reference``: offsets follow
     the eye-head model's reference; ``narrow`` (above 0, at most 1; 1 = never): the share
     of its tolerance a well-learnt target keeps (see the module; the tolerance of a person
-    fitted with one, ``withme scene fit --coding``, is not narrowed)."""
+    fitted with one, ``withme scene fit --coding``, is not narrowed); ``anchor`` (0 to 1):
+    the share of a target's tracked move since a look by which the look's miss counts moved
+    against it (1: the place looked at stays put)."""
 
     prior_seconds: float = DEFAULT_PRIOR_SECONDS
     forget: float = DEFAULT_FORGET
@@ -127,23 +126,13 @@ class AdaptSettings:
     follow_reference: bool = DEFAULT_FOLLOW_REFERENCE
     narrow: float = DEFAULT_NARROW
     anchor: float = DEFAULT_ANCHOR
-    jump: float | None = DEFAULT_JUMP
-    fallback: float | None = DEFAULT_FALLBACK
 
     def __post_init__(self) -> None:
         _finite_positive(self.prior_seconds, "prior_seconds")
-        if self.fallback is not None:
-            _finite_positive(self.fallback, "fallback")
         if not (isinstance(self.anchor, (int, float)) and 0 <= self.anchor <= 1):
             raise ConfigurationError(
                 f"Expected 'anchor' (a share of a target's move) from 0 to 1, but got "
                 f"{self.anchor!r}."
-            )
-        if self.jump is not None and not (isinstance(self.jump, (int, float))
-                                          and 0 < self.jump < 180):
-            raise ConfigurationError(
-                f"Expected 'jump' (degrees) above 0 and below 180, or None, but got "
-                f"{self.jump!r}."
             )
         _finite_positive(self.forget, "forget", allow_inf=True)
         if not (isinstance(self.gate, (int, float)) and 0 < self.gate < 10):
@@ -221,7 +210,6 @@ class TargetOffsets:
         #          target pan * s, target tilt * s] (target pans from the target's first pan)
         self._sums: dict[str, list[float]] = {}
         self._target0: dict[str, float] = {}  # name -> the target's first pan (degrees)
-        self._recent: dict[str, tuple[float, float]] = {}  # name -> mean direction, last 1 s
         self._t: float | None = None
         self._origin: float | None = None  # the first reference pan (pans are kept from it)
         self._reference = (0.0, 0.0)  # the last reference, pan from the origin, and tilt
@@ -301,10 +289,7 @@ class TargetOffsets:
         weight (the posterior; they sum to at most 1); ``reference``: the eye-head model's
         reference (pan, tilt; degrees) of the sample (``None``: the last one given);
         ``targets``: each target's direction (pan, tilt; degrees) in the sample, for
-        ``settings.anchor`` and ``settings.jump`` (``None``: neither). With ``jump``, a target
-        whose direction is more than ``jump`` degrees from its mean of the last
-        :data:`JUMP_WINDOW` s (the person's head did not make it move: a tracker's jump, a face
-        re-detected at another distance) drops its learnt offset, which is then learnt anew."""
+        ``settings.anchor`` (``None``: no anchoring)."""
         if not self.learning:
             return
         dt = 0.0 if self._t is None else t - self._t
@@ -319,22 +304,6 @@ class TargetOffsets:
                 for j in range(7):
                     s[j] *= f
         self._t = t
-        jump = self.settings.jump
-        if jump is not None and targets is not None:
-            keep = math.exp(-dt / JUMP_WINDOW)
-            for name, (d_pan, d_tilt) in targets.items():
-                last = self._recent.get(name)
-                if last is None:
-                    self._recent[name] = (d_pan, d_tilt)
-                    continue
-                m_pan = d_pan - wrap(d_pan - last[0])  # the mean on this pan's branch
-                if math.hypot(d_pan - m_pan, d_tilt - last[1]) > jump:
-                    self._sums.pop(name, None)  # a jump: what was learnt no longer holds
-                    self._target0.pop(name, None)
-                    self._recent[name] = (d_pan, d_tilt)
-                else:
-                    self._recent[name] = (keep * m_pan + (1 - keep) * d_pan,
-                                          keep * last[1] + (1 - keep) * d_tilt)
         span = min(dt, MAX_SAMPLE_WEIGHT) if dt > 0 else MAX_SAMPLE_WEIGHT / 5.0
         for name, w in weights.items():
             if w <= 0:

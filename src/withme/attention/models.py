@@ -22,8 +22,9 @@ order; :func:`make_attention` builds it from :class:`AttentionSettings`):
 ``adaptive`` (the default)
     ``probabilistic``, with each target's direction as each person's gaze shows it (an
     offset per person and target) learnt online from their own head poses, each sample
-    teaching the target nearest its gaze, following the eye-head reference, a learnt
-    target's tolerance narrowing (:mod:`withme.attention.adaptive`); with no data yet it is
+    teaching the target nearest its gaze, following the eye-head reference, anchored where the
+    person looked when a target's tracked direction moves, a learnt target's tolerance
+    narrowing (:mod:`withme.attention.adaptive`); with no data yet it is
     ``probabilistic`` exactly.
 
 Other models can be registered (:func:`~withme.attention.registry.register_model`, here as
@@ -249,18 +250,11 @@ class PersonAttention:
         #: tolerance was fitted (``withme scene fit`` chose it for the fitted offsets).
         self._narrow = (self._offsets is not None and spec.learns and s.adapt.narrow < 1.0
                         and (fitted is None or fitted.tolerance is None))
-        #: Whether the offsets use the targets' directions (AdaptSettings.anchor, .jump), and
-        #: the directions (pan, tilt; degrees) of the last frame's targets.
-        self._tracks_targets = bool(s.adapt.anchor) or s.adapt.jump is not None
+        #: Whether the offsets use the targets' directions (AdaptSettings.anchor), and the
+        #: directions (pan, tilt; degrees) of the last frame's targets.
+        self._tracks_targets = bool(s.adapt.anchor)
         self._directions: dict[str, tuple[float, float]] | None = None
         self._filter: FocusFilter | None = None
-        #: AdaptSettings.fallback: the fixed model's own filter, and the log of how much
-        #: better the learnt offsets explain the recent samples than no offsets (forgotten
-        #: with the fallback's time constant).
-        self._fallback = self._offsets is not None and spec.learns and s.adapt.fallback is not None
-        self._fixed: FocusFilter | None = None
-        self._log_odds = 0.0
-        self._odds_t: float | None = None
         self._names: tuple[str, ...] = ()
         self._cache: dict[tuple[object, ...], _Geometry] = {}
         self._none = math.exp(-0.5 * self.settings.unfocused_at ** 2)
@@ -296,16 +290,8 @@ class PersonAttention:
         return cached
 
     def _reindex(self, names: tuple[str, ...], t: float) -> FocusFilter:
-        """The filter over ``names`` (+ no target), carrying the belief of known names (and
-        the same for the fixed model's filter of ``AdaptSettings.fallback``)."""
-        new = self._carried(self._filter, names)
-        if self._fallback:
-            self._fixed = self._carried(self._fixed, names)
-        self._filter, self._names = new, names
-        return new
-
-    def _carried(self, old: FocusFilter | None, names: tuple[str, ...]) -> FocusFilter:
-        """A filter over ``names`` (+ no target) with the belief ``old`` had of known names."""
+        """The filter over ``names`` (+ no target), carrying the belief of known names."""
+        old = self._filter
         new = FocusFilter(len(names), self.settings.dwell)
         if old is not None:
             belief = old.belief
@@ -316,6 +302,7 @@ class PersonAttention:
                     alpha[j] = belief[where[n]]
             alpha[-1] = belief[-1]
             new.restore(alpha / alpha.sum(), old.time)
+        self._filter, self._names = new, names
         return new
 
     def update(
@@ -339,8 +326,6 @@ class PersonAttention:
         if head is None:
             if filt is not None:
                 filt.update(t, None)
-            if self._fixed is not None:
-                self._fixed.update(t, None)
             return FocusEstimate(None)
         rotation = getattr(head, "rotation", None)
         position = getattr(head, "translation", None)
@@ -357,8 +342,6 @@ class PersonAttention:
         if not n:
             if filt is not None:
                 filt.update(t, np.ones(1))
-            if self._fixed is not None:
-                self._fixed.update(t, np.ones(1))
             probs = {NO_TARGET: 1.0} if spec.filtered else None
             return FocusEstimate(Focus(), probs, gaze)
         positions = view.positions if g.keep is None else view.positions[g.keep]
@@ -389,8 +372,6 @@ class PersonAttention:
                     prior[k] = s.prior_weight
         post = filt.update(t, lik, prior)
         assert post is not None
-        if self._fixed is not None:
-            post = self._fall_back(t, gaze, raw, g, prior, filt.evidence, post)
         if misses is not None and self._offsets is not None:
             self._offsets.learn(t, misses, self._teaching(gaze, raw, g, post[:n]),
                                 gaze.reference, self._directions)
@@ -402,29 +383,6 @@ class PersonAttention:
         probs = dict(zip((*g.names, NO_TARGET), post.tolist(), strict=True))
         return FocusEstimate(focus, probs, gaze)
 
-
-    def _fall_back(self, t: float, gaze: Gaze, raw: FloatArray, g: _Geometry,
-                   prior: FloatArray | None, evidence: float, post: FloatArray) -> FloatArray:
-        """``AdaptSettings.fallback``: the posterior of the learnt offsets and of the fixed
-        model (no offsets, its own filter) averaged by how well each explained the recent
-        samples (Bayesian model averaging with forgetting: the log of the ratio of their
-        predictive likelihoods, summed with weights ``exp(-age / fallback)``)."""
-        assert self._fixed is not None and self.settings.adapt.fallback is not None
-        _, miss0 = angles_rad(gaze, raw, g.radii)
-        lik0 = np.empty(len(g.names) + 1)
-        z0 = miss0 * g.inv_sigma
-        np.exp(-0.5 * z0 * z0, out=lik0[:-1])
-        lik0[-1] = self._none
-        post0 = self._fixed.update(t, lik0, prior)
-        assert post0 is not None
-        if self._odds_t is not None:
-            self._log_odds *= math.exp(-(t - self._odds_t) / self.settings.adapt.fallback)
-        self._odds_t = t
-        self._log_odds += math.log(evidence) - math.log(self._fixed.evidence)
-        lo = min(max(self._log_odds, -50.0), 50.0)
-        w = 1.0 / (1.0 + math.exp(-lo))
-        mixed: FloatArray = w * post + (1.0 - w) * post0
-        return mixed
 
     def _offset_positions(
         self, gaze: Gaze, positions: FloatArray, names: tuple[str, ...]

@@ -111,9 +111,6 @@ class FocusFilter:
         self.dwell = check_positive(dwell, "dwell")
         self._alpha = np.full(self.n_states, 1.0 / self.n_states)
         self._t: float | None = None
-        #: The last observation's likelihood under the model, given the samples before it
-        #: (the sum over the states of the predicted belief times the likelihood; 1 before any).
-        self.evidence = 1.0
 
     @property
     def belief(self) -> FloatArray:
@@ -159,7 +156,6 @@ class FocusFilter:
         total = float(post.sum())
         if not (total > 0 and math.isfinite(total)):
             raise ConfigurationError(f"t={t}: the observation has no probability under the model.")
-        self.evidence = total
         self._alpha = post / total
         return self._alpha.copy()
 
