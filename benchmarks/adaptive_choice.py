@@ -1,7 +1,8 @@
 """How the ``adaptive`` attention model's defaults were chosen: on generated people only.
 
 Usage: python benchmarks/adaptive_choice.py [--recordings N] [--first-seed S] [--duration S]
-                                           [--no-fit | --fit-only] [--conversation]
+                                           [--no-fit | --fit-only]
+                                           [--conversation | --redetected] [--models LABELS]
 
 Generates ``N`` recordings (:func:`withme.synthetic.gaze.generate_recording`: a robot's head
 camera, two or three seated people with eye-head shares drawn from 0.35 to 0.95 in pan and
@@ -15,11 +16,18 @@ prints, per setting, the mean agreement with the generated focus over every pers
 fixed model does worst on); then the ``withme scene fit`` protocol (fit on the first third
 with the generated focus as the coding, score the rest). No coded recording is read: the
 defaults of :mod:`withme.attention.adaptive` were read off this table (seeds 3000-3015) and checked
-on seeds 4000-4015 (``--first-seed 4000``). ``--conversation`` generates
+on seeds 4000-4015 (``--first-seed 4000``); the default since (the last row) on the choice
+seeds of all four populations below, checked on their check seeds. ``--conversation`` generates
 :data:`withme.synthetic.gaze.CONVERSATION` sessions instead (the robot opens, then the
 people talk with each other; choice seeds 5000-5015, check seeds 6000-6015): where the
 learnt offsets went stale and ``adaptive`` lost to ``probabilistic``, and what
-``follow_reference`` and ``narrow`` were chosen on.
+``follow_reference`` and ``narrow`` were chosen on. ``--redetected`` generates
+:data:`withme.synthetic.gaze.REDETECTED` sessions (conversations whose tracker re-detects
+faces at another distance, so that another person's tracked direction jumps; choice seeds
+8000-8015, check seeds 9000-9015): what ``anchor`` was tried
+on; ``--settling``, :data:`withme.synthetic.gaze.SETTLING` (those sessions, of people whose
+resting head direction settles toward where they attend; choice seeds 10000-10015, check
+seeds 11000-11015).
 """
 
 from __future__ import annotations
@@ -32,15 +40,18 @@ import numpy as np
 
 from withme.attention.adaptive import AdaptSettings
 from withme.attention.models import AttentionSettings
-from withme.synthetic.gaze import agreement, generate_recording, run_attention
+from withme.synthetic.gaze import agreement, generate_recording
 
 
 def settings_grid() -> list[tuple[str, AttentionSettings]]:
     """The models compared: the two fixed ones, ``adaptive`` with constant offsets (as it
     was chosen first) with each sample teaching by the filter's posterior (EM proper), then
     by the nearest target over its prior's weight, forgetting and gate; then offsets that
-    follow the reference or not, over ``narrow`` (the last row the default)."""
-    before = {"follow_reference": False, "narrow": 1.0}  # constant offsets, no narrowing
+    follow the reference or not, over ``narrow``; then offsets anchored where the person
+    looked when a target moves, alone and with the two (the last row, the default). Every
+    row names its settings, so that it keeps its meaning when a default changes."""
+    # constant offsets, no narrowing, no anchoring: the model as it was chosen first
+    before = {"follow_reference": False, "narrow": 1.0, "anchor": 0.0}
     grid: list[tuple[str, AttentionSettings]] = [
         ("paper", AttentionSettings("paper")),
         ("probabilistic", AttentionSettings("probabilistic")),
@@ -63,7 +74,16 @@ def settings_grid() -> list[tuple[str, AttentionSettings]]:
             grid.append((f"adaptive, follow reference {'yes' if follow else 'no'}, "
                          f"narrow {narrow:g}",
                          AttentionSettings("adaptive", adapt=AdaptSettings(
-                             follow_reference=follow, narrow=narrow))))
+                             follow_reference=follow, narrow=narrow, anchor=0.0))))
+    # a target's tracked direction that moves while the head does not (REDETECTED)
+    for anchor in (0.5, 1.0):
+        grid.append((f"adaptive, anchor {anchor:g}",
+                     AttentionSettings("adaptive", adapt=AdaptSettings(
+                         anchor=anchor, follow_reference=False, narrow=1.0))))
+    options = {"follow_reference": True, "narrow": 0.6}
+    grid.append(("adaptive, the two options, anchor 1 (the default)",
+                 AttentionSettings("adaptive", adapt=AdaptSettings(
+                     anchor=1.0, **options))))  # type: ignore[arg-type]
     return grid
 
 
@@ -85,15 +105,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--conversation", action="store_true",
                     help="sessions where the robot opens, then the people talk with each "
                     "other (withme.synthetic.gaze.CONVERSATION)")
+    ap.add_argument("--redetected", action="store_true",
+                    help="conversations whose tracker re-detects faces at another distance "
+                    "(withme.synthetic.gaze.REDETECTED)")
+    ap.add_argument("--settling", action="store_true",
+                    help="REDETECTED sessions whose people settle toward where they attend "
+                    "(withme.synthetic.gaze.SETTLING)")
     ap.add_argument("--models", default=None, metavar="LABELS",
                     help="only the models whose label contains one of these |-separated "
                     "words (e.g. 'probabilistic|narrow')")
     args = ap.parse_args(argv)
     from dataclasses import replace
 
-    from withme.synthetic.gaze import CONVERSATION, PopulationRanges
+    from withme.synthetic.gaze import CONVERSATION, REDETECTED, SETTLING, PopulationRanges
 
-    ranges = CONVERSATION if args.conversation else PopulationRanges()
+    if args.conversation + args.redetected + args.settling > 1:
+        ap.error("--conversation, --redetected and --settling are populations: give one")
+    ranges = (CONVERSATION if args.conversation else REDETECTED if args.redetected
+              else SETTLING if args.settling else PopulationRanges())
     if args.unfocused_clearance is not None:
         ranges = replace(ranges, unfocused_clearance=args.unfocused_clearance)
     recordings = [generate_recording(args.first_seed + i, duration=args.duration,
@@ -106,12 +135,19 @@ def main(argv: list[str] | None = None) -> int:
           f"{int(low.sum())} with a pan share below 0.6, {args.duration:g} s each")
     print(f"{'model':<50} {'mean':>6} {'p10':>6} {'share<0.6':>9}")
     if not args.fit_only:
+        from withme.fitting.fit import focus_codes, person_samples
+        from withme.synthetic.gaze import recording_config, recording_scene, recording_table
+
+        prepared = [person_samples(recording_table(rec), recording_scene(rec),
+                                   recording_config()) for rec in recordings]
         words = None if args.models is None else args.models.split("|")
         for label, settings in settings_grid():
             if words is not None and not any(w in label for w in words):
                 continue
-            scores = np.array([a for rec in recordings
-                               for a in agreement(rec, run_attention(rec, settings)).values()])
+            scores = np.array([a for rec, samples in zip(recordings, prepared, strict=True)
+                               for a in agreement(rec, {
+                                   name: focus_codes(s, None, settings)
+                                   for name, s in samples.items()}).values()])
             print(f"{label:<50} {scores.mean():>6.3f} {np.percentile(scores, 10):>6.3f} "
                   f"{_mean(scores[low]):>9}", flush=True)
     if not args.no_fit:

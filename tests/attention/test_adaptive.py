@@ -148,24 +148,40 @@ def test_a_learnt_target_narrows_its_tolerance() -> None:
         AdaptSettings(narrow=1.5)
 
 
-def test_in_a_conversation_the_offsets_follow_the_reference_and_learnt_targets_narrow() -> None:
+def test_in_a_conversation_the_default_beats_constant_offsets_and_the_fixed_model() -> None:
     """Sessions where the robot opens, then the people talk with each other (the mean head
     direction, the eye-head reference, swings from the robot to the other person), of
     people whose pan share is near the fixed model's: offsets learnt as constants went
-    stale there and the adaptive model lost to the fixed one; with the two options (offsets
-    that follow the reference, learnt tolerances that narrow) it does not. (The options are
-    not the default: they lost on the held-out coded person, docs/attention.md.)"""
+    stale there and the adaptive model lost to the fixed one; the default (offsets that
+    follow the reference and stay anchored where the person looked, learnt tolerances that
+    narrow) does not."""
     before = AttentionSettings("adaptive", adapt=AdaptSettings(follow_reference=False,
-                                                               narrow=1.0))
-    options = AttentionSettings("adaptive", adapt=AdaptSettings(follow_reference=True,
-                                                                narrow=0.6))
-    assert AttentionSettings().adapt == AdaptSettings(follow_reference=False, narrow=1.0)
+                                                               narrow=1.0, anchor=0.0))
+    assert AttentionSettings().adapt == AdaptSettings(follow_reference=True, narrow=0.6,
+                                                      anchor=1.0)
     scores: dict[str, list[float]] = {"probabilistic": [], "before": [], "default": []}
     for seed in (81, 82, 83):
         rec = generate_recording(seed, duration=60.0, ranges=CONVERSATION)
         for label, settings in (("probabilistic", AttentionSettings("probabilistic")),
-                                ("before", before), ("default", options)):
+                                ("before", before), ("default", AttentionSettings())):
             scores[label] += agreement(rec, run_attention(rec, settings)).values()
     mean = {k: float(np.mean(v)) for k, v in scores.items()}
     assert mean["default"] > mean["before"] + 0.03, mean
     assert mean["default"] > mean["probabilistic"], mean
+
+
+def test_an_anchored_offset_keeps_the_place_looked_at_when_the_target_moves() -> None:
+    """``anchor=1``: the person looked at a place while the target was tracked there; when
+    the tracked target jumps (a face re-detected at another distance) the learnt place stays
+    put, so the offset takes the jump; ``anchor=0``: it moves with the target."""
+    for anchor, expected in ((1.0, 5.0 - 17.0), (0.5, 5.0 - 8.5), (0.0, 5.0)):
+        off = TargetOffsets(AdaptSettings(prior_seconds=1e-6, forget=math.inf, anchor=anchor))
+        for k in range(20):  # the gaze misses person_2, tracked at -95 pan, by +5
+            off.learn(0.1 * k, {"person_2": (5.0, 0.0)}, {"person_2": 1.0}, None,
+                      {"person_2": (-95.0, -4.0)})
+        assert off.offset("person_2", None, (-95.0, -4.0)) == pytest.approx((5.0, 0.0), abs=1e-4)
+        pan, tilt = off.offset("person_2", None, (-78.0, -4.0))  # tracked 17 deg further on
+        assert pan == pytest.approx(expected, abs=1e-4)
+        assert tilt == pytest.approx(0.0, abs=1e-4)
+    with pytest.raises(WithmeError, match="anchor"):
+        AdaptSettings(anchor=1.5)

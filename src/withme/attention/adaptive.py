@@ -27,7 +27,7 @@ attention from head pose in natural meetings"; Gauvain & Lee 1994 for MAP adapta
   :data:`MAX_SAMPLE_WEIGHT`), with exponential forgetting (time constant ``forget`` s) and
   a prior: ``prior_seconds`` of pseudo-observations at no offset. With no data the adapted
   model is the fixed one exactly.
-* **the reference** (``follow_reference``, an option; off by default): the eye-head model
+* **the reference** (``follow_reference``, on by default): the eye-head model
   puts the gaze at ``reference + (head - reference) / share``, its reference the mean head
   direction of the last 30 s. A person who looks at one target for long (the robot while it
   opens the session, then the other person) moves that reference by tens of degrees, and the
@@ -35,19 +35,23 @@ attention from head pose in natural meetings"; Gauvain & Lee 1994 for MAP adapta
   of reference (-0.45 in pan at the share of 0.69; 0 in tilt, share 1): each learnt miss
   counts moved by that much since its sample, so that an offset learnt before the swing is
   not stale after it.
-* **the tolerance** (``narrow``, an option; 1, never, by default): a target whose offset is
+* **the tolerance** (``narrow``, 0.6 by default; 1, never): a target whose offset is
   learnt from ``n`` seconds of looks has ``narrow + (1 - narrow) * prior / (prior + n)`` of
   its tolerance (the whole of it with no look): the fixed model's tolerance covers where a
   person's looks at a target may land as well as their spread about it; once the offset says
   where, the spread remains, and a narrower tolerance leaves the looks near a target that
   are not at it to *no target*.
+* **the target's own move** (``anchor``, 1 by default; 0, none): each learnt miss also
+  counts moved by ``-anchor`` times the target's tracked move since its sample, so that
+  with 1 the place the person looked at stays put when a target's tracked direction moves
+  while their head does not (a tracker that re-detects a face at another distance), and
+  with 0 the offset moves with the target.
 
-How the defaults were chosen (on generated people only), and why the two options are not
-the default (they lost on the held-out coded person): ``docs/attention.md`` and
-``benchmarks/adaptive_choice.py``.
+How the defaults were chosen (on generated people only, then run once on the coded person):
+``docs/attention.md`` and ``benchmarks/adaptive_choice.py``.
 
-An offset is kept within :data:`MAX_OFFSET` degrees. Targets are known by name: a moving
-target keeps its offset, a person who leaves the view keeps theirs. Fitted offsets
+An offset is kept within :data:`MAX_OFFSET` degrees. Targets are known by name: a person
+who leaves the view keeps their offsets. Fitted offsets
 (``withme scene fit``) are a :class:`PersonGaze`; the adaptive model starts from them (a
 fitted offset, the prior, does not follow the reference: the fit does not record one). Only
 the standard library: no file or image library.
@@ -69,14 +73,19 @@ DEFAULT_PRIOR_SECONDS: float = 8.0
 #: Chosen with :data:`DEFAULT_PRIOR_SECONDS`.
 DEFAULT_FORGET: float = 120.0
 #: The share of its tolerance a target keeps once its offset is well learnt (see
-#: :meth:`TargetOffsets.tolerance_share`): 1, never narrowed. ``narrow=0.6`` with
-#: ``follow_reference=True`` won on generated people (``benchmarks/adaptive_choice.py``,
-#: seeds 3000-3015 and ``--conversation`` 5000-5015, checked on 4000-4015 and 6000-6015) and
-#: lost on the held-out coded person (docs/attention.md), so it is an option, not the default.
-DEFAULT_NARROW: float = 1.0
+#: :meth:`TargetOffsets.tolerance_share`; 1 would never narrow). 0.6, with
+#: :data:`DEFAULT_FOLLOW_REFERENCE` and :data:`DEFAULT_ANCHOR`, was chosen on generated people
+#: only (``benchmarks/adaptive_choice.py``: the choice seeds of four populations, checked on
+#: four others; docs/attention.md), then run once on the coded person.
+DEFAULT_NARROW: float = 0.6
 #: Whether an offset follows the eye-head model's reference (see :meth:`TargetOffsets.offset`):
-#: no by default, for the reason of :data:`DEFAULT_NARROW`.
-DEFAULT_FOLLOW_REFERENCE: bool = False
+#: yes, chosen with :data:`DEFAULT_NARROW`.
+DEFAULT_FOLLOW_REFERENCE: bool = True
+#: The share of a target's own move since a look by which the look's miss counts moved
+#: (see :meth:`TargetOffsets.offset`): 1, the place looked at stays put when the target's
+#: tracked direction moves (0: the offset is relative to the target wherever it goes). Chosen
+#: with :data:`DEFAULT_NARROW`.
+DEFAULT_ANCHOR: float = 1.0
 #: The largest offset learnt, degrees per axis (beyond, a "target" is another place).
 MAX_OFFSET: float = 45.0
 #: The longest a single sample counts for, seconds (a gap in the tracking is not a look).
@@ -106,7 +115,9 @@ class AdaptSettings:
     7000 --recordings 8 [--unfocused-clearance 4]``). ``follow_reference``: offsets follow
     the eye-head model's reference; ``narrow`` (above 0, at most 1; 1 = never): the share
     of its tolerance a well-learnt target keeps (see the module; the tolerance of a person
-    fitted with one, ``withme scene fit --coding``, is not narrowed)."""
+    fitted with one, ``withme scene fit --coding``, is not narrowed); ``anchor`` (0 to 1):
+    the share of a target's tracked move since a look by which the look's miss counts moved
+    against it (1: the place looked at stays put)."""
 
     prior_seconds: float = DEFAULT_PRIOR_SECONDS
     forget: float = DEFAULT_FORGET
@@ -114,9 +125,15 @@ class AdaptSettings:
     gate: float = 2.0
     follow_reference: bool = DEFAULT_FOLLOW_REFERENCE
     narrow: float = DEFAULT_NARROW
+    anchor: float = DEFAULT_ANCHOR
 
     def __post_init__(self) -> None:
         _finite_positive(self.prior_seconds, "prior_seconds")
+        if not (isinstance(self.anchor, (int, float)) and 0 <= self.anchor <= 1):
+            raise ConfigurationError(
+                f"Expected 'anchor' (a share of a target's move) from 0 to 1, but got "
+                f"{self.anchor!r}."
+            )
         _finite_positive(self.forget, "forget", allow_inf=True)
         if not (isinstance(self.gate, (int, float)) and 0 < self.gate < 10):
             raise ConfigurationError(
@@ -189,8 +206,10 @@ class TargetOffsets:
             for name, (pan, tilt) in start.offsets.items():
                 n0 = max(start.seconds.get(name, 0.0), self.settings.prior_seconds)
                 self._prior[name] = (pan, tilt, n0)
-        # name -> [seconds, pan * s, tilt * s, reference pan * s, reference tilt * s]
+        # name -> [seconds, pan * s, tilt * s, reference pan * s, reference tilt * s,
+        #          target pan * s, target tilt * s] (target pans from the target's first pan)
         self._sums: dict[str, list[float]] = {}
+        self._target0: dict[str, float] = {}  # name -> the target's first pan (degrees)
         self._t: float | None = None
         self._origin: float | None = None  # the first reference pan (pans are kept from it)
         self._reference = (0.0, 0.0)  # the last reference, pan from the origin, and tilt
@@ -204,8 +223,13 @@ class TargetOffsets:
             self._origin = float(reference[0])
         return wrap(float(reference[0]) - self._origin), float(reference[1])
 
-    def offset(self, name: str, reference: tuple[float, float] | None = None
-               ) -> tuple[float, float]:
+    def _target(self, name: str, where: tuple[float, float]) -> tuple[float, float]:
+        """A target's direction (pan, tilt; degrees) with its pan from its first one."""
+        origin = self._target0.setdefault(name, float(where[0]))
+        return wrap(float(where[0]) - origin), float(where[1])
+
+    def offset(self, name: str, reference: tuple[float, float] | None = None,
+               target: tuple[float, float] | None = None) -> tuple[float, float]:
         """The offset (pan, tilt; degrees) of target ``name`` now, the eye-head model's
         reference (pan, tilt; degrees) being ``reference`` (``None``: the last one given).
 
@@ -214,7 +238,13 @@ class TargetOffsets:
         share``, so while the person's head points the same way at a target, the gaze's
         miss of it moves by ``(1 - 1 / share)`` degrees per degree the reference (the mean
         head direction of the last seconds) moves; a look at one target for long moves the
-        reference toward it, and an offset learnt before would be stale by that much."""
+        reference toward it, and an offset learnt before would be stale by that much.
+
+        With ``settings.anchor`` (``c``) and the target's direction now, ``target`` (pan,
+        tilt; degrees; ``None``: no anchoring), each miss also counts moved by ``-c`` times
+        the target's own move since the sample: with ``c = 1`` the place the person looked
+        at stays put when the target's tracked direction moves (a tracker's error), with
+        ``c = 0`` it moves with the target (a person who moves and is followed)."""
         r_pan, r_tilt = self._relative(reference)
         p_pan, p_tilt, n0 = self._prior.get(name, (0.0, 0.0, self.settings.prior_seconds))
         s = self._sums.get(name)
@@ -224,6 +254,11 @@ class TargetOffsets:
         a_pan, a_tilt = self.shift
         pan = s[1] + a_pan * (r_pan * s[0] - s[3])
         tilt = s[2] + a_tilt * (r_tilt * s[0] - s[4])
+        c = self.settings.anchor
+        if c and target is not None and name in self._target0:
+            t_pan, t_tilt = self._target(name, target)
+            pan -= c * (t_pan * s[0] - s[5])
+            tilt -= c * (t_tilt * s[0] - s[6])
         pan = (pan + n0 * p_pan) / total
         tilt = (tilt + n0 * p_tilt) / total
         return (min(max(pan, -MAX_OFFSET), MAX_OFFSET), min(max(tilt, -MAX_OFFSET), MAX_OFFSET))
@@ -247,12 +282,14 @@ class TargetOffsets:
         return narrow + (1.0 - narrow) * n0 / (n0 + seconds)
 
     def learn(self, t: float, misses: Mapping[str, tuple[float, float]],
-              weights: Mapping[str, float], reference: tuple[float, float] | None = None
-              ) -> None:
+              weights: Mapping[str, float], reference: tuple[float, float] | None = None,
+              targets: Mapping[str, tuple[float, float]] | None = None) -> None:
         """Add the sample at ``t`` (s): per target, the gaze's miss vector (gaze minus the
         target's direction, pan and tilt, degrees, the offset not included) and its E-step
         weight (the posterior; they sum to at most 1); ``reference``: the eye-head model's
-        reference (pan, tilt; degrees) of the sample (``None``: the last one given)."""
+        reference (pan, tilt; degrees) of the sample (``None``: the last one given);
+        ``targets``: each target's direction (pan, tilt; degrees) in the sample, for
+        ``settings.anchor`` (``None``: no anchoring)."""
         if not self.learning:
             return
         dt = 0.0 if self._t is None else t - self._t
@@ -264,7 +301,7 @@ class TargetOffsets:
         if dt > 0 and math.isfinite(self.settings.forget):
             f = math.exp(-dt / self.settings.forget)
             for s in self._sums.values():
-                for j in range(5):
+                for j in range(7):
                     s[j] *= f
         self._t = t
         span = min(dt, MAX_SAMPLE_WEIGHT) if dt > 0 else MAX_SAMPLE_WEIGHT / 5.0
@@ -274,10 +311,14 @@ class TargetOffsets:
             pan, tilt = misses[name]
             pan = min(max(pan, -MAX_OFFSET), MAX_OFFSET)
             tilt = min(max(tilt, -MAX_OFFSET), MAX_OFFSET)
-            s = self._sums.setdefault(name, [0.0, 0.0, 0.0, 0.0, 0.0])
+            s = self._sums.setdefault(name, [0.0] * 7)
             ws = w * span
             s[0] += ws
             s[1] += ws * pan
             s[2] += ws * tilt
             s[3] += ws * r_pan
             s[4] += ws * r_tilt
+            if targets is not None and name in targets:
+                t_pan, t_tilt = self._target(name, targets[name])
+                s[5] += ws * t_pan
+                s[6] += ws * t_tilt

@@ -22,8 +22,9 @@ order; :func:`make_attention` builds it from :class:`AttentionSettings`):
 ``adaptive`` (the default)
     ``probabilistic``, with each target's direction as each person's gaze shows it (an
     offset per person and target) learnt online from their own head poses, each sample
-    teaching the target nearest its gaze, following the eye-head reference, a learnt
-    target's tolerance narrowing (:mod:`withme.attention.adaptive`); with no data yet it is
+    teaching the target nearest its gaze, following the eye-head reference, anchored where the
+    person looked when a target's tracked direction moves, a learnt target's tolerance
+    narrowing (:mod:`withme.attention.adaptive`); with no data yet it is
     ``probabilistic`` exactly.
 
 Other models can be registered (:func:`~withme.attention.registry.register_model`, here as
@@ -249,6 +250,10 @@ class PersonAttention:
         #: tolerance was fitted (``withme scene fit`` chose it for the fitted offsets).
         self._narrow = (self._offsets is not None and spec.learns and s.adapt.narrow < 1.0
                         and (fitted is None or fitted.tolerance is None))
+        #: Whether the offsets use the targets' directions (AdaptSettings.anchor), and the
+        #: directions (pan, tilt; degrees) of the last frame's targets.
+        self._tracks_targets = bool(s.adapt.anchor)
+        self._directions: dict[str, tuple[float, float]] | None = None
         self._filter: FocusFilter | None = None
         self._names: tuple[str, ...] = ()
         self._cache: dict[tuple[object, ...], _Geometry] = {}
@@ -369,7 +374,7 @@ class PersonAttention:
         assert post is not None
         if misses is not None and self._offsets is not None:
             self._offsets.learn(t, misses, self._teaching(gaze, raw, g, post[:n]),
-                                gaze.reference)
+                                gaze.reference, self._directions)
         best = int(np.argmax(post))
         if best == n:
             focus = Focus()
@@ -393,13 +398,19 @@ class PersonAttention:
         g_pan, g_tilt = pan_tilt(gaze.direction, frame).tolist()
         out = np.array(positions, dtype=np.float64, copy=True)
         misses: dict[str, tuple[float, float]] = {}
+        tracked = self._tracks_targets
+        directions: dict[str, tuple[float, float]] | None = {} if tracked else None
         for k, name in enumerate(names):
             pan, tilt = float(angles[k, 0]), float(angles[k, 1])
             misses[name] = (wrap(g_pan - pan), g_tilt - tilt)
-            o_pan, o_tilt = self._offsets.offset(name, gaze.reference)
+            if directions is not None:
+                directions[name] = (pan, tilt)
+            o_pan, o_tilt = self._offsets.offset(name, gaze.reference,
+                                                 (pan, tilt) if tracked else None)
             if o_pan or o_tilt:
                 shifted = (pan + o_pan, min(max(tilt + o_tilt, -89.0), 89.0))
                 out[k] = gaze.origin + dist[k] * direction(shifted, frame)
+        self._directions = directions
         return out, misses
 
     def _teaching(self, gaze: Gaze, raw: FloatArray, g: _Geometry, post: FloatArray
