@@ -35,6 +35,28 @@ def _rows(path: Path) -> list[list[str]]:
         return list(csv.reader(f))
 
 
+def _keyed(rows: list[list[str]], keys: dict[str, tuple[str, str]]) -> list[list[str]]:
+    """An analysis table as written before the person key (``session,person,...``, a
+    person named by their role) in the form written now: ``person`` the key and ``role``
+    beside it, from ``keys`` (name -> key, role); every other cell as it was."""
+    assert rows[0][:2] == ["session", "person"], rows[0]
+    return [["session", "person", "role", *rows[0][2:]]] + [
+        [r[0], *keys[r[1]], *r[2:]] for r in rows[1:]]
+
+
+def _keys_of_record(folder: Path) -> dict[str, tuple[str, str]]:
+    """Each person's name in ``folder/session.json`` -> their key and role there (the
+    name, as the record of the form before the role column gives no role)."""
+    import json
+
+    persons = json.loads((folder / "session.json").read_text())["persons"]
+    return {v["name"]: (k, v["name"]) for k, v in persons.items()}
+
+
+#: The 0.1 fixture names its people by role and has no record: the name is the key too.
+OLD_KEYS = {"Child": ("Child", "Child"), "Facilitator": ("Facilitator", "Facilitator")}
+
+
 def _analyze(folder: Path, out: Path) -> None:
     assert main(["analyze", str(folder), "--config", str(OLD / "config.toml"), "--out",
                  str(out), "--quiet", "--no-report"]) == 0
@@ -48,15 +70,15 @@ def test_a_0_1_session_folder_analyses_to_the_numbers_0_1_gave(tmp_path: Path) -
     _analyze(OLD / "track", out)
     expected = _rows(OLD / "expected" / "summary.csv")
     per_person = [r for r in expected if r[0] not in ("mean", "sd")]
-    assert _rows(out / "summary.csv") == per_person
+    assert _rows(out / "summary.csv") == _keyed(per_person, OLD_KEYS)
     study = _rows(out / "study.csv")
     assert study[0] == ["statistic", *expected[0][2:]]
     assert study[1:] == [[r[0], *r[2:]] for r in expected if r[0] in ("mean", "sd")]
     assert study[1][study[0].index("withmeness_robot_pct")] == "48.3701"
-    for name in ("phases.csv", "confusion.csv", "track_Child_ticks.csv",
-                 "track_Facilitator_ticks.csv"):
-        got = out / name if (out / name).exists() else out / "sessions" / name
-        assert _rows(got) == _rows(OLD / "expected" / name), name
+    for name in ("phases.csv", "confusion.csv"):
+        assert _rows(out / name) == _keyed(_rows(OLD / "expected" / name), OLD_KEYS), name
+    for name in ("track_Child_ticks.csv", "track_Facilitator_ticks.csv"):  # no key: the name
+        assert _rows(out / "sessions" / name) == _rows(OLD / "expected" / name), name
 
 
 def test_a_session_folder_in_the_new_form_analyses_to_the_same_numbers(tmp_path: Path) -> None:
@@ -73,8 +95,9 @@ def test_a_session_folder_in_the_new_form_analyses_to_the_same_numbers(tmp_path:
     assert (focus["targets"] == "other").sum() == 73  # the 73 empty cells of 0.1
     _analyze(new, tmp_path / "an")
     for name in ("summary.csv", "phases.csv", "confusion.csv"):
-        assert _rows(tmp_path / "an" / name)[1:] == [
-            r for r in _rows(OLD / "expected" / name)[1:] if r[0] not in ("mean", "sd")]
+        assert _rows(tmp_path / "an" / name) == _keyed(
+            [r for r in _rows(OLD / "expected" / name) if r[0] not in ("mean", "sd")],
+            OLD_KEYS), name
 
 
 def test_the_back_dated_rows_of_0_1_are_left_out_and_other_spelled_out(tmp_path: Path) -> None:
@@ -247,11 +270,19 @@ def test_a_role_session_written_before_the_role_column_gives_the_numbers_it_gave
     assert _rows(ROLES / "track" / "focus.csv")[:2] == [["t", "person", "targets"],
                                                          ["0.0000", "Child", "Robot"]]
     got = _analysis(ROLES / "track", tmp_path / "an")
-    for name in ("summary.csv", "study.csv", "confusion.csv", "phases.csv",
-                 "track_Child_ticks.csv", "track_Facilitator_ticks.csv"):
-        assert got[name] == _rows(ROLES / "expected" / name), name
+    keys = _keys_of_record(ROLES / "track")
+    assert keys == {"Child": ("person_1", "Child"), "Facilitator": ("person_2", "Facilitator")}
+    # every cell as before, the person now the key with the role beside it
+    for name in ("summary.csv", "confusion.csv", "phases.csv"):
+        assert got[name] == _keyed(_rows(ROLES / "expected" / name), keys), name
+    assert got["study.csv"] == _rows(ROLES / "expected" / "study.csv")
+    for role, (key, _) in keys.items():  # the tick tables: named by key and role
+        assert got[f"track_{key}_{role}_ticks.csv"] == _rows(
+            ROLES / "expected" / f"track_{role}_ticks.csv"), role
+    assert sorted(n for n in got if n.endswith("_ticks.csv")) == [
+        "track_person_1_Child_ticks.csv", "track_person_2_Facilitator_ticks.csv"]
     summary = {r[1]: r for r in got["summary.csv"][1:]}
-    assert summary["Child"][2:4] == ["99.375", "98.125"]  # agreement with the role's tier
+    assert summary["person_1"][2:5] == ["Child", "99.375", "98.125"]  # the role's tier
     (tmp_path / "demo.mp4").write_bytes(b"")  # the video the ELAN file links to
     assert main(["export-elan", str(ROLES / "track"), "--config", str(ROLES / "config.toml"),
                  "--video", str(tmp_path / "demo.mp4"), "--out", str(tmp_path / "x.eaf")]) == 0
@@ -347,10 +378,18 @@ def test_a_role_session_has_one_person_key_and_a_role_column(tmp_path: Path) -> 
     assert _rows(old / "focus.csv")[0] == ["t", "person", "targets"]
     got, before = _analysis(new, tmp_path / "an_new"), _analysis(old, tmp_path / "an_old")
     assert got == before
-    persons = [r[1] for r in got["summary.csv"][1:]]
-    assert sorted(persons) == ["Child", "Facilitator", "person_2"]  # person_2: before the seat
-    agreement = {r[1]: r[2] for r in got["summary.csv"][1:]}
-    assert agreement["Child"] and agreement["Facilitator"]  # compared with their tiers
+    persons = [tuple(r[1:3]) for r in got["summary.csv"][1:]]
+    # the unit is (person, role): person_2 before the seat, then as the Facilitator
+    assert sorted(persons) == [("person_1", "Child"), ("person_2", "-"),
+                               ("person_2", "Facilitator")]
+    for name in ("phases.csv", "confusion.csv"):
+        assert {tuple(r[1:3]) for r in got[name][1:]} <= set(persons), name
+    agreement = {tuple(r[1:3]): r[3] for r in got["summary.csv"][1:]}
+    assert agreement["person_1", "Child"] and agreement["person_2", "Facilitator"]  # coded
+    assert not agreement["person_2", "-"]  # no coding before the role starts
+    assert sorted(n for n in got if n.endswith("_ticks.csv")) == [
+        "session_person_1_Child_ticks.csv", "session_person_2_Facilitator_ticks.csv",
+        "session_person_2_ticks.csv"]
     (tmp_path / "v.mp4").write_bytes(b"")  # the video the ELAN file links to
     for folder in (new, old):
         assert main(["export-elan", str(folder), "--config", str(ROLES / "config.toml"),

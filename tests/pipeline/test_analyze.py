@@ -31,11 +31,13 @@ def test_analysis_writes_summary_ticks_and_report(tmp_path: Path) -> None:
     assert [r[0] for r in rows[1:]] == ["demo_session"]
     col = SUMMARY_COLUMNS.index("withmeness_truth_pct")
     assert float(rows[1][col]) == pytest.approx(known.withmeness_truth_pct, abs=1e-4)
-    assert rows[1][1] == "person"
+    assert rows[1][1:3] == ["person", "-"]  # a robot log: no key, the analysis' name, no role
     with (out / "study.csv").open() as f:
         study = list(csv.reader(f))  # the study's mean and SD: their own table
     assert [r[0] for r in study] == ["statistic", "mean", "sd"]
-    assert float(study[1][col - 1]) == pytest.approx(known.withmeness_truth_pct, abs=1e-4)
+    assert study[0] == ["statistic", *SUMMARY_COLUMNS[3:]]
+    col = study[0].index("withmeness_truth_pct")
+    assert float(study[1][col]) == pytest.approx(known.withmeness_truth_pct, abs=1e-4)
     with (out / "sessions" / "demo_session_ticks.csv").open() as f:
         ticks = list(csv.DictReader(f))
     assert len(ticks) == 6200

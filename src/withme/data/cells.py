@@ -13,7 +13,7 @@ numbers only. The readers also take the 0.1 spellings: an empty ``targets`` cell
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 #: *other*: an estimate of the focus, but no target.
 OTHER_TEXT = "other"
@@ -68,6 +68,16 @@ def subject_name(person: str, role: str | None) -> str:
     one (the name of their coding, ``[tiers.roles]``, and of them as a target), else their
     key ``person``."""
     return role if role else person
+
+
+def key_and_role(name: str, key_of: Mapping[str, str]) -> tuple[str, str | None]:
+    """The key and the role of a person named as the tables before the ``role`` column named
+    them (the inverse of :func:`subject_name`): a key ``person_<id>`` is a person without a
+    role; another name is a role, whose key ``key_of`` gives (a record's names, e.g.
+    :func:`withme.io.record.keys_of_names`), else the name stays the key (0.1 wrote no record)."""
+    if is_person_key(name):
+        return name, None
+    return key_of.get(name, name), name
 
 
 def format_targets(targets: Iterable[str] | None) -> str:

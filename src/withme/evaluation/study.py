@@ -92,6 +92,9 @@ class SessionResult:
     ``withmeness_robot_no_other``), from resamples of ``block_ticks``-tick blocks.
     ``confusion`` counts ticks by (robot, coding) focus over the compared ticks, rows and
     columns labelled ``confusion_labels`` (focus labels as in the tick table).
+    ``person`` is the name the analysis gives the person (role, else key); ``key`` and
+    ``role`` are as in :class:`~withme.data.session.SessionData` (the tables write them:
+    :meth:`cells`).
     """
 
     name: str
@@ -118,6 +121,13 @@ class SessionResult:
     per_phase: tuple[PhaseRow, ...] = ()
     confusion: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 0), np.int64))
     confusion_labels: tuple[str, ...] = ()
+    key: str | None = None
+    role: str | None = None
+
+    def cells(self) -> tuple[str, str]:
+        """The ``person`` and ``role`` cells of the analysis' tables: the person's key and
+        role (``-`` for none); a session whose log has no key keeps the analysis' name."""
+        return person_cells(self.person, self.key, self.role)
 
     @property
     def duration(self) -> float:
@@ -324,12 +334,21 @@ def analyze_session(
         per_phase=tuple(_per_phase(data, robot, expected)),
         confusion=matrix,
         confusion_labels=labels,
+        key=data.key,
+        role=data.role,
     )
 
 
 #: The text of *other* and *unknown* in withme's tables (an explicit value, not an empty
 #: cell that CSV readers such as pandas would take for a missing value): withme.data.cells.
-from withme.data.cells import NO_PHASE_TEXT, format_targets  # noqa: E402
+from withme.data.cells import NO_PHASE_TEXT, format_targets, role_cell  # noqa: E402
+
+
+def person_cells(person: str, key: str | None, role: str | None) -> tuple[str, str]:
+    """The ``person`` and ``role`` cells of a person of the analysis named ``person``
+    (role, else key), whose key and role in the session's tables are ``key`` (``None``: a
+    log without keys, ``person`` stays) and ``role`` (``None``: none, ``-``)."""
+    return (person if key is None else key), role_cell(role)
 
 
 def label_of(focus: FocusTimeline, code: int) -> str:
@@ -386,17 +405,19 @@ _WITH_INTERVAL: tuple[tuple[str, str, float], ...] = (
     ("withmeness_robot_no_other_pct", "withmeness_robot_no_other", 100.0),
 )
 
-#: Columns of ``summary.csv``, in order: the session and person, then each measure with
-#: its bootstrap interval (``_lo``, ``_hi``), then the sliding r with its overlap-aware p.
+#: Columns of ``summary.csv``, in order: the session, the person (key) and their role
+#: (``-`` for none), then each measure with its bootstrap interval (``_lo``, ``_hi``), then
+#: the sliding r with its overlap-aware p.
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "session",
     "person",
+    "role",
     *(c for stem, _, _ in _WITH_INTERVAL for c in (stem, f"{stem}_lo", f"{stem}_hi")),
     "sliding_r",
     "sliding_p_overlap",
 )
-#: The numeric columns (all but session and person).
-MEASURE_COLUMNS: tuple[str, ...] = SUMMARY_COLUMNS[2:]
+#: The numeric columns (all but session, person and role).
+MEASURE_COLUMNS: tuple[str, ...] = SUMMARY_COLUMNS[3:]
 #: The columns whose mean and SD across sessions are given (not the interval bounds, not
 #: the p-values).
 POINT_COLUMNS: tuple[str, ...] = tuple(c for c in MEASURE_COLUMNS
@@ -421,20 +442,21 @@ class StudySummary:
     """Across sessions: per-column mean and SD, and truth-vs-robot W correlation.
 
     ``rows`` is keyed by :func:`result_key` (the session name, or ``session/person`` in a
-    session with several persons); ``people`` gives each key's ``(session, person)``."""
+    session with several persons, ``person`` the analysis' name); ``people`` gives each
+    key's ``(session, person, role)`` cells (:meth:`SessionResult.cells`)."""
 
     rows: dict[str, dict[str, float]]
     mean: dict[str, float]
     sd: dict[str, float]
     truth_vs_robot: Correlation
-    people: dict[str, tuple[str, str]] = field(default_factory=dict)
+    people: dict[str, tuple[str, str, str]] = field(default_factory=dict)
 
     def to_dataframe(self) -> pd.DataFrame:
         """``summary.csv`` as a DataFrame (one row per session and person)."""
         import pandas as pd
 
-        records = [{"session": self.people[k][0], "person": self.people[k][1], **row}
-                   for k, row in self.rows.items()]
+        records = [{"session": self.people[k][0], "person": self.people[k][1],
+                    "role": self.people[k][2], **row} for k, row in self.rows.items()]
         return pd.DataFrame.from_records(records, columns=list(SUMMARY_COLUMNS))
 
 
@@ -450,7 +472,7 @@ def summarize(results: Sequence[SessionResult]) -> StudySummary:
         counts[r.name] = counts.get(r.name, 0) + 1
     keys = [result_key(r, counts[r.name] > 1) for r in results]
     rows = {k: summary_row(r) for k, r in zip(keys, results, strict=True)}
-    people = {k: (r.name, r.person) for k, r in zip(keys, results, strict=True)}
+    people = {k: (r.name, *r.cells()) for k, r in zip(keys, results, strict=True)}
     mean: dict[str, float] = {c: math.nan for c in MEASURE_COLUMNS}
     sd: dict[str, float] = dict(mean)
     for col in POINT_COLUMNS:

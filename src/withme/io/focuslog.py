@@ -17,7 +17,7 @@ from __future__ import annotations
 import csv
 import math
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import IO
 
@@ -28,6 +28,7 @@ from withme.data.cells import (
     TARGET_SEPARATOR,
     UNKNOWN_TEXT,
     format_targets,
+    key_and_role,
     read_role_cell,
     subject_name,
 )
@@ -91,6 +92,8 @@ def read_person_focus_span(
     max_hold: float = MAX_HOLD,
     strict: bool = False,
     one_person: str = ONE_PERSON,
+    keys: dict[str, tuple[str, str | None]] | None = None,
+    key_of: Mapping[str, str] | None = None,
 ) -> tuple[dict[str, FocusTimeline], float]:
     """Read a focus log: one timeline per person, all on one grid of ``config.tick`` s from
     0 to the last sample of any person, and the time of its first row (seconds; a ``?``
@@ -107,6 +110,12 @@ def read_person_focus_span(
     estimate, no study target). A malformed row, a non-finite ``t``, or a person's time
     going back is an error (``file:line``, every one at once); unknown names warn (counted
     as unknown) or, with ``strict``, are errors.
+
+    ``keys``, when given, receives each person's key ``person_<id>`` and role (``None``:
+    none) under the name the timelines have (:func:`withme.data.cells.subject_name`): from
+    the ``role`` column, or, in the form before it, a role's key from ``key_of`` (the names
+    of the folder's ``session.json``, :func:`withme.io.record.keys_of_names`). A one-person
+    ``t,targets`` log gives none.
     """
     p = Path(path)
     rows = parse_csv(read_log_text(p, "Focus log"), p)
@@ -133,8 +142,17 @@ def read_person_focus_span(
         return key if col_role is None or not key else subject_name(
             key, read_role_cell(row[col_role]))
 
-    persons = {person_of(row) for row in rows[1:] if width >= 3 and len(row) == width}
-    persons |= {row[1].strip() for row in rows[1:] if width >= 3 and len(row) == width}
+    persons = {row[1].strip() for row in rows[1:] if width >= 3 and len(row) == width}
+    if col_role is not None:
+        pairs = {(row[1].strip(), read_role_cell(row[col_role])) for row in rows[1:]
+                 if len(row) == width and row[1].strip()}
+        named = {subject_name(key, role): (key, role) for key, role in sorted(
+            pairs, key=lambda pair: (pair[0], pair[1] or ""))}
+    else:
+        named = {name: key_and_role(name, key_of or {}) for name in persons if name}
+    persons |= set(named)
+    if keys is not None and width >= 3:
+        keys.update(named)
     samples: dict[str, tuple[list[float], list[int]]] = {}
     problems: list[str] = []
     unknown: dict[str, int] = {}

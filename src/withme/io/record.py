@@ -177,6 +177,16 @@ def mark_killed(folder: str | Path, pid: int) -> None:
         pass  # a read-only folder: the record still says the run did not end
 
 
+def keys_of_names(record: Mapping[str, Any] | None) -> dict[str, str]:
+    """Each person's ``name`` in a record's ``persons`` -> their key ``person_<id>`` (the
+    tables written before the ``role`` column named a person so); empty without a record."""
+    persons = (record or {}).get("persons")
+    if not isinstance(persons, dict):
+        return {}
+    return {str(v["name"]): str(k) for k, v in persons.items()
+            if isinstance(v, dict) and "name" in v}
+
+
 def read_record(folder: str | Path) -> dict[str, Any] | None:
     """The record of a folder, or ``None`` (absent or unreadable)."""
     try:

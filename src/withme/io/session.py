@@ -21,6 +21,7 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 from withme.data.config import StudyConfig
@@ -76,13 +77,21 @@ def one_person_name(config: StudyConfig) -> str:
 
 
 def read_robot_people(
-    path: Path, config: StudyConfig, strict: bool = False
+    path: Path, config: StudyConfig, strict: bool = False,
+    keys: dict[str, tuple[str, str | None]] | None = None,
 ) -> tuple[dict[str, FocusTimeline], float]:
     """Either log format, told apart by its first line; per person, and the time the log
-    begins (seconds: its first line; in a focus table, its first row, ``?`` included)."""
+    begins (seconds: its first line; in a focus table, its first row, ``?`` included).
+    ``keys``, when given, receives the key and role of each person of a focus table with a
+    person column (see :func:`withme.io.focuslog.read_person_focus_span`; the names of the
+    record of the log's folder give the keys of the form before the ``role`` column)."""
     if _is_focus_csv(path):
+        from withme.io.record import keys_of_names, read_record
+
+        key_of = keys_of_names(read_record(path.parent)) if keys is not None else {}
         people, first = read_person_focus_span(path, config, strict=strict,
-                                               one_person=one_person_name(config))
+                                               one_person=one_person_name(config),
+                                               keys=keys, key_of=key_of)
         return people, max(0.0, first)
     focus = read_robot_log(path, config, strict=strict)
     first = _first_robot_line(path) * config.tick
@@ -246,8 +255,7 @@ def load_people(folder: str | Path, config: StudyConfig, strict: bool = False) -
             said.append(f"warning: {w.message}")
     if not said:
         return session
-    return Session(session.name, session.robot, session.phases, session.coding,
-                   (*session.notes, *dict.fromkeys(said)))
+    return replace(session, notes=(*session.notes, *dict.fromkeys(said)))
 
 
 def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Session:
@@ -262,7 +270,8 @@ def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Sessi
         raise InputFileError(
             f"{root}: no robot focus log (looked for {config.robot_log!r} and {FOCUS_LOG!r})."
         )
-    robot, first = read_robot_people(log, config, strict)
+    keys: dict[str, tuple[str, str | None]] = {}
+    robot, first = read_robot_people(log, config, strict, keys)
     first = min(first, _record_start(root))
     _warn_cut_off(root)
     any_focus = next(iter(robot.values()))
@@ -378,7 +387,7 @@ def _load_people(folder: str | Path, config: StudyConfig, strict: bool) -> Sessi
         warnings.warn(
             f"{phase_source}: no phase overlaps the robot log.", WithmeWarning, stacklevel=2
         )
-    return Session(root.resolve().name, robot, phases, coding, tuple(notes))
+    return Session(root.resolve().name, robot, phases, coding, tuple(notes), keys)
 
 
 def boris_subject(by_subject: dict[str, list[Annotation]], person: str, tier: str,

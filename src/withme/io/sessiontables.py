@@ -182,7 +182,8 @@ def _with_roles(df: pd.DataFrame, record: dict[str, Any]) -> pd.DataFrame:
     after the person. A table written before the ``role`` column named a person with a
     role by the role: their key is the one ``session.json`` gives that name (else the name
     stays, with no key to map it to), and the name is their role."""
-    from withme.data.cells import is_person_key, role_cell
+    from withme.data.cells import key_and_role, role_cell
+    from withme.io.record import keys_of_names
 
     if "person" not in df.columns:
         return df
@@ -190,14 +191,10 @@ def _with_roles(df: pd.DataFrame, record: dict[str, Any]) -> pd.DataFrame:
     if "role" in df.columns:
         _labels(df, ("role",), NO_ROLE_TEXT)
         return df
-    persons = record.get("persons")
-    key_of = {str(v["name"]): str(k) for k, v in persons.items()
-              if isinstance(v, dict) and "name" in v} if isinstance(persons, dict) else {}
-    names = df["person"].tolist()
-    keyed = [is_person_key(n) for n in names]
-    df["person"] = [n if k else key_of.get(n, n) for n, k in zip(names, keyed, strict=True)]
-    df.insert(list(df.columns).index("person") + 1, "role",
-              [role_cell(None if k else n) for n, k in zip(names, keyed, strict=True)])
+    key_of = keys_of_names(record)
+    split = [key_and_role(n, key_of) for n in df["person"].tolist()]
+    df["person"] = [key for key, _ in split]
+    df.insert(list(df.columns).index("person") + 1, "role", [role_cell(r) for _, r in split])
     return df
 
 

@@ -13,6 +13,7 @@ import csv
 import math
 from pathlib import Path
 
+from withme.data.cells import NO_ROLE_TEXT
 from withme.evaluation.study import (
     MEASURE_COLUMNS,
     SUMMARY_COLUMNS,
@@ -28,7 +29,7 @@ def _fmt(value: float) -> str:
 
 
 def write_summary(path: str | Path, summary: StudySummary) -> Path:
-    """``summary.csv``: one row per session and person, columns
+    """``summary.csv``: one row per session and person (key and role), columns
     :data:`withme.evaluation.study.SUMMARY_COLUMNS`; undefined values are empty. The study's mean
     and SD go to ``study.csv`` beside it (:func:`write_study`; withme 0.1 appended them
     here as rows ``mean,all`` and ``sd,all``)."""
@@ -38,8 +39,8 @@ def write_summary(path: str | Path, summary: StudySummary) -> Path:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(SUMMARY_COLUMNS)
         for key, row in summary.rows.items():
-            session, person = summary.people.get(key, (key, ""))
-            w.writerow([session, person, *(_fmt(row[c]) for c in MEASURE_COLUMNS)])
+            session, person, role = summary.people.get(key, (key, "", NO_ROLE_TEXT))
+            w.writerow([session, person, role, *(_fmt(row[c]) for c in MEASURE_COLUMNS)])
     return p
 
 
@@ -77,33 +78,35 @@ def write_ticks(path: str | Path, result: SessionResult) -> Path:
 
 
 def write_phases_table(path: str | Path, results: list[SessionResult]) -> Path:
-    """``phases.csv`` of an analysis: per session, person and phase, its duration (s), W
-    from the robot and from the coding (%), and agreement (%)."""
+    """``phases.csv`` of an analysis: per session, person (key), role (``-`` for none) and
+    phase, its duration (s), W from the robot and from the coding (%), and agreement (%)."""
     p = Path(path)
     with atomic_open(p, "phase table") as f:
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(("session", "person", "phase", "seconds", "withmeness_robot_pct",
+        w.writerow(("session", "person", "role", "phase", "seconds", "withmeness_robot_pct",
                     "withmeness_truth_pct", "agreement_pct"))
         for r in results:
+            cells = r.cells()
             for row in r.per_phase:
-                w.writerow((r.name, r.person, row.phase, f"{row.seconds:.1f}",
+                w.writerow((r.name, *cells, row.phase, f"{row.seconds:.1f}",
                             _fmt(100 * row.withmeness_robot), _fmt(100 * row.withmeness_truth),
                             _fmt(100 * row.agreement)))
     return p
 
 
 def write_confusion(path: str | Path, results: list[SessionResult]) -> Path:
-    """``confusion.csv``: per session and person, the ticks of each (robot, coding) pair of
-    focus labels over the compared ticks (long format: one row per non-zero cell)."""
+    """``confusion.csv``: per session, person (key) and role (``-`` for none), the ticks of
+    each (robot, coding) pair of focus labels over the compared ticks (long format: one row
+    per non-zero cell)."""
     p = Path(path)
     with atomic_open(p, "confusion table") as f:
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(("session", "person", "robot", "coding", "ticks"))
+        w.writerow(("session", "person", "role", "robot", "coding", "ticks"))
         for r in results:
-            labels = r.confusion_labels
+            labels, cells = r.confusion_labels, r.cells()
             for i, a in enumerate(labels):
                 for j, b in enumerate(labels):
                     count = int(r.confusion[i, j])
                     if count:
-                        w.writerow((r.name, r.person, a, b, count))
+                        w.writerow((r.name, *cells, a, b, count))
     return p

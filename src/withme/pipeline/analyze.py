@@ -44,7 +44,7 @@ def analyze_folders(
         write_ticks,
     )
     from withme.progress import bar as progress_bar
-    from withme.report.html import figure_stem
+    from withme.report.html import figure_stem, result_name
 
     started = now()
     names = [f.resolve().name for f in folders]
@@ -75,8 +75,8 @@ def analyze_folders(
         several = len(session.persons) > 1
         for data in session.people():
             result = analyze_session(data, config)
-            stem = f"{result.name}_{result.person}" if several else result.name
-            write_ticks(out / "sessions" / f"{figure_stem(stem, used)}_ticks.csv", result)
+            stem = figure_stem(result_name(result, several), used)
+            write_ticks(out / "sessions" / f"{stem}_ticks.csv", result)
             results.append(result)
         bar.update()
     bar.close()

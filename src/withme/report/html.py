@@ -27,10 +27,11 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
 from withme._version import __version__
+from withme.data.cells import NO_ROLE_TEXT
 from withme.data.config import StudyConfig
 from withme.defaults import DEFAULT_STEP, DEFAULT_TICK, DEFAULT_WINDOW
 from withme.evaluation.agreement import Correlation
-from withme.evaluation.study import SUMMARY_COLUMNS, SessionResult, StudySummary, summary_row
+from withme.evaluation.study import MEASURE_COLUMNS, SessionResult, StudySummary, summary_row
 
 #: Column headers of the summary table.
 COLUMN_TITLES: dict[str, str] = {
@@ -80,6 +81,23 @@ def figure_stem(name: str, used: set[str] | None = None) -> str:
     return stem
 
 
+def result_name(r: SessionResult, several: bool) -> str:
+    """What the files of a session's result are named after (before :func:`figure_stem`
+    makes it safe): the session, and when it has ``several`` persons the person's key and
+    their role when they have one (``track_person_1_Child``; a log without keys: the
+    analysis' name, ``track_Child``)."""
+    if not several:
+        return r.name
+    person, role = r.cells()
+    return f"{r.name}_{person}" + (f"_{role}" if r.role and role != person else "")
+
+
+def shown_person(person: str, role: str) -> str:
+    """A person as the report shows them: the role first when they have one, with their key
+    (``Child (person_1)``), else the key; ``person`` and ``role`` the tables' cells."""
+    return person if role == NO_ROLE_TEXT or role == person else f"{role} ({person})"
+
+
 class Shown(NamedTuple):
     """A number as the report shows it, with its 95 % interval (``lo``, ``hi``) or None."""
 
@@ -100,7 +118,7 @@ def _shown_columns(results: Sequence[SessionResult]) -> list[str]:
     """The summary's point columns that are defined for at least one session (a study
     without coding shows no coding columns rather than a page of n/a)."""
     rows = [summary_row(r) for r in results]
-    return [c for c in SUMMARY_COLUMNS[2:]
+    return [c for c in MEASURE_COLUMNS
             if not c.endswith(("_lo", "_hi", "_p_overlap"))
             and any(math.isfinite(row[c]) for row in rows)]
 
@@ -108,10 +126,10 @@ def _shown_columns(results: Sequence[SessionResult]) -> list[str]:
 def _summary(results: Sequence[SessionResult], summary: StudySummary) -> dict[str, Any]:
     """The summary table: a row per session (and person), then the mean and SD rows."""
     cols = _shown_columns(results)
-    several = any(p[1] != results[0].person for p in summary.people.values()) if results \
-        else False
-    rows = [{"name": summary.people[k][0], "person": summary.people[k][1], "stat": False,
-             "cells": [_shown(c, row) for c in cols]} for k, row in summary.rows.items()]
+    several = len({p[1:] for p in summary.people.values()}) > 1
+    rows = [{"name": summary.people[k][0], "person": shown_person(*summary.people[k][1:]),
+             "stat": False, "cells": [_shown(c, row) for c in cols]}
+            for k, row in summary.rows.items()]
     if len(rows) > 1:
         rows += [{"name": name, "person": "", "stat": True,
                   "cells": [_shown(c, row, interval=False) for c in cols]}
@@ -186,7 +204,8 @@ def _session(r: SessionResult, several: bool, stem: str, svg: str,
     row = summary_row(r)
     coded = r.coding is not None
     total = round(r.duration)
-    label = f"{r.name} — {r.person}" if several else r.name
+    person = shown_person(*r.cells())
+    label = f"{r.name} — {person}" if several else r.name
     per_phase = []
     for p in r.per_phase:
         cells = [f"{p.seconds:.1f}", format_value("x_pct", 100 * p.withmeness_robot)]
@@ -201,7 +220,7 @@ def _session(r: SessionResult, several: bool, stem: str, svg: str,
     if not svg.startswith("<svg "):
         raise ValueError("a session figure's SVG must start with '<svg '")
     return {
-        "name": r.name, "person": r.person, "several": several, "label": label, "stem": stem,
+        "name": r.name, "person": person, "several": several, "label": label, "stem": stem,
         "coded": coded, "duration": f"{total // 60}:{total % 60:02d}",
         "tracking": "n/a" if math.isnan(r.tracking) else f"{100 * r.tracking:.1f}",
         "sliding_r": format_correlation(r.sliding_r) if coded else "no coding",
@@ -312,7 +331,7 @@ def write_report(
     colour = _share_colours(share_names)
     for r in results:
         several = counts[r.name] > 1
-        stem = figure_stem(f"{r.name}_{r.person}" if several else r.name, used)
+        stem = figure_stem(result_name(r, several), used)
         canvas, _files = write_session_figure(r, fig_dir / stem)
         sessions.append(_session(r, several, stem, canvas.svg(standalone=False),
                                  _shares(r, colour)))
