@@ -221,3 +221,25 @@ def test_report_header_says_where_the_numbers_come_from(tmp_path: Path) -> None:
     assert hashlib.sha256(b"0:robot\n").hexdigest() in head
     assert f"<code>{data}</code></td><td class=\"num\">8</td>" in head
     assert "before the first line unknown" in head and "tolerance 10 s" in head
+
+
+def test_a_person_is_shown_by_role_and_key_and_files_are_named_by_both(tmp_path: Path) -> None:
+    """Three people of one session's tables: person_1 seated as Child from the start,
+    person_2 without a role and then as Facilitator (a role from mid-way: two rows of one
+    key). The report shows the role first with the key, the key alone without a role; the
+    figures are named by key and role, made safe (a ``/`` in a role) and unique."""
+    base = make_result("s1")
+    who = [("Child/1", "person_1", "Child/1"), ("person_2", "person_2", None),
+           ("Facilitator", "person_2", "Facilitator")]
+    results = [dataclasses.replace(base, person=name, key=key, role=role)
+               for name, key, role in who]
+    summary = summarize(results)
+    assert list(summary.people.values()) == [("s1", "person_1", "Child/1"),
+                                             ("s1", "person_2", "-"),
+                                             ("s1", "person_2", "Facilitator")]
+    html = write_report(results, summary, tmp_path, config=CONFIG).read_text(encoding="utf-8")
+    for shown in ("Child/1 (person_1)", "person_2", "Facilitator (person_2)"):
+        assert f"<tr><td>s1</td><td>{shown}</td>" in html, shown  # summary and shares
+        assert f"<summary>s1 — {shown}</summary>" in html, shown
+    assert sorted(p.name for p in (tmp_path / "figures").glob("*.svg")) == [
+        "s1_person_1_Child_1.svg", "s1_person_2.svg", "s1_person_2_Facilitator.svg"]
