@@ -15,6 +15,8 @@ from withme.data.timeline import (
     filter_gaze_shifts,
     interval_from_ticks,
     runs,
+    tick_of,
+    tick_ranges,
     ticks_from_interval,
 )
 from withme.errors import WithmeError
@@ -37,6 +39,18 @@ def test_half_open_interval_to_ticks() -> None:
     assert ticks_from_interval(3.2, 3.7, 0.0, 0.1) == (32, 37)
     assert ticks_from_interval(-5.0, 0.25, 0.0, 0.1, n=10) == (0, 3)
     assert ticks_from_interval(0.5, 0.5, 0.0, 0.1) == (5, 5)
+
+
+def test_huge_times_neither_overflow_nor_warn() -> None:
+    """A BORIS STOP at 1e308 s (a fuzz finding, seed 484586332): dividing by the tick gave
+    inf with numpy's overflow warning; the tick is clipped far beyond any grid, silently."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert tick_of(1e308, 0.0, 0.1) == 10**15
+        assert tick_of(-1e308, 0.0, 0.1) == -(10**15)
+        assert tick_ranges([(0.0, 1e308)], 0.0, 0.1, 50).tolist() == [[0, 50]]
 
 
 @given(

@@ -121,6 +121,20 @@ def test_a_pipe_as_video_is_refused_before_work(files: Path) -> None:
     assert "Traceback" not in done.stderr and not (files / "out").exists()
 
 
+def test_a_home_of_a_user_that_does_not_exist_is_a_problem_named(files: Path) -> None:
+    """``~nobody-here/v.mp4`` (a fuzz finding, seed 484586332: pathlib raised RuntimeError
+    "Could not determine home directory") is one of the manifest's problems, as a video and
+    as a scene."""
+    m = files / "study.csv"
+    m.write_text("session,video,scene\ns1,~no-such-user-x/v.mp4,hri2016\n"
+                 "s2,clips/a.mp4,~no-such-user-x/scene.toml\n")
+    with pytest.raises(WithmeError) as err:
+        read_manifest(m)
+    text = str(err.value)
+    assert "study.csv:2: video '~no-such-user-x/v.mp4': no such user for '~'" in text
+    assert "study.csv:3: scene '~no-such-user-x/scene.toml': no such user for '~'" in text
+
+
 def test_empty_manifest(files: Path) -> None:
     (files / "e.csv").write_text("")
     with pytest.raises(WithmeError, match="the manifest is empty"):

@@ -73,7 +73,8 @@ def check_targets(targets: Iterable[str]) -> tuple[str, ...]:
 
 def tick_of(t: float | ArrayLike, start: float, dt: float) -> NDArray[np.int64]:
     """Index of the first tick whose time is at or after ``t`` (``ceil((t - start) / dt)``)."""
-    x = (np.asarray(t, dtype=np.float64) - start) / dt
+    with np.errstate(over="ignore"):  # 1e308 s / 0.1 s is inf, clipped below
+        x = (np.asarray(t, dtype=np.float64) - start) / dt
     # clip far beyond any grid, so that huge or infinite times cannot overflow the int cast
     return np.ceil(np.clip(x, -1e15, 1e15) - _TICK_EPS).astype(np.int64)
 

@@ -117,6 +117,16 @@ def _exists(path: Path) -> bool:
         return False
 
 
+def _expanded(value: str, base: Path) -> Path | None:
+    """The path ``value`` of a manifest cell, ``~`` expanded, relative to ``base``; None
+    when it names a ``~user`` this machine does not have."""
+    try:
+        full = Path(value).expanduser()
+    except RuntimeError:  # pathlib: "Could not determine home directory."
+        return None
+    return full if full.is_absolute() else base / full
+
+
 def _readable_kind(path: Path) -> bool:
     """Whether ``path`` is a regular file or a folder (a pipe, a socket or a device would
     block the batch's input hashes, which read every input whole before any work)."""
@@ -184,8 +194,12 @@ def read_manifest(path: str | Path) -> Manifest:
                 if col == "video":
                     problems.append(f"{where}: empty 'video'")
                 continue
-            full = Path(value).expanduser()
-            full = full if full.is_absolute() else base / full
+            expanded = _expanded(value, base)
+            if expanded is None:
+                problems.append(f"{where}: {col} {shorten(value)}: no such user for '~'")
+                paths[col] = None
+                continue
+            full = expanded
             if not _exists(full):
                 problems.append(f"{where}: {col} {shorten(value)}: {shorten(str(full), 200)} "
                                 "does not exist")
@@ -198,15 +212,15 @@ def read_manifest(path: str | Path) -> Manifest:
         if not scene_value:
             problems.append(f"{where}: empty 'scene'")
         else:
-            full = Path(scene_value).expanduser()
-            full = full if full.is_absolute() else base / full
-            if _exists(full):
-                scene = full
+            scene_path = _expanded(scene_value, base)
+            if scene_path is not None and _exists(scene_path):
+                scene = scene_path
+            elif scene_path is None and scene_value not in SCENES:
+                problems.append(f"{where}: scene {shorten(scene_value)}: no such user for '~'")
             elif scene_value not in SCENES:
                 problems.append(
-                    f"{where}: scene {shorten(scene_value)}: {shorten(str(full), 200)} does not "
-                    "exist and it is not a "
-                    f"built-in scene ({', '.join(sorted(SCENES))})"
+                    f"{where}: scene {shorten(scene_value)}: {shorten(str(scene_path), 200)} "
+                    f"does not exist and it is not a built-in scene ({', '.join(sorted(SCENES))})"
                 )
         preset = row.get("preset", "") or None
         if preset is not None and preset not in PRESETS:
