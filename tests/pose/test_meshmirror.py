@@ -160,3 +160,30 @@ def test_presence_is_the_crops_own_run(astronaut: np.ndarray) -> None:
     assert presence == same == alone
     assert np.array_equal(skipped, single)
     assert not np.allclose(averaged, single, atol=0.05)
+
+
+@needs_mesh
+@pytest.mark.parametrize("bgr", [True, False])
+def test_the_mirror_crop_is_the_warp_of_the_mirrored_map(astronaut: np.ndarray, bgr: bool) -> None:
+    """The mirror image is read out of the crop's own warp made one pixel wider (no second
+    warp): it must be, pixel for pixel, the warp with the mirrored map, for crops inside
+    the image, across its edges, turned, and smaller or larger than the input."""
+    from withme.pose import create_estimator
+    from withme.pose.facemesh import LANDMARK_SIZE, Roi, _crop_rgb, mirrored_matrix
+
+    landmarker = create_estimator("mesh").landmarker  # type: ignore[attr-defined]
+    image = astronaut if bgr else np.ascontiguousarray(astronaut[..., ::-1])
+    h, w = image.shape[:2]
+    rng = np.random.default_rng(3)
+    warp = {"flags": cv2.INTER_LINEAR, "borderMode": cv2.BORDER_REPLICATE}
+    for _ in range(200):
+        roi = Roi(rng.uniform(-0.2 * w, 1.2 * w), rng.uniform(-0.2 * h, 1.2 * h),
+                  rng.uniform(20, 1.5 * max(w, h)), rng.uniform(-np.pi, np.pi))
+        m = roi.corner_matrix(LANDMARK_SIZE)
+        crop, flipped = landmarker._crop(image, m, bgr, True)
+        assert np.array_equal(crop, _crop_rgb(image, m, LANDMARK_SIZE, bgr, **warp))
+        mirrored = _crop_rgb(image, mirrored_matrix(m, LANDMARK_SIZE), LANDMARK_SIZE, bgr, **warp)
+        assert np.array_equal(flipped, mirrored)
+        assert crop.flags.c_contiguous and flipped.flags.c_contiguous
+    crop_alone, none = landmarker._crop(image, m, bgr, False)
+    assert none is None and np.array_equal(crop_alone, crop)

@@ -150,7 +150,9 @@ class Roi:
 
 def mirrored_matrix(m: FloatArray, out: int) -> FloatArray:
     """The crop map ``m`` of :meth:`Roi.corner_matrix` followed by the mirror image about
-    the crop's centre (crop pixel ``out / 2`` in that convention): x -> ``out - x``."""
+    the crop's centre (crop pixel ``out / 2`` in that convention): x -> ``out - x``.
+    :class:`FaceLandmarker` reads that crop out of the crop of ``m`` made one pixel wider
+    (its columns ``out`` to 1), which is the same pixels."""
     flipped = np.array(m, dtype=np.float64)
     flipped[0] = -flipped[0]
     flipped[0, 2] += out
@@ -306,8 +308,9 @@ def _roi_from_points(
 
 
 def _crop_rgb(image: NDArray[np.uint8], m: FloatArray, size: int, bgr: bool,
-              **warp: Any) -> NDArray[np.uint8]:
-    """``cv2.warpAffine`` of ``image`` to a ``size`` square, in RGB order: a BGR image
+              width: int | None = None, **warp: Any) -> NDArray[np.uint8]:
+    """``cv2.warpAffine`` of ``image`` to a ``size`` square (``width`` columns when given),
+    in RGB order: a BGR image
     (``bgr``) is warped as it is and only the crop's channels swapped, which gives the same
     pixels as warping its RGB copy (the channels are interpolated apart) without
     converting the whole frame. The swap is ``cv2.cvtColor`` into a new contiguous crop
@@ -315,7 +318,7 @@ def _crop_rgb(image: NDArray[np.uint8], m: FloatArray, size: int, bgr: bool,
     follows about 130 us slower per network call."""
     import cv2
 
-    crop = np.asarray(cv2.warpAffine(image, m, (size, size), **warp), dtype=np.uint8)
+    crop = np.asarray(cv2.warpAffine(image, m, (width or size, size), **warp), dtype=np.uint8)
     return np.asarray(cv2.cvtColor(crop, cv2.COLOR_BGR2RGB), dtype=np.uint8) if bgr else crop
 
 
@@ -484,21 +487,31 @@ class FaceLandmarker:
         self.net = Network(model, runtime)
         self.mirror = bool(mirror)
 
-    def _run(
-        self, rgb: NDArray[np.uint8], m: FloatArray, bgr: bool
-    ) -> tuple[FloatArray, float]:
-        """The network on the crop of affine map ``m``: (468, 3) crop positions and the
-        face-presence logit."""
+    def _crop(
+        self, rgb: NDArray[np.uint8], m: FloatArray, bgr: bool, mirror: bool
+    ) -> tuple[NDArray[np.uint8], NDArray[np.uint8] | None]:
+        """The crop of affine map ``m`` (192x192, RGB) and, with ``mirror``, its mirror
+        image about its centre (the crop of ``mirrored_matrix(m, 192)``). The mirror image
+        is read out of the same warp made one pixel wider on the right: its columns 192 to
+        1, right to left, are that crop pixel for pixel (the warp gives each output pixel
+        from its own position alone; tested), so it costs no second warp."""
         import cv2
 
         # MediaPipe's face_landmark graph: ImageToTensorCalculator, border replicated (its
         # default, BORDER_UNSPECIFIED)
         crop = _crop_rgb(
-            rgb, m, LANDMARK_SIZE, bgr, flags=cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_REPLICATE,
+            rgb, m, LANDMARK_SIZE, bgr, width=LANDMARK_SIZE + int(mirror),
+            flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE,
         )
-        blob = crop.astype(np.float32) * np.float32(1 / 255.0)
-        outs = self.net(blob)
+        if not mirror:
+            return crop, None
+        flipped = np.asarray(cv2.flip(crop[:, 1:], 1), dtype=np.uint8)
+        return np.ascontiguousarray(crop[:, :LANDMARK_SIZE]), flipped
+
+    def _infer(self, crop: NDArray[np.uint8]) -> tuple[FloatArray, float]:
+        """The network on one 192x192 RGB crop: (468, 3) crop positions and the
+        face-presence logit."""
+        outs = self.net(crop.astype(np.float32) * np.float32(1 / 255.0))
         pts = next(o for o in outs if o.size == 468 * 3).reshape(468, 3).astype(np.float64)
         flag = float(next(o for o in outs if o.size == 1).reshape(-1)[0])
         return pts, flag
@@ -513,13 +526,13 @@ class FaceLandmarker:
         The presence score is the crop's own run's, as MediaPipe's (its thresholds are
         made for that score), not an average with the mirror image's; when it is below
         ``min_presence`` the mirror image is not run (the face will not be kept)."""
-        m = roi.corner_matrix(LANDMARK_SIZE)
-        pts, flag = self._run(rgb, m, bgr)
+        crop, flipped = self._crop(rgb, roi.corner_matrix(LANDMARK_SIZE), bgr, self.mirror)
+        pts, flag = self._infer(crop)
         presence = 1.0 / (1.0 + math.exp(-max(-80.0, min(80.0, flag))))
-        if self.mirror and presence >= min_presence:
+        if flipped is not None and presence >= min_presence:
             # the crop mirrored about its centre: x -> out - x, the same map that takes its
             # landmarks back
-            pts2, _ = self._run(rgb, mirrored_matrix(m, LANDMARK_SIZE), bgr)
+            pts2, _ = self._infer(flipped)
             pts2[:, 0] = LANDMARK_SIZE - pts2[:, 0]
             pts = 0.5 * (pts + pts2[MIRROR_MAP])
         xy = roi.to_image(pts, LANDMARK_SIZE)
