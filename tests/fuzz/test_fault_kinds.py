@@ -3,7 +3,7 @@ a disk that fills up at a random point of a run, and two runs on one ``--out`` s
 random time apart; each on ``track``, ``attend``, ``analyze``, ``export-elan`` or
 ``batch`` (drawn).
 
-What must hold after each fault, besides what :func:`fuzz.test_faults.check_folder` checks
+What must hold after each fault, besides what :func:`fuzz.faults.check_folder` checks
 (nothing half-written presented as whole):
 
 * **a signal**: the run ends within 30 s with the shell's status for the signal (or 0 when
@@ -27,7 +27,6 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
@@ -35,69 +34,18 @@ import pytest
 
 import hardening as h
 from fuzz.engine import TALLY, Tally, assert_no_findings, count, rng_for, run_one
-from fuzz.test_faults import FPS, _digest, _env, _face_video, _group, _whole_run, check_folder
+from fuzz.faults import (
+    Recipe,
+    assert_result,
+    check_folder,
+    child_env,
+    digest,
+    live_group,
+    recipes,
+    whole_run,
+)
 
 pytestmark = pytest.mark.filterwarnings("ignore::withme.errors.WithmeWarning")
-
-
-@dataclass(frozen=True)
-class Recipe:
-    """How to make the inputs of one command in a folder (returning the input files) and
-    its command line writing into ``out``; the exit statuses it may end with."""
-
-    make: Callable[[Path], list[Path]]
-    argv: Callable[[Path, Path], list[str]]
-    codes: tuple[int, ...] = (0,)
-
-
-def _recipes(root: Path) -> dict[str, Recipe]:
-    video = _face_video(root / "face.mp4", 30)
-    poses = "source,frame,t,face,yaw,pitch,roll,x,y,z,quality,person\n" + "".join(
-        f"v.mp4,{i},{i / FPS:.4f},0,{(i % 60) - 30},-5.0,2.0,0.01,0.02,0.6,0.9,0\n"
-        for i in range(3000))
-
-    def video_inputs(run: Path) -> list[Path]:
-        run.mkdir(parents=True, exist_ok=True)
-        os.link(video, run / "v.mp4")
-        h.write(run / "p.csv", "start,end,phase\n0,2,Presentation\n2,3,Break\n")
-        return [run / "v.mp4", run / "p.csv"]
-
-    def batch_inputs(run: Path) -> list[Path]:
-        files = video_inputs(run)
-        return [*files, h.write(run / "study.csv", "session,video,scene,preset,phases\n"
-                                "a,v.mp4,hri2016,hri2016,p.csv\nb,v.mp4,hri2016,hri2016,p.csv\n")]
-
-    def attend_inputs(run: Path) -> list[Path]:
-        return [h.write(run / "poses.csv", poses), h.write(run / "scene.toml", h.SCENE),
-                h.write(run / "tablet.csv", h.TRAJECTORY), h.write(run / "study.toml", h.CONFIG)]
-
-    def session_inputs(run: Path) -> list[Path]:
-        h.session(run / "s")
-        h.write(run / "v.mp4", b"linked by the ELAN file, not read")
-        return [run / "s" / "capturedFoA.csv", run / "s" / "coding.eaf", run / "v.mp4"]
-
-    return {
-        "track": Recipe(video_inputs, lambda run, out: [
-            "track", str(run / "v.mp4"), "--scene", "hri2016", "--preset", "hri2016",
-            "--phases", str(run / "p.csv"), "--out", str(out), "--no-progress", "--no-show",
-            "--quiet"]),
-        "attend": Recipe(attend_inputs, lambda run, out: [
-            "attend", str(run / "poses.csv"), "--scene", str(run / "scene.toml"),
-            "--config", str(run / "study.toml"), "--out", str(out), "--quiet"]),
-        "analyze": Recipe(session_inputs, lambda run, out: [
-            "analyze", str(run / "s"), "--preset", "hri2016", "--out", str(out), "--quiet"]),
-        "export-elan": Recipe(session_inputs, lambda run, out: [
-            "export-elan", str(run / "s"), "--preset", "hri2016", "--video", str(run / "v.mp4"),
-            "--out", str(out / "s.eaf")]),
-        "batch": Recipe(batch_inputs, lambda run, out: [
-            "batch", str(run / "study.csv"), "--out", str(out), "--workers", "2", "--quiet",
-            "--no-report"], codes=(0, 1)),
-    }
-
-
-def _assert_result(done: subprocess.CompletedProcess[str], codes: tuple[int, ...]) -> None:
-    assert done.returncode in codes and "Traceback" not in done.stderr, \
-        (done.returncode, done.stderr[-2000:])
 
 
 def _temporaries(root: Path) -> list[Path]:
@@ -112,16 +60,16 @@ def _faults(name: str, root: Path, one: Callable[[random.Random, str, Recipe, Pa
     fault left a result ("ok") or stopped the command cleanly ("error")."""
     tally = TALLY.setdefault(name, Tally())
     rng = rng_for(name)
-    recipes = _recipes(root)
+    by_name = recipes(root)
     took: dict[str, float] = {}
     for k in range(count(1)):
-        command = rng.choice(sorted(recipes))
-        recipe = recipes[command]
+        command = rng.choice(sorted(by_name))
+        recipe = by_name[command]
         if command not in took:
             recipe.make(root / f"calibrate-{command}")
-            took[command], done = _whole_run(recipe.argv(root / f"calibrate-{command}",
-                                                   root / f"calibrate-{command}" / "out"))
-            _assert_result(done, recipe.codes)
+            took[command], done = whole_run(recipe.argv(root / f"calibrate-{command}",
+                                                        root / f"calibrate-{command}" / "out"))
+            assert_result(done, recipe.codes)
         run = root / f"run{k}"
         found = len(tally.findings)
         run_one(tally, f"{name} #{k} ({command}; folder {run})",
@@ -137,12 +85,12 @@ SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
 def test_a_stopping_signal_at_a_random_moment(tmp_path: Path) -> None:
     def one(rng: random.Random, command: str, recipe: Recipe, run: Path, took: float) -> str:
         inputs = recipe.make(run)
-        before = _digest(inputs)
+        before = digest(inputs)
         signum = rng.choice(SIGNALS)
         after = rng.uniform(0.0, took)
         proc = subprocess.Popen([sys.executable, "-m", "withme", *recipe.argv(run, run / "out")],
-                                env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                text=True, start_new_session=True)
+                                env=child_env(), stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True, start_new_session=True)
         try:
             try:
                 _, err = proc.communicate(timeout=after)
@@ -152,11 +100,11 @@ def test_a_stopping_signal_at_a_random_moment(tmp_path: Path) -> None:
                 _, err = proc.communicate(timeout=30)
                 sent = True
             deadline = time.monotonic() + 10
-            while _group(proc.pid) and time.monotonic() < deadline:
+            while live_group(proc.pid) and time.monotonic() < deadline:
                 time.sleep(0.2)
-            assert not _group(proc.pid), f"processes {_group(proc.pid)} outlived the run"
+            assert not live_group(proc.pid), f"processes {live_group(proc.pid)} outlived the run"
         finally:
-            for pid in _group(proc.pid):
+            for pid in live_group(proc.pid):
                 os.kill(pid, signal.SIGKILL)
         what = f"{signal.Signals(signum).name} after {after:.2f} s of {took:.2f}"
         assert "Traceback" not in err, (what, err[-2000:])
@@ -166,13 +114,13 @@ def test_a_stopping_signal_at_a_random_moment(tmp_path: Path) -> None:
             # ends the process the way the system does (no output at all)
             assert proc.returncode in (128 + signum, 130, -signum), (what, proc.returncode)
             assert proc.returncode == -signum or err.strip(), (what, "no word of the stop")
-        assert _digest(inputs) == before, (what, "an input changed")
+        assert digest(inputs) == before, (what, "an input changed")
         check_folder(run)
         if proc.returncode in recipe.codes:
             return "ok"
-        _, again = _whole_run(recipe.argv(run, run / "out"))
-        _assert_result(again, recipe.codes)
-        assert _digest(inputs) == before, (what, "an input changed on the rerun")
+        _, again = whole_run(recipe.argv(run, run / "out"))
+        assert_result(again, recipe.codes)
+        assert digest(inputs) == before, (what, "an input changed on the rerun")
         check_folder(run)
         return "error"  # stopped, then redone
 
@@ -207,14 +155,14 @@ def test_a_disk_that_fills_up_at_a_random_point(tmp_path: Path) -> None:
 
     def one(rng: random.Random, command: str, recipe: Recipe, run: Path, took: float) -> str:
         inputs = recipe.make(run)
-        before = _digest(inputs)
+        before = digest(inputs)
         if command not in needs:  # the size of the outputs of a whole run
             needs[command] = _size(tmp_path / f"calibrate-{command}" / "out")
         size = rng.randint(4096, max(8192, needs[command] + needs[command] // 4))
         disk = run / "disk"
         assert _mount(disk, size)
         try:
-            _, done = _whole_run(recipe.argv(run, disk / "out"))
+            _, done = whole_run(recipe.argv(run, disk / "out"))
             what = f"a {size} B disk, {needs[command]} B written by a whole run"
             assert "Traceback" not in done.stderr, (what, done.stderr[-2000:])
             if done.returncode not in recipe.codes:
@@ -222,14 +170,14 @@ def test_a_disk_that_fills_up_at_a_random_point(tmp_path: Path) -> None:
             elif done.returncode == 1:  # batch: a session that failed is named
                 assert (disk / "out" / "failures.csv").exists(), (what, done.stderr[-2000:])
             assert not _temporaries(disk), (what, _temporaries(disk))
-            assert _digest(inputs) == before, (what, "an input changed")
+            assert digest(inputs) == before, (what, "an input changed")
             check_folder(disk)
             if done.returncode == 0:
                 return "ok"
             subprocess.run(["mount", "-o", "remount,size=256m", str(disk)], check=True)
-            _, again = _whole_run(recipe.argv(run, disk / "out"))
-            _assert_result(again, (0,))
-            assert _digest(inputs) == before, (what, "an input changed on the rerun")
+            _, again = whole_run(recipe.argv(run, disk / "out"))
+            assert_result(again, (0,))
+            assert digest(inputs) == before, (what, "an input changed on the rerun")
             check_folder(disk)
             return "error"  # stopped by the full disk, then redone
         finally:
@@ -241,13 +189,13 @@ def test_a_disk_that_fills_up_at_a_random_point(tmp_path: Path) -> None:
 def test_two_runs_on_one_out(tmp_path: Path) -> None:
     def one(rng: random.Random, command: str, recipe: Recipe, run: Path, took: float) -> str:
         inputs = recipe.make(run)
-        before = _digest(inputs)
+        before = digest(inputs)
         gap = rng.uniform(0.0, took)
         argv = [sys.executable, "-m", "withme", *recipe.argv(run, run / "out")]
-        first = subprocess.Popen(argv, env=_env(), stdout=subprocess.DEVNULL,
+        first = subprocess.Popen(argv, env=child_env(), stdout=subprocess.DEVNULL,
                                  stderr=subprocess.PIPE, text=True)
         time.sleep(gap)
-        second = subprocess.Popen(argv, env=_env(), stdout=subprocess.DEVNULL,
+        second = subprocess.Popen(argv, env=child_env(), stdout=subprocess.DEVNULL,
                                   stderr=subprocess.PIPE, text=True)
         ends = []
         for proc in (first, second):
@@ -263,7 +211,7 @@ def test_two_runs_on_one_out(tmp_path: Path) -> None:
             if code not in recipe.codes:
                 h.clean_error(code, err)
         assert any(code in recipe.codes for code, _ in ends), (what, ends)
-        assert _digest(inputs) == before, (what, "an input changed")
+        assert digest(inputs) == before, (what, "an input changed")
         check_folder(run)
         return "ok" if all(code in recipe.codes for code, _ in ends) else "error"
 
