@@ -21,6 +21,7 @@ import pytest
 from withme.errors import WithmeWarning
 from withme.io.files import (
     _temporary_filename,
+    atomic_open,
     remove_stale_temporaries,
     temporary_owner,
     write_text_atomic,
@@ -121,6 +122,47 @@ def test_the_next_write_removes_the_dead_runs_temporaries_only(tmp_path: Path,
     assert {n: (tmp_path / "s" / n).read_bytes() for n in user} == user
     assert (tmp_path / "s" / "summary.txt").read_text() == "done\n"
     assert remove_stale_temporaries(tmp_path / "s") == []  # looked at once per process
+
+
+def test_a_write_without_sync_is_as_atomic_and_sweeps_the_same(
+        tmp_path: Path, live_pid: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``durable=False`` (a batch worker's progress file, rewritten 5 times a second) skips
+    only the sync to disk: the same temporary name while it is written (so that a run
+    killed mid-write leaves one the next write removes), the dead's temporaries removed
+    with the same warning, the file replaced whole. The syncs are counted by a wrapper
+    that still makes them."""
+    synced: list[int] = []
+    real_fsync = os.fsync
+
+    def counted(fd: int) -> None:
+        synced.append(fd)
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", counted)
+    dead = _dead_pid()
+    user, stale, held = _folder(tmp_path / "s", dead, live_pid)
+    target = tmp_path / "s" / "a.json"
+    target.write_text('{"frames": 0}', encoding="utf-8")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with atomic_open(target, "progress file", durable=False) as f:
+            f.write('{"frames": 25}')
+            writing = [n for n in os.listdir(tmp_path / "s") if n not in user
+                       and n not in held and n != "a.json"]
+            assert writing == [_temporary_filename("a.json", os.getpid())]
+            assert temporary_owner(writing[0]) == os.getpid()
+            assert target.read_text(encoding="utf-8") == '{"frames": 0}'  # not yet replaced
+    messages = [str(w.message) for w in caught if issubclass(w.category, WithmeWarning)]
+    assert len(messages) == 1 and f"removed {len(stale)} temporary file(s)" in messages[0]
+    assert target.read_text(encoding="utf-8") == '{"frames": 25}'
+    assert synced == []
+    assert write_text_atomic(target, '{"frames": 50}', "progress file",
+                             durable=False).read_text(encoding="utf-8") == '{"frames": 50}'
+    assert synced == []
+    write_text_atomic(tmp_path / "s" / "summary.txt", "done\n", "summary")  # durable
+    assert len(synced) == 1
+    left = {p.name for p in (tmp_path / "s").iterdir()}
+    assert left == set(user) | set(held) | {"a.json", "summary.txt"}
 
 
 def _attend(poses: Path, out: Path) -> list[str]:

@@ -143,7 +143,8 @@ def track(source: Any, scene: Any, config: Any, out_dir: Path, *, phases: Path |
 
 class _Progress:
     """The worker's progress file: ``{"pid", "host", "frames", "done"}`` (frames of video
-    covered), replaced atomically at most every 0.2 s."""
+    covered), replaced atomically at most every 0.2 s; not synced to disk (only the live
+    batch reads it, and it is removed when the batch ends)."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -160,7 +161,7 @@ class _Progress:
         self._last = now
         write_text_atomic(self.path, json.dumps({"pid": self.pid, "host": self.host,
                                                  "frames": frames, "done": done}),
-                          "progress file")
+                          "progress file", durable=False)
 
 
 def run_session(task: SessionTask) -> SessionOutcome:

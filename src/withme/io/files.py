@@ -357,24 +357,32 @@ def atomic_path(path: str | Path, what: str = "file") -> Iterator[Path]:
 
 
 @contextmanager
-def atomic_open(path: str | Path, what: str = "file", binary: bool = False) -> Iterator[IO[Any]]:
+def atomic_open(path: str | Path, what: str = "file", binary: bool = False, *,
+                durable: bool = True) -> Iterator[IO[Any]]:
     """``with atomic_open(out, "summary table") as f:`` an open file (UTF-8 text with
     ``newline=""``, or binary) written through :func:`atomic_path`; flushed and synced to
-    disk before the rename, so that a full disk is seen here and not after."""
+    disk before the rename, so that a full disk is seen here and not after.
+    ``durable=False`` skips the sync (only flushed): the replace stays atomic (a reader
+    sees the old file or the new one, never a torn one), but after a power cut the file
+    may be empty or old, and a full disk may go unseen until the system writes it back.
+    For a file rewritten often that only a live run reads (a worker's progress file)."""
     with atomic_path(path, what) as tmp:
         f: IO[Any]
         f = tmp.open("wb") if binary else tmp.open("w", encoding="utf-8", newline="")
         try:
             yield f
             f.flush()
-            os.fsync(f.fileno())
+            if durable:
+                os.fsync(f.fileno())
         finally:
             f.close()
 
 
-def write_text_atomic(path: str | Path, text: str, what: str = "file") -> Path:
-    """Write ``text`` (UTF-8) as the whole of ``path``, atomically (:func:`atomic_open`)."""
-    with atomic_open(path, what) as f:
+def write_text_atomic(path: str | Path, text: str, what: str = "file", *,
+                      durable: bool = True) -> Path:
+    """Write ``text`` (UTF-8) as the whole of ``path``, atomically (:func:`atomic_open`;
+    ``durable=False``: without syncing it to disk, see there)."""
+    with atomic_open(path, what, durable=durable) as f:
         f.write(text)
     return Path(path)
 
