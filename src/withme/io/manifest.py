@@ -117,12 +117,14 @@ def _exists(path: Path) -> bool:
         return False
 
 
-def _expanded(value: str, base: Path) -> Path | None:
+def _expanded(value: str, base: Path, place: str, problems: list[str]) -> Path | None:
     """The path ``value`` of a manifest cell, ``~`` expanded, relative to ``base``; None
-    when it names a ``~user`` this machine does not have."""
+    when it names a ``~user`` this machine does not have, which is then one of the
+    ``problems``, named by ``place`` (the row and the column: ``study.csv:3: video``)."""
     try:
         full = Path(value).expanduser()
     except RuntimeError:  # pathlib: "Could not determine home directory."
+        problems.append(f"{place} {shorten(value)}: no such user for '~'")
         return None
     return full if full.is_absolute() else base / full
 
@@ -194,29 +196,25 @@ def read_manifest(path: str | Path) -> Manifest:
                 if col == "video":
                     problems.append(f"{where}: empty 'video'")
                 continue
-            expanded = _expanded(value, base)
-            if expanded is None:
-                problems.append(f"{where}: {col} {shorten(value)}: no such user for '~'")
-                paths[col] = None
-                continue
-            full = expanded
+            full = paths[col] = _expanded(value, base, f"{where}: {col}", problems)
+            if full is None:
+                continue  # a ~user this machine lacks: reported
             if not _exists(full):
                 problems.append(f"{where}: {col} {shorten(value)}: {shorten(str(full), 200)} "
                                 "does not exist")
             elif not _readable_kind(full):
                 problems.append(f"{where}: {col} {shorten(value)}: {shorten(str(full), 200)} "
                                 "is neither a file nor a folder (a pipe or a device?)")
-            paths[col] = full
         scene_value = row["scene"]
         scene: Path | str = scene_value
         if not scene_value:
             problems.append(f"{where}: empty 'scene'")
         else:
-            scene_path = _expanded(scene_value, base)
-            if scene_path is not None and _exists(scene_path):
+            scene_path = _expanded(scene_value, base, f"{where}: scene", problems)
+            if scene_path is None:
+                pass  # a ~user this machine lacks (never a built-in name): reported
+            elif _exists(scene_path):
                 scene = scene_path
-            elif scene_path is None and scene_value not in SCENES:
-                problems.append(f"{where}: scene {shorten(scene_value)}: no such user for '~'")
             elif scene_value not in SCENES:
                 problems.append(
                     f"{where}: scene {shorten(scene_value)}: {shorten(str(scene_path), 200)} "
