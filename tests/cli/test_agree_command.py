@@ -146,3 +146,28 @@ def test_boris_errors(tmp_path: Path, abc_config: StudyConfig) -> None:
     p.write_text("Time,Subject\n1,x\n", encoding="utf-8")
     with pytest.raises(WithmeError, match="not a BORIS tabular event export"):
         read_boris(p)
+
+
+@pytest.mark.parametrize("time", ["1e308", "1e7", "604800.5", "-1", "inf", "nan"])
+def test_a_boris_time_beyond_a_session_is_refused_with_its_line(
+    tmp_path: Path, config_path: Path, capsys: pytest.CaptureFixture[str], time: str
+) -> None:
+    """A STOP at 1e308 s (or anything beyond the 7 days every reader accepts) was read as a
+    look lasting to the session's end; now the file and the line are named, exit 2."""
+    p = tmp_path / "c.boris.csv"
+    p.write_text(f"Time,Subject,Behavior,Status\n0,Child,a,START\n{time},Child,a,STOP\n",
+                 encoding="utf-8")
+    with pytest.raises(WithmeError, match=r"c\.boris\.csv:3: time .* (beyond 604800 s|is not a "
+                                          r"time in seconds)"):
+        read_boris(p)
+    e = write_elan(tmp_path / "a.eaf", {"Attention focus": [(0.0, 4.0, "a")]})
+    assert run_agree(e, p, config_path, tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert "c.boris.csv:3: time" in err and "Traceback" not in err
+
+
+def test_a_boris_time_of_exactly_seven_days_is_read(tmp_path: Path) -> None:
+    p = tmp_path / "c.boris.csv"
+    p.write_text("Time,Subject,Behavior,Status\n0,Child,a,START\n604800,Child,a,STOP\n",
+                 encoding="utf-8")
+    assert read_boris(p) == {"Child": [(0.0, 604800.0, "a")]}

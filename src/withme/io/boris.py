@@ -12,7 +12,9 @@ The behaviour is the label, read with the study configuration like an ELAN annot
 Nothing is dropped without a word: a STOP before its START (a typo such as ``88.90`` for
 ``8.890``) is an error naming both lines, a zero-length interval (START and STOP at the
 same time) is left out with a warning, and a file with no state event is an error. Times
-are ASCII decimals (no ``1_0``, no digits of other scripts).
+are ASCII decimals (no ``1_0``, no digits of other scripts) from 0 to
+:data:`~withme.data.timeline.MAX_SESSION` (7 days, as every other reader): a larger one is
+refused with its line (``1e308`` would otherwise be a look lasting to the session's end).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import math
 import warnings
 from pathlib import Path
 
+from withme.data.timeline import MAX_SESSION
 from withme.errors import InputFileError, WithmeWarning, collect, shorten
 from withme.io.elan import Annotation
 from withme.io.files import RowTally, parse_csv, parse_seconds, read_text
@@ -34,8 +37,9 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
     """Subject -> sorted ``(start_s, end_s, behaviour)`` intervals of its state events.
 
     A START without its STOP (or a STOP without a START), a time that is not a finite
-    number, and overlapping intervals of one subject are errors naming the file and line;
-    every problem of the file is reported at once.
+    number from 0 to :data:`~withme.data.timeline.MAX_SESSION` s, and overlapping intervals
+    of one subject are errors naming the file and line; every problem of the file is
+    reported at once.
     """
     p = Path(path)
     text = read_text(p, "BORIS export")
@@ -71,6 +75,10 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
         t = parse_seconds(row[col["Time"]])
         if not math.isfinite(t) or t < 0:
             problems.append(f"{p}:{lineno}: time {row[col['Time']]!r} is not a time in seconds")
+            continue
+        if t > MAX_SESSION:
+            problems.append(f"{p}:{lineno}: time {t} s is beyond {MAX_SESSION:.0f} s (7 days): "
+                            "seconds from the start of the media are expected")
             continue
         key = (subject, behavior)
         events += status in ("START", "STOP")
