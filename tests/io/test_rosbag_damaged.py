@@ -66,3 +66,38 @@ def test_a_message_count_that_is_not_a_number_is_refused(tmp_path: Path) -> None
     meta.write_text("\n".join(lines) + "\n", encoding="utf-8")
     with pytest.raises(WithmeError, match=r"count: not a readable ROS 2 bag \(TypeError"):
         open_bag(bag)
+
+
+@pytest.mark.parametrize("ros2", [False, True], ids=["ros1", "ros2"])
+def test_an_image_declared_beyond_the_cap_is_refused_naming_bag_topic_and_image(
+    tmp_path: Path, ros2: bool
+) -> None:
+    """Image 1 declares 10,000 x 10,000 bgr8 pixels (300 MB) over 36 bytes of data."""
+    store = _typestore(ros2)
+    bag = _write(tmp_path / ("h.bag" if not ros2 else "h"), ros2, [
+        (IMAGE_TOPIC, IMG, stamp_ns(0), _image(store, ros2, 100, 0)),
+        (IMAGE_TOPIC, IMG, stamp_ns(1), _image(store, ros2, 101, 0, width=10_000,
+                                               height=10_000, size=36))])
+    with pytest.raises(WithmeError, match=r"h(\.bag)?: /camera/image_raw, image 1 \(t=101.000\): "
+                                          r"a bgr8 image of 10000x10000 pixels and 30000 bytes "
+                                          r"a row of 300,000,000 bytes is larger than the "
+                                          r"largest image withme reads \(199,065,600 bytes"):
+        list(open_bag(bag))
+
+
+def test_a_message_beyond_the_cap_is_refused_before_it_is_decoded(tmp_path: Path) -> None:
+    """A mono8 image of one row of 200,114,177 bytes (the cap, the room for a header, and one
+    byte more): its message is refused by its length, before it is deserialized."""
+    from withme.io.rosimage import MAX_IMAGE_BYTES, MESSAGE_ROOM
+
+    store = _typestore(False)
+    width = MAX_IMAGE_BYTES + MESSAGE_ROOM + 1
+    bag = _write(tmp_path / "m.bag", False, [(IMAGE_TOPIC, IMG, stamp_ns(0), _image(
+        store, False, 100, 0, width=width, height=1, step=width, encoding="mono8"))])
+    try:
+        with pytest.raises(WithmeError, match=r"m.bag: /camera/image_raw, image 0: a message of "
+                                              r"200,114,2\d\d bytes is larger than the largest "
+                                              r"image"):
+            list(open_bag(bag))
+    finally:
+        bag.unlink()  # 200 MB: not kept among pytest's temporary folders

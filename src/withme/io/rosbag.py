@@ -149,11 +149,23 @@ class BagSource:
         return self.stamps[index], self.frame_ids[index]
 
     def __iter__(self) -> Iterator[Frame]:
-        from withme.io.rosimage import compressed_to_bgr, image_to_bgr
+        from withme.io.rosimage import (
+            MESSAGE_ROOM,
+            check_image_bytes,
+            compressed_to_bgr,
+            image_to_bgr,
+        )
 
         index = 0
         try:
             for conn, logtime, raw in self._reader.messages(connections=self._connections):
+                # the bag library hands out each message's bytes whole (a ROS 1 bag's whole
+                # chunk): refuse an absurd one before it is decoded and converted
+                try:
+                    check_image_bytes(len(raw), "a message", room=MESSAGE_ROOM)
+                except WithmeError as exc:
+                    raise InputFileError(f"{self.name}: {self.image_topic}, image {index}: "
+                                         f"{exc}.") from None
                 msg = self._reader.deserialize(raw, conn.msgtype)
                 stamp = _stamp_ns(msg) or int(logtime)
                 self._check_stamp(index, stamp)

@@ -15,9 +15,12 @@ code serves the live node (rospy's genpy messages) and bags (rosbags' dataclasse
 ``yuv422_yuy2``           YUYV (the ROS 2 name for the other byte order)
 ========================  ==============================================================
 
-Rows may be padded (``step`` bytes a row, at least ``width`` pixels). ``is_bigendian`` does
-not matter for these 8-bit encodings. ``sensor_msgs/CompressedImage`` (``format`` e.g.
-``jpeg``, ``png`` or ``bgr8; jpeg compressed bgr8``) is decoded by OpenCV.
+Rows may be padded (``step`` bytes a row, at least ``width`` pixels); the data is exactly
+``height * step`` bytes, as ``sensor_msgs/Image`` defines it (more bytes would mean a wrong
+``step``, and a sheared image). ``is_bigendian`` does not matter for these 8-bit encodings.
+``sensor_msgs/CompressedImage`` (``format`` e.g. ``jpeg``, ``png`` or ``bgr8; jpeg
+compressed bgr8``) is decoded by OpenCV. No image is larger than :data:`MAX_IMAGE_BYTES`
+(its declared ``height * step``, its data, or a compressed image's decoded pixels).
 """
 
 from __future__ import annotations
@@ -47,13 +50,36 @@ ENCODINGS: dict[str, int] = {
 }
 
 
+#: Largest image read (bytes): what the largest cameras produce, an 8K frame (7680 x 4320
+#: pixels) of 16-bit RGB, 7680 * 4320 * 6 = 199,065,600 bytes (about 200 MB; withme's
+#: encodings are 8-bit, so this leaves room for row padding). A larger declared size is a
+#: corrupt message (a wrong ``height`` or ``step``), refused before anything is allocated.
+MAX_IMAGE_BYTES = 7680 * 4320 * 6
+
+
+#: Bytes of a serialized image message beside its data (header, frame id, encoding or format
+#: strings, sizes): a generous bound, for the check of a whole message before it is decoded.
+MESSAGE_ROOM = 1 << 20
+
+
+def check_image_bytes(nbytes: int, what: str, room: int = 0) -> None:
+    """A WithmeError when ``nbytes`` (``what``: which size it is) is beyond
+    :data:`MAX_IMAGE_BYTES` (and ``room`` bytes more, for a whole message)."""
+    if nbytes > MAX_IMAGE_BYTES + room:
+        raise InputFileError(
+            f"{what} of {nbytes:,} bytes is larger than the largest image withme reads "
+            f"({MAX_IMAGE_BYTES:,} bytes: an 8K frame of 16-bit RGB)"
+        )
+
+
 def image_to_bgr(
     encoding: str, width: int, height: int, step: int, data: bytes | bytearray | memoryview | Image
 ) -> Image:
     """The pixels of a ``sensor_msgs/Image`` as an ``(height, width, 3)`` BGR uint8 array.
 
-    An encoding not in :data:`ENCODINGS`, or ``data`` shorter than ``height * step``, is a
-    :class:`~withme.errors.WithmeError`.
+    An encoding not in :data:`ENCODINGS`, a ``step`` shorter than a row, ``height * step``
+    beyond :data:`MAX_IMAGE_BYTES`, or ``data`` that is not ``height * step`` bytes, is a
+    :class:`~withme.errors.WithmeError` (the sizes are checked before any pixel is copied).
     """
     import cv2
 
@@ -70,11 +96,17 @@ def image_to_bgr(
             f"invalid {encoding} image: {w}x{h} pixels with {step} bytes a row "
             f"(at least {w * bpp} needed)"
         )
+    check_image_bytes(h * step, f"a {encoding} image of {w}x{h} pixels and {step} bytes a row")
     buf = np.frombuffer(data, dtype=np.uint8) if not isinstance(data, np.ndarray) else data
     buf = buf.reshape(-1)
     if buf.size < h * step:
         raise InputFileError(
             f"truncated {encoding} image: {buf.size} bytes for {h} rows of {step} bytes"
+        )
+    if buf.size > h * step:
+        raise InputFileError(
+            f"invalid {encoding} image: {buf.size:,} bytes of data for {h} rows of {step} bytes "
+            f"({h * step:,}): its step or height is wrong"
         )
     rows = buf[: h * step].reshape(h, step)[:, : w * bpp]
     if bpp == 1:
@@ -141,14 +173,43 @@ def _bgr_to_yuv422(bgr: Image, uyvy: bool) -> Image:
 
 
 def compressed_to_bgr(format_: str, data: bytes | bytearray | memoryview | Image) -> Image:
-    """The pixels of a ``sensor_msgs/CompressedImage`` (JPEG, PNG, ...) as a BGR array."""
+    """The pixels of a ``sensor_msgs/CompressedImage`` (JPEG, PNG, ...) as a BGR array; its
+    data, and its decoded pixels, at most :data:`MAX_IMAGE_BYTES` (OpenCV's decoder bounds
+    what it allocates to 2**30 pixels)."""
     import cv2
 
     buf = np.frombuffer(data, dtype=np.uint8) if not isinstance(data, np.ndarray) else data
+    what = f"compressed image ({format_ or 'no format'})"
+    check_image_bytes(buf.size, f"a {what}")
+    size = _declared_size(buf, what)
+    if size is not None:  # refused before it is decoded
+        check_image_bytes(size[0] * size[1] * 3, f"a {what} of {size[0]}x{size[1]} pixels, "
+                          "decoded to BGR,")
     img = cv2.imdecode(buf.reshape(-1), cv2.IMREAD_COLOR) if buf.size else None
     if img is None:
-        raise InputFileError(f"compressed image ({format_ or 'no format'}) could not be decoded")
+        raise InputFileError(f"{what} could not be decoded")
+    check_image_bytes(img.size, f"a {what} of {img.shape[1]}x{img.shape[0]} pixels, decoded "
+                      "to BGR,")
     return np.asarray(img, dtype=np.uint8)
+
+
+def _declared_size(buf: Image, what: str) -> tuple[int, int] | None:
+    """``(width, height)`` a compressed image's header declares (read by Pillow from its
+    first MB, which decodes nothing yet), or None when Pillow cannot tell (OpenCV decides)."""
+    import io
+    import warnings
+
+    from PIL import Image as PILImage
+
+    try:
+        with warnings.catch_warnings():  # its own warning for large images: ours is the error
+            warnings.simplefilter("ignore", PILImage.DecompressionBombWarning)
+            with PILImage.open(io.BytesIO(buf[: 1 << 20].tobytes())) as im:
+                return int(im.size[0]), int(im.size[1])
+    except PILImage.DecompressionBombError as exc:  # twice Pillow's limit: beyond ours too
+        raise InputFileError(f"a {what}: {exc}") from None
+    except Exception:  # not a format Pillow reads, or a damaged header
+        return None
 
 
 def camera_from_info(
