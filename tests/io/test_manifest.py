@@ -142,3 +142,36 @@ def test_empty_manifest(files: Path) -> None:
     (files / "h.csv").write_text("session,video,scene\n")
     with pytest.raises(WithmeError, match="has a header but no session"):
         read_manifest(files / "h.csv")
+
+
+@pytest.mark.parametrize("column", ["role", "person", "kappa", "sliding_r", "status"])
+def test_a_free_column_named_like_a_column_of_the_tables_is_refused(
+    files: Path, capsys: pytest.CaptureFixture[str], column: str
+) -> None:
+    """summary.csv has session, person, role and the measures, the report's Batch table a
+    status: a free column of one of those names was copied in as a second column of that
+    name (two 'role' columns: which one is the analysis's?)."""
+    m = files / "study.csv"
+    m.write_text(f"session,video,scene,{column},condition\ns1,clips/a.mp4,hri2016,x,robot\n")
+    with pytest.raises(WithmeError, match=rf"study.csv:1: the free column '{column}' would "
+                                          r"duplicate a column of the batch's tables \(summary"
+                                          rf".*rename it \(e.g. 'participant_{column}'\)"):
+        read_manifest(m)
+    out = files / "out"
+    assert main(["batch", str(m), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert f"error: {m}:1: the free column '{column}'" in err and "Traceback" not in err
+    assert not out.exists()  # refused before any work
+
+
+def test_free_columns_that_collide_are_named_together_in_toml_too(files: Path) -> None:
+    m = files / "study.toml"
+    m.write_text('[[session]]\nsession = "s1"\nvideo = "clips/a.mp4"\nscene = "hri2016"\n'
+                 'person = "P01"\nage = 7\nrole = "child"\n')
+    with pytest.raises(WithmeError, match=r"study.toml: the free columns 'person', 'role' would "
+                                          r"duplicate .*rename them"):
+        read_manifest(m)
+    # a name that only looks alike is a column of its own
+    m.write_text('[[session]]\nsession = "s1"\nvideo = "clips/a.mp4"\nscene = "hri2016"\n'
+                 'participant_role = "child"\nRole = "x"\n')
+    assert read_manifest(m).free_columns == ("participant_role", "Role")

@@ -3,7 +3,8 @@
 A CSV file with a header (or a TOML file with one ``[[session]]`` table per session) holding
 at least the columns ``session,video,scene``, optionally ``preset``, ``config``, ``phases``,
 ``coding``, ``camera`` and ``fps``; every other column is *free* (participant, condition, ...)
-and is carried into the study summary. Paths are relative to the manifest's folder.
+and is carried into the study summary (so it may not be named like a column of
+``summary.csv``, or ``status``). Paths are relative to the manifest's folder.
 
 * ``session``: the name of the session (its folder under ``OUT/sessions/``);
 * ``video``: a video file or a folder of images;
@@ -136,6 +137,16 @@ def _readable_kind(path: Path) -> bool:
         return False
 
 
+def _taken_columns(free: list[str]) -> list[str]:
+    """The free columns named like a column of the tables they are copied into: those of
+    ``summary.csv`` (:data:`withme.evaluation.study.SUMMARY_COLUMNS`) and ``status``, the
+    last column of the report's Batch table (a duplicate column would make the tables
+    ambiguous to every reader)."""
+    from withme.evaluation.study import SUMMARY_COLUMNS
+
+    return [c for c in free if c in (*SUMMARY_COLUMNS, "status")]
+
+
 def read_manifest(path: str | Path) -> Manifest:
     """Read and check a manifest (``.csv``, or ``.toml``); every problem in one WithmeError."""
     from withme.data.config import PRESETS
@@ -157,6 +168,14 @@ def read_manifest(path: str | Path) -> Manifest:
     dupes = sorted({c for c in header if header.count(c) > 1})
     if dupes:
         raise ConfigurationError(f"{p}:1: columns given twice: {', '.join(dupes)}.")
+    taken = _taken_columns([c for c in header if c not in (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS)])
+    if taken:
+        raise ConfigurationError(
+            f"{p if toml else f'{p}:1'}: the free column{'s' if len(taken) > 1 else ''} "
+            f"{', '.join(map(repr, taken))} would duplicate a column of the batch's tables "
+            "(summary.csv's person, role and measures, the report's status): rename "
+            f"{'them' if len(taken) > 1 else 'it'} (e.g. 'participant_{taken[0]}')."
+        )
     base = p.resolve().parent
     known = set(REQUIRED_COLUMNS) | set(OPTIONAL_COLUMNS)
     free = tuple(c for c in header if c not in known)
