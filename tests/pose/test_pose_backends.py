@@ -355,3 +355,64 @@ def test_second_look_rejects_a_mesh_on_a_generated_non_face(astronaut: np.ndarra
     assert est.face_check(_sky_with_title(astronaut.shape), cand.mesh, bgr=True) < 0.5
     with pytest.raises(WithmeError, match="'min_face_check' between 0 and 1"):
         create_estimator("mesh", min_face_check=1.5)
+
+
+def _face_recall() -> Any:
+    """The generators of ``benchmarks/face_recall.py`` (the recall and ghost sets)."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import face_recall
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    return face_recall
+
+
+@needs_mesh
+def test_a_face_whose_full_range_crop_fails_gets_the_short_range_crop() -> None:
+    """A hard face made from a shared photo (JPEG quality 7, the recall set's face gained
+    by trying the short-range detector's crop of faces the full-range one found too)."""
+    from withme.pose.base import to_rgb
+    from withme.pose.tracking import iou
+
+    photo = cv2.imread(str(shared("faces", "2008_002079.jpg")))
+    ok, buf = cv2.imencode(".jpg", photo, [cv2.IMWRITE_JPEG_QUALITY, 7])
+    assert ok
+    image = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    est = create_estimator("mesh", max_faces=50)
+    boxes = _annotated_boxes()["2008_002079.jpg"]
+    poses = est.estimate(image)
+    found = [b for b in boxes if any(iou(b, p.box) > 0.3 for p in poses)]
+    assert len(found) == len(poses) == 3  # every pose an annotated face
+    # without the short-range detections of faces the full-range one found too, one fewer
+    rgb, camera = to_rgb(image), est.camera_for(image)
+    far = est.detector.detect(rgb, None)
+    alone = [d for d in est._detect(rgb, True) if all(iou(d.box, f.box) <= 0.3 for f in far)]
+    rois = [est.detector.roi(d) for d in far + alone]
+    assert len(est._from_rois(rgb, rois, camera, est.min_presence[1])) == 2
+
+
+@needs_mesh
+def test_second_look_rejects_both_detectors_crops_of_a_faceless_spot() -> None:
+    """The shared crowd photo with its faces blanked out (the ghost set's kind): both
+    detectors take one blanked spot for a face, so both crops are tried; with the mesh's
+    presence threshold off the second look alone rejects them, and without it a ghost
+    appears."""
+    from withme.pose.base import to_rgb
+    from withme.pose.tracking import iou
+
+    fr = _face_recall()
+    crowd = cv2.imread(str(shared("faces", "bald_guys.jpg")))
+    est = create_estimator("mesh", max_faces=50)
+    faces = [fr.corners(p.box) for p in est.estimate(crowd)]
+    assert len(faces) >= 24
+    image = fr.blank(crowd, faces, np.random.default_rng(0))
+    rgb = to_rgb(image)
+    far = est.detector.detect(rgb, max(rgb.shape[:2]) // 2)
+    both = [d for d in est.near_detector.detect(rgb) if any(iou(d.box, f.box) > 0.3 for f in far)]
+    assert far and both  # the short-range crop of the same spot is tried too
+    assert est.estimate(image) == []
+    assert create_estimator("mesh", min_presence_still=0.0).estimate(image) == []
+    unchecked = create_estimator("mesh", min_presence_still=0.0, min_face_check=0.0)
+    assert len(unchecked.estimate(image)) == 1

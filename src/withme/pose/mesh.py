@@ -68,7 +68,9 @@ class MeshEstimator(PoseEstimator):
     Still images: BlazeFace full-range runs on the whole image (letterboxed to 192x192) and,
     for images larger than ``2 * 192`` pixels, also on half-overlapping square tiles of half
     the long side (a 2x zoom, as dlib's one upsampling), so that faces of a few dozen
-    pixels in a large photo are found. Each face's mesh is computed in the crop MediaPipe
+    pixels in a large photo are found; the short-range detector runs on the whole image too,
+    and a face both detectors find is meshed in the short-range detector's crop when the
+    full-range one's crop does not keep it. Each face's mesh is computed in the crop MediaPipe
     places from the detection (on the crop and on its mirror image, averaged: see
     :class:`~withme.pose.facemesh.FaceLandmarker`), and the pose fitted with
     :func:`fit_mesh`. The zero pose is the paper's model's (see
@@ -234,17 +236,21 @@ class MeshEstimator(PoseEstimator):
         """Full-range detections (tiled on large stills; skipped when not ``far``), then the
         short-range detector's faces that the full-range one missed (it scores near, large
         faces higher, and costs a third: 1.1 against 3.3 ms of CPU a call with LiteRT, 3.1
-        against 9.0 with OpenCV's DNN, measured on one core)."""
+        against 9.0 with OpenCV's DNN, measured on one core), then its detections of faces
+        the full-range one found too (overlapping one by IoU > 0.3): :meth:`_from_rois`
+        skips these when that face is meshed already, so the other detector's crop is
+        meshed only when the first crop's face was not kept (its presence, the second
+        look). Chosen on generated sets (``benchmarks/face_recall.py``): 1 face more of
+        802, no ghost more."""
         h, w = rgb.shape[:2]
         side = max(h, w)
         tile = side // 2 if still and side > 2 * DETECTOR_SIZE else None
         found = self.detector.detect(rgb, tile, bgr=bgr) if far else []
-        near = [
-            d
-            for d in self.near_detector.detect(rgb, bgr=bgr)
-            if all(iou(d.box, f.box) <= NMS_IOU for f in found)
-        ]
-        return found + near
+        apart: list[Detection] = []
+        again: list[Detection] = []
+        for d in self.near_detector.detect(rgb, bgr=bgr):
+            (apart if all(iou(d.box, f.box) <= NMS_IOU for f in found) else again).append(d)
+        return found + apart + again
 
     def candidates(
         self, frame: NDArray[np.uint8], camera: CameraIntrinsics, video: bool
