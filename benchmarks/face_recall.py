@@ -1,6 +1,6 @@
 """Faces found and ghost faces of the ``mesh`` method's face detection, on generated sets.
 
-Usage: python benchmarks/face_recall.py [--candidates all] [--why] [--sheet DIR]
+Usage: python benchmarks/face_recall.py [--candidates all] [--seed 20] [--why] [--sheet DIR]
 
 Two sets are generated with a fixed seed (:data:`SEED`) from images that no head-pose
 figure is judged on:
@@ -512,6 +512,7 @@ def why_missed(est: Any, s: Sample, face: NDArray[np.float64]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shared", type=Path, default=SHARED)
+    parser.add_argument("--seed", type=int, default=SEED, help="of the generated sets")
     parser.add_argument("--candidates", default="all",
                         help="comma-separated indices into the candidates (0 = default)")
     parser.add_argument("--why", action="store_true", help="where the first candidate misses")
@@ -522,7 +523,7 @@ def main(argv: list[str] | None = None) -> int:
     cv2.setNumThreads(1)
     if not (args.shared / "aflw2000").is_dir():
         sys.exit(f"error: {args.shared}: no aflw2000 folder (the shared data)")
-    rng = np.random.default_rng(SEED)
+    rng = np.random.default_rng(args.seed)
     recall = recall_set(args.shared, rng)
     ghosts = ghost_set(args.shared, recall, rng)
     names = list(CANDIDATES)
@@ -532,7 +533,7 @@ def main(argv: list[str] | None = None) -> int:
     n_photo = sum(len(s.faces) for s in recall if s.source == "photo")
     print(f"recall set: {len(recall)} images, {n_aflw} AFLW-made faces, {n_photo} photo-made; "
           f"ghost set: {len(ghosts)} images ({sum(s.source == 'clip' for s in ghosts)} clip "
-          f"frames); seed {SEED}")
+          f"frames); seed {args.seed}")
     print("| candidate | AFLW-made | photo-made | all | no face matched | ghosts | "
           "ms/image |\n|---|---:|---:|---:|---:|---:|---:|")
     for name in names:
