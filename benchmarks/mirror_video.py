@@ -14,7 +14,7 @@ video goes through: meshes on keyframes, in crops placed from the last mesh, and
 flow in between.
 
 Printed, per clip and over all, for ``mirror`` on (the default) and off
-(:class:`~withme.pose.facemesh.FaceLandmarker` ``mirror=False``): the pairs (pairs with an
+(``MeshEstimator(mirror=False)``, ``--no-mesh-mirror``): the pairs (pairs with an
 asymmetry beyond 20 degrees, a failed fit on one side, counted apart and left out), the
 mean absolute ``|yaw + yaw'|``, ``|roll + roll'|`` and ``|pitch - pitch'|`` (degrees, AFLW
 convention) and the mean of ``yaw + yaw'`` with its standard error (the bias), the jitter
@@ -147,8 +147,8 @@ def main(argv: list[str] | None = None) -> int:
         camera = CameraIntrinsics(f, f, (w - 1) / 2.0, (h - 1) / 2.0, np.zeros(5), w, h)
         mirrored = [np.ascontiguousarray(img[:, ::-1]) for img in frames]
         for mirror in (True, False):
-            est: Any = create_estimator("mesh", camera, max_faces=args.max_faces)
-            est.landmarker.mirror = mirror
+            est: Any = create_estimator("mesh", camera, max_faces=args.max_faces,
+                                        mirror=mirror)
             a, ms_a = track(est, frames, fps)
             b, ms_b = track(est, mirrored, fps)
             rows, jit = asymmetries(a, b, w), jitter(a)

@@ -174,3 +174,33 @@ def test_crowd_beyond_max_faces_warns(tmp_path: Path, capsys: pytest.CaptureFixt
     assert "error: --max-faces: expected at least 1, but got 0" in capsys.readouterr().err
     assert main(["pose", str(crowd), "--out", str(out), "--quiet", "--max-faces", "30"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_no_mesh_mirror_runs_the_mesh_once(astronaut_png: Path, tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """``--no-mesh-mirror``: the face mesh without its mirror image, the same face with a
+    pose a little different (the average of two runs against one run); the option
+    belongs to ``mesh`` alone."""
+    from withme.pipeline.track import make_estimator
+
+    rows = {}
+    for flag in ("--mesh-mirror", "--no-mesh-mirror"):
+        out = tmp_path / f"{flag}.csv"
+        assert main(["pose", str(astronaut_png), flag, "--out", str(out), "--quiet"]) == 0
+        (rows[flag],) = csv.DictReader(out.read_text().splitlines())
+    both, once = rows["--mesh-mirror"], rows["--no-mesh-mirror"]
+    angles = [(float(both[k]), float(once[k])) for k in ("yaw", "pitch", "roll")]
+    assert all(abs(a - b) < 5.0 for a, b in angles)  # the same face
+    assert any(abs(a - b) > 0.01 for a, b in angles)  # not the same run
+    img = cv2.imread(str(astronaut_png))
+    est = make_estimator(None, None, 4, mesh_mirror=False)
+    assert est.landmarker.mirror is False
+    (pose,) = est.estimate(img)
+    assert np.allclose(pose.angles, [float(once[k]) for k in ("yaw", "pitch", "roll")],
+                       atol=1e-3)
+    assert make_estimator(None, None, 4).landmarker.mirror is True  # nothing shared
+    assert main(["pose", str(astronaut_png), "--method", "paper", "--no-mesh-mirror",
+                 "--out", str(tmp_path / "p.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "--no-mesh-mirror is an option of the head-pose method 'mesh', not 'paper'" in err
+    assert "Traceback" not in err

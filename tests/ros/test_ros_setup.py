@@ -63,6 +63,17 @@ def test_settings_come_from_options_then_parameters_then_defaults() -> None:
     assert got["scene"] == "hri2016" and got["image_topic"] == "/cam/image"  # parameters
     assert got["phase_topic"] == "withme/phase" and got["tf_tolerance"] == 0.5  # defaults
     assert got["tf_targets"] == {"Robot": "robot_head"}
+    assert got["mesh_mirror"] is True  # the default: the mesh and its mirror image
+    args.mesh_mirror = None
+    got = settings_from(args, lambda name, default: {"mesh_mirror": False}.get(name, default))
+    assert got["mesh_mirror"] is False  # the parameter ~mesh_mirror
+    from withme.cli import build_parser
+
+    parsed = build_parser().parse_args(["ros", "--no-mesh-mirror"])
+    assert settings_from(parsed, lambda name, default: True if name == "mesh_mirror"
+                         else default)["mesh_mirror"] is False  # the option wins
+    parsed = build_parser().parse_args(["ros"])
+    assert parsed.mesh_mirror is None  # absent: the parameter decides
 
 
 @pytest.mark.skipif(importlib.util.find_spec("rospy") is not None, reason="rospy is here")

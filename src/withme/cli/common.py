@@ -78,6 +78,16 @@ def summary(parts: Sequence[tuple[int, str]], out: str | Path | None = None) -> 
     return f"{line} -> {out}" if out is not None else line
 
 
+def add_mesh_mirror_option(parser: argparse.ArgumentParser, default: bool | None = True) -> None:
+    """``--no-mesh-mirror`` (and ``--mesh-mirror``): the face mesh without the mirror image
+    of each face's crop (``withme.pose.mesh.MeshEstimator(mirror=False)``)."""
+    parser.add_argument(
+        "--mesh-mirror", action=argparse.BooleanOptionalAction, default=default,
+        help="mesh: run the face mesh also on the mirror image of each face's crop and "
+        "average (the default); --no-mesh-mirror runs it once per face: less CPU on "
+        "video, a pose less consistent under mirroring (see the head-pose accuracy page)")
+
+
 def add_progress_options(parser: argparse.ArgumentParser, quiet: str) -> None:
     """``--progress`` / ``--no-progress`` (a bar on stderr: by default only when it is a
     terminal) and ``--quiet`` (helped by ``quiet``: what else it silences)."""

@@ -64,8 +64,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument(
         "--no-smoothing", action="store_true", help="disable the one-euro smoothing on videos"
     )
-    from withme.cli.common import add_progress_options
+    from withme.cli.common import add_mesh_mirror_option, add_progress_options
 
+    add_mesh_mirror_option(parser)
     add_progress_options(parser, "no progress bar and no closing summary")
     parser.set_defaults(run=run)
 
@@ -81,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from withme.io.posecsv import PoseCsvWriter
     from withme.io.video import open_source
-    from withme.pose import create_estimator
+    from withme.pipeline.track import make_estimator
     from withme.progress import bar
 
     refuse_overwriting_inputs([*args.inputs, args.camera_info],
@@ -101,9 +102,8 @@ def run(args: argparse.Namespace) -> int:
     sources = [open_source(s) for s in args.inputs]  # fail early on a bad input
     if args.max_faces < 1:
         raise ConfigurationError(f"--max-faces: expected at least 1, but got {args.max_faces}.")
-    estimator = create_estimator(
-        args.method, camera, max_faces=args.max_faces, smoothing=not args.no_smoothing
-    )
+    estimator = make_estimator(args.method, camera, args.max_faces,
+                               mesh_mirror=args.mesh_mirror, smoothing=not args.no_smoothing)
     annotator = _Annotator(args.annotate, len(sources)) if args.annotate else None
     frames = faces = 0
     with PoseCsvWriter(args.out) as writer:

@@ -45,6 +45,7 @@ DEFAULTS: dict[str, Any] = {
     "points": False,
     "occlusion": False,
     "method": None,
+    "mesh_mirror": True,
     "max_people": DEFAULT_MAX_PEOPLE,
     "camera_info": None,
     "image_topic": "camera/image_raw",
@@ -75,6 +76,9 @@ def add_parser(subparsers: Any) -> None:
                         "withme track's)")
     add_field_arguments(parser, defaults=False)
     parser.add_argument("--method", metavar="NAME", help="head-pose method")
+    from withme.cli.common import add_mesh_mirror_option
+
+    add_mesh_mirror_option(parser, default=None)  # None: the parameter ~mesh_mirror
     parser.add_argument("--max-people", type=int, metavar="N", help="faces followed at once")
     parser.add_argument("--camera-info", metavar="FILE",
                         help="calibration file used until camera_info arrives")
@@ -260,8 +264,12 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
         tf_frame = getattr(scene.frames[name], "tf_frame", None)
         if tf_frame and name not in tf_frames:
             tf_frames[name] = tf_frame
+    for flag in ("points", "occlusion", "mesh_mirror"):  # a ROS parameter may be a string
+        if not isinstance(s[flag], bool):
+            raise ConfigurationError(f"Expected ~{flag} true or false, got {s[flag]!r}.")
     max_people = int(s["max_people"])
-    estimator = make_estimator(s["method"], camera, max_people)
+    estimator = make_estimator(s["method"], camera, max_people,
+                               mesh_mirror=bool(s["mesh_mirror"]))
     from withme.attention.registry import model_names, model_spec
     from withme.defaults import DEFAULT_ATTENTION, DESCRIBE_BUDGET
 

@@ -64,6 +64,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--method", default=None, metavar="NAME",
                         help=f"head-pose method: {', '.join(methods())} (default: the first "
                         "that can run here, mesh where it can)")
+    from withme.cli.common import add_mesh_mirror_option
+
+    add_mesh_mirror_option(parser)
     parser.add_argument("--fps", type=float, default=None,
                         help="frame rate of a folder of images or a camera")
     parser.add_argument("--max-people", type=int, default=DEFAULT_MAX_PEOPLE, metavar="N",
@@ -164,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
             progress=progress_choice(args),
             fps=args.fps,
             max_people=args.max_people,
+            mesh_mirror=args.mesh_mirror,
             realtime=args.realtime,
             sinks=[*sinks, *([live] if live is not None else [])],
         )

@@ -195,20 +195,32 @@ def _frames(source: Any, fps: float | None) -> tuple[Frames, str, float, int | N
 
 
 def make_estimator(method: str | None, camera: Any, max_people: int,
-                   iris: bool = False) -> Any:
+                   iris: bool = False, mesh_mirror: bool = True,
+                   smoothing: bool = True) -> Any:
     """The head-pose estimator of a run (``withme.pose.create_estimator``); ``iris``: with
-    the iris points (the eyes of the attention models), which only ``mesh`` has."""
+    the iris points (the eyes of the attention models), which only ``mesh`` has;
+    ``mesh_mirror=False``: ``mesh`` without the mirror image of each face's crop (see
+    :class:`~withme.pose.mesh.MeshEstimator`), which names ``mesh`` when no method is."""
     from withme.pose import create_estimator
 
+    options: dict[str, Any] = {"max_faces": max_people, "smoothing": smoothing}
+    if not mesh_mirror:
+        if method not in (None, "mesh"):
+            raise ConfigurationError(
+                f"--no-mesh-mirror is an option of the head-pose method 'mesh', not "
+                f"{method!r}."
+            )
+        method = "mesh"
+        options["mirror"] = False
     if iris:
         if method not in (None, "mesh"):
             raise ConfigurationError(
                 f"The eyes (--eyes) need the iris points of the head-pose "
                 f"method 'mesh', not {method!r} (--method mesh)."
             )
-        return create_estimator("mesh", camera, max_faces=max_people, iris=True)
+        return create_estimator("mesh", camera, iris=True, **options)
     # None: the best method that can run here (mesh, else paper with a warning)
-    return create_estimator(method, camera, max_faces=max_people)
+    return create_estimator(method, camera, **options)
 
 
 def read_phases(
@@ -248,6 +260,7 @@ def run_tracker(
     method: str | None = None,
     estimator: Any = None,
     max_people: int = DEFAULT_MAX_PEOPLE,
+    mesh_mirror: bool = True,
     appearance: Any = "auto",
     describe_budget: int | None = DESCRIBE_BUDGET,
     cuts: Any = "auto",
@@ -271,7 +284,8 @@ def run_tracker(
     :class:`~withme.pipeline.outputs.video.AnnotatedVideo`);
     ``json_lines``: a text stream that gets
     one JSON object per frame; ``show``: a live window when a display exists; ``sinks``:
-    more outputs. ``max_people``: faces followed at once; ``appearance``: the
+    more outputs. ``max_people``: faces followed at once; ``mesh_mirror``: see
+    :func:`make_estimator`; ``appearance``: the
     re-identification model (``"auto"``: dlib's face descriptor when dlib is installed,
     ``None``: position only), computing at most ``describe_budget`` face descriptors a frame
     (``None``: no bound; see :mod:`withme.people.identity`); ``cuts``: the shot-cut detector
@@ -304,7 +318,8 @@ def run_tracker(
         cuts = ShotCutDetector()
     if estimator is None:
         estimator = make_estimator(method, camera, max_people,
-                                   iris=bool(getattr(attention, "eyes", False)))
+                                   iris=bool(getattr(attention, "eyes", False)),
+                                   mesh_mirror=mesh_mirror)
     core = OnlineCore(scene_obj, config_obj, estimator=estimator, max_people=max_people,
                       appearance=appearance, describe_budget=describe_budget, cuts=cuts,
                       fov=fov, use_size=use_size, occlusion=occlusion, phases=feed,
@@ -322,6 +337,9 @@ def run_tracker(
 
             settings = {"fov": fov, "use_size": use_size, "occlusion": occlusion,
                         "attention": attention, "method": method or estimator_name(estimator),
+                        # the mesh's mirror image (None: a method without one)
+                        "mesh_mirror": getattr(getattr(estimator, "landmarker", None),
+                                               "mirror", None),
                         "max_people": max_people, "fps": fps, "realtime": realtime,
                         "max_frames": max_frames, "appearance": appearance is not None,
                         "cuts": cuts is not None, "annotate": annotate}

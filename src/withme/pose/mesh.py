@@ -104,6 +104,11 @@ class MeshEstimator(PoseEstimator):
     (:attr:`HeadPose.iris`) on stills and keyframes (flow frames have none: use
     ``mesh_every=1`` for every frame). ``runtime``: ``"litert"`` (Google's TFLite runtime,
     the default when installed) or ``"opencv"`` (OpenCV's DNN module, about 4 times slower).
+    ``mirror=False`` runs the face-mesh network once per face, not also on the crop's
+    mirror image (:class:`~withme.pose.facemesh.FaceLandmarker`): less CPU (one network run
+    per meshed face instead of two), a pose less consistent under mirroring (on the shared
+    videos, tracked, about three and a half times the mean ``|yaw + yaw'|``:
+    ``benchmarks/mirror_video.py``) and AFLW2000's mean error 3.17 instead of 3.01 degrees.
     """
 
     name = "mesh"
@@ -123,6 +128,7 @@ class MeshEstimator(PoseEstimator):
         search_every: int = 2,
         iris: bool = False,
         runtime: str | None = None,
+        mirror: bool = True,
     ) -> None:
         super().__init__(camera, max_faces, smoothing)
         for name, v in (
@@ -142,6 +148,7 @@ class MeshEstimator(PoseEstimator):
                 raise ConfigurationError(f"Expected '{name}' of at least 1, but got {n}.")
         nets = load_face_networks(bool(iris), runtime)
         self.detector, self.near_detector, self.landmarker, self.iris_net = nets
+        self.landmarker.mirror = bool(mirror)
         self.detector.min_score = float(min_detection_confidence)
         self.near_detector.min_score = float(min_detection_confidence)
         self.min_presence = (float(min_tracking_confidence), float(min_presence_still))
