@@ -3,6 +3,9 @@
 Usage: python benchmarks/pose_speed.py VIDEO [--methods mesh,paper] [--max-faces 4]
        [--no-four]
 
+A method may be ``mesh:no-mirror``: ``mesh`` without the mirror image of each face's crop
+(``--no-mesh-mirror``).
+
 For each method, on the video as it is and on a "four-face" version of it (each frame a 2x2
 mosaic of the frame, twice the size: four faces), prints the median, mean and 99th
 percentile of the milliseconds per frame (decoding included), the median of each stage
@@ -35,7 +38,9 @@ def run(video: str, method: str, max_faces: int, four: bool) -> tuple[np.ndarray
     if not cap.isOpened():
         sys.exit(f"error: {video}: cannot open the video")
     fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
-    est = create_estimator(method, max_faces=max_faces)
+    name, _, variant = method.partition(":")
+    options = {"mirror": False} if variant == "no-mirror" else {}
+    est = create_estimator(name, max_faces=max_faces, **options)
     ok, first = cap.read()
     if not ok:
         sys.exit(f"error: {video}: no frame decoded")

@@ -107,8 +107,9 @@ class MeshEstimator(PoseEstimator):
     ``mirror=False`` runs the face-mesh network once per face, not also on the crop's
     mirror image (:class:`~withme.pose.facemesh.FaceLandmarker`): less CPU (one network run
     per meshed face instead of two), a pose less consistent under mirroring (on the shared
-    videos, tracked, about three and a half times the mean ``|yaw + yaw'|``:
-    ``benchmarks/mirror_video.py``) and AFLW2000's mean error 3.17 instead of 3.01 degrees.
+    videos, tracked, about four times the mean ``|yaw + yaw'|``:
+    ``benchmarks/mirror_video.py``); AFLW2000's mean error was 3.17 degrees before the mirror
+    image, 3.01 with it.
     """
 
     name = "mesh"
