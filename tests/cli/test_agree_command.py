@@ -164,6 +164,14 @@ def test_a_boris_time_beyond_a_session_is_refused_with_its_line(
     assert run_agree(e, p, config_path, tmp_path / "out") == 2
     err = capsys.readouterr().err
     assert "c.boris.csv:3: time" in err and "Traceback" not in err
+    assert "has no STOP" not in err  # one problem: the bad time, not its START again
+    # a bad START time: its STOP is not reported as a STOP without a START
+    p.write_text(f"Time,Subject,Behavior,Status\n{time},Child,a,START\n4,Child,a,STOP\n",
+                 encoding="utf-8")
+    with pytest.raises(WithmeError) as caught:
+        read_boris(p)
+    assert "c.boris.csv:2: time" in str(caught.value)
+    assert "without a START" not in str(caught.value)
 
 
 def test_a_boris_time_of_exactly_seven_days_is_read(tmp_path: Path) -> None:

@@ -60,6 +60,8 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
     col = {name: header.index(name) for name in (*REQUIRED, status_col)}
     problems: list[str] = []
     open_at: dict[tuple[str, str], tuple[float, int]] = {}
+    #: events whose START had a time refused (its STOP is not a second problem)
+    refused: set[tuple[str, str]] = set()
     out: dict[str, list[tuple[float, float, str, int]]] = {}
     empty: list[str] = []
     events = 0
@@ -72,15 +74,22 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
             continue
         status = row[col[status_col]].strip().upper()
         subject, behavior = row[col["Subject"]].strip(), row[col["Behavior"]].strip()
-        t = parse_seconds(row[col["Time"]])
-        if not math.isfinite(t) or t < 0:
-            problems.append(f"{p}:{lineno}: time {row[col['Time']]!r} is not a time in seconds")
-            continue
-        if t > MAX_SESSION:
-            problems.append(f"{p}:{lineno}: time {t} s is beyond {MAX_SESSION:.0f} s (7 days): "
-                            "seconds from the start of the media are expected")
-            continue
         key = (subject, behavior)
+        t = parse_seconds(row[col["Time"]])
+        bad_time = None
+        if not math.isfinite(t) or t < 0:
+            bad_time = f"time {row[col['Time']]!r} is not a time in seconds"
+        elif t > MAX_SESSION:
+            bad_time = (f"time {t} s is beyond {MAX_SESSION:.0f} s (7 days): seconds from the "
+                        "start of the media are expected")
+        if bad_time is not None:
+            problems.append(f"{p}:{lineno}: {bad_time}")
+            # one problem per bad time: its event's other end is not reported again
+            if status == "START":
+                refused.add(key)
+            elif status == "STOP":
+                open_at.pop(key, None)
+            continue
         events += status in ("START", "STOP")
         if status == "START":
             if key in open_at:
@@ -89,6 +98,9 @@ def read_boris(path: str | Path) -> dict[str, list[Annotation]]:
                 continue
             open_at[key] = (t, lineno)
         elif status == "STOP":
+            if key not in open_at and key in refused:
+                refused.discard(key)  # the STOP of a START whose time was refused
+                continue
             if key not in open_at:
                 problems.append(f"{p}:{lineno}: STOP of {behavior!r} ({subject}) at {t} s "
                                 "without a START")
