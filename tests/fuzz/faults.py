@@ -132,9 +132,12 @@ VIDEO_FRAMES = 30
 POSE_ROWS = 3000
 
 
-def recipes(root: Path) -> dict[str, Recipe]:
-    """The commands the fault fuzz runs, by name: ``track`` (a face video and its phases),
-    ``attend`` (a pose table, a scene with a moving tablet, a study configuration),
+def recipes(root: Path, video_frames: int = VIDEO_FRAMES,
+            pose_rows: int = POSE_ROWS) -> dict[str, Recipe]:
+    """The commands the fault fuzz runs, by name: ``track`` (a face video of
+    ``video_frames`` frames and its phases),
+    ``attend`` (a pose table of ``pose_rows`` rows, a scene with a moving tablet, a study
+    configuration),
     ``analyze`` and ``export-elan`` (a recorded session with its ELAN coding) and ``batch``
     (two sessions of the face video on two workers; exit 1 when one failed). The face video
     is written once, at ``root/face.mp4``, when a recipe first needs it, and hard-linked
@@ -142,11 +145,11 @@ def recipes(root: Path) -> dict[str, Recipe]:
     video = root / "face.mp4"
     poses = "source,frame,t,face,yaw,pitch,roll,x,y,z,quality,person\n" + "".join(
         f"v.mp4,{i},{i / FPS:.4f},0,{(i % 60) - 30},-5.0,2.0,0.01,0.02,0.6,0.9,0\n"
-        for i in range(POSE_ROWS))
+        for i in range(pose_rows))
 
     def video_inputs(run: Path) -> list[Path]:
         if not video.exists():
-            face_video(video, VIDEO_FRAMES)
+            face_video(video, video_frames)
         run.mkdir(parents=True, exist_ok=True)
         os.link(video, run / "v.mp4")
         h.write(run / "p.csv", "start,end,phase\n0,2,Presentation\n2,3,Break\n")

@@ -46,6 +46,11 @@ from fuzz.faults import (
 
 pytestmark = pytest.mark.filterwarnings("ignore::withme.errors.WithmeWarning")
 
+#: Longer runs than the other fault kinds': a kill drawn in a whole run's time lands in its
+#: work rather than its start-up (about 1.4 s of imports) more often (with 3000 pose rows,
+#: about 37 % of the attend kills fell in the start-up; with 10000, 15 %)
+KILL_INPUTS = {"video_frames": 40, "pose_rows": 10000}
+
 
 def _killed_run(argv: list[str], after: float) -> str:
     """Start ``withme ARGV`` in a process group of its own, SIGKILL its first process
@@ -136,7 +141,7 @@ def test_track_killed(tmp_path: Path) -> None:
             assert "ended without closing this folder" in err
 
     assert_no_findings(fault_target("fault track", count(1), tmp_path,
-                                    recipes(tmp_path)["track"], check))
+                                    recipes(tmp_path, **KILL_INPUTS)["track"], check))
 
 
 def test_attend_killed(tmp_path: Path) -> None:
@@ -144,7 +149,7 @@ def test_attend_killed(tmp_path: Path) -> None:
         _check_session_done(run / "out")
 
     assert_no_findings(fault_target("fault attend", count(1), tmp_path,
-                                    recipes(tmp_path)["attend"], check))
+                                    recipes(tmp_path, **KILL_INPUTS)["attend"], check))
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux's /proc")
@@ -157,4 +162,4 @@ def test_batch_killed(tmp_path: Path) -> None:
             assert stamp is not None and stamp.get("complete") is True, (name, err[-2000:])
 
     assert_no_findings(fault_target("fault batch", count(1), tmp_path,
-                                    recipes(tmp_path)["batch"], check))
+                                    recipes(tmp_path, **KILL_INPUTS)["batch"], check))
