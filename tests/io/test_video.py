@@ -258,3 +258,15 @@ def test_a_raw_stream_without_timestamps_warns_and_counts_frames(tmp_path: Path)
         times = [t for _, t, _ in src]
     assert len(caught) == 1
     assert times == [i / src.fps for i in range(12)]
+
+
+def test_a_frame_time_beyond_seven_days_is_an_error_naming_the_frame(tmp_path: Path) -> None:
+    """A timestamp beyond 7 days (a corrupt container: the fuzz found one in a bit-flipped
+    AVI) is refused naming the video and the frame; it raised ``UnboundLocalError``, a local
+    import later in the same function having made the error class a local name."""
+    path = tmp_path / "late.mkv"  # Matroska keeps the millisecond stamps as written
+    _write_pyav(path, [0, 40, 80, 700_000_000], Fraction(1, 1000))  # the last at 8.1 days
+    src = open_source(path)
+    with pytest.raises(WithmeError, match=r"late\.mkv: frame 3 has the timestamp 700000 s, "
+                                          r"beyond 7 days"):
+        list(src)

@@ -280,11 +280,6 @@ class _FrameClock:
             if index > 0 and not self.warned:
                 import warnings
 
-                from withme.errors import (
-                    InputFileError,
-                    WithmeWarning,
-                )
-
                 warnings.warn(f"{self.name}: frame {index} has no timestamp after the "
                               "previous frame's (a raw stream?); it and any other such frame "
                               f"get the time index / fps ({self.fps:g} fps), or 1 / fps after "
