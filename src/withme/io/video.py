@@ -278,8 +278,6 @@ class _FrameClock:
             by_index = index / self.fps  # a stream without timestamps keeps these times
             fallback = by_index if by_index > self.last else self.last + 1.0 / self.fps
             if index > 0 and not self.warned:
-                import warnings
-
                 warnings.warn(f"{self.name}: frame {index} has no timestamp after the "
                               "previous frame's (a raw stream?); it and any other such frame "
                               f"get the time index / fps ({self.fps:g} fps), or 1 / fps after "
