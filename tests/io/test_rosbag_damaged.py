@@ -68,6 +68,25 @@ def test_a_message_count_that_is_not_a_number_is_refused(tmp_path: Path) -> None
         open_bag(bag)
 
 
+@pytest.mark.parametrize("count", ["1000000", str(10**400)])
+def test_a_message_count_beyond_what_the_bag_can_hold_is_refused(tmp_path: Path,
+                                                                 count: str) -> None:
+    """Found by the fuzz suite (seed 342883214): a metadata.yaml declaring 10**400 messages
+    overflowed the frame-rate division (OverflowError); a million messages in a bag of a few
+    kilobytes gave a frame count and a rate that no image backs."""
+    bag = make_bag(_frames(2), tmp_path / "count", "mcap", tf=False)
+    meta = bag / "metadata.yaml"
+    text = meta.read_text(encoding="utf-8")
+    lines = [line.split("message_count:")[0] + f"message_count: {count}"
+             if line.strip(" -").startswith("message_count:") else line
+             for line in text.splitlines()]  # not topics_with_message_count
+    meta.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    shown = count if len(count) < 30 else "a 401-digit number of"
+    with pytest.raises(WithmeError, match=rf"count: topic /camera/image_raw declares {shown} "
+                                          r"messages, more than the bag's \d+ bytes can hold"):
+        open_bag(bag)
+
+
 @pytest.mark.parametrize("ros2", [False, True], ids=["ros1", "ros2"])
 def test_an_image_declared_beyond_the_cap_is_refused_naming_bag_topic_and_image(
     tmp_path: Path, ros2: bool

@@ -66,6 +66,22 @@ def _bag_root(path: Path) -> Path:
     return path.parent if path.suffix in (".db3", ".mcap") else path
 
 
+def _stored_bytes(root: Path) -> int:
+    """The bytes of a bag's files: the file itself (ROS 1), or every file of its folder."""
+    try:
+        if root.is_dir():
+            return sum(f.stat().st_size for f in root.iterdir() if f.is_file())
+        return root.stat().st_size
+    except OSError:
+        return 0
+
+
+def _count(n: int) -> str:
+    """A declared count for a message: as it is, or its number of digits when huge."""
+    text = str(n) if n < 10**30 else None
+    return text if text is not None else f"a {len(str(n))}-digit number of"
+
+
 def _typestore(ros2: bool) -> Any:
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -324,6 +340,12 @@ def open_bag(path: str | Path, image_topic: str | None = None,
         info = images[image_topic]
         if info.msgcount == 0:
             raise InputFileError(f"{p}: topic {image_topic} holds no image.")
+        room = _stored_bytes(_bag_root(p))
+        if info.msgcount > room:  # every message takes at least a byte of the bag's files
+            raise InputFileError(
+                f"{p}: topic {image_topic} declares {_count(info.msgcount)} messages, more "
+                f"than the bag's {room} bytes can hold (a corrupt metadata.yaml or index?)."
+            )
         connections = [c for c in reader.connections if c.topic == image_topic]
         duration = max(reader.duration, 1) / 1e9
         fps = (info.msgcount - 1) / duration if info.msgcount > 1 else 30.0
