@@ -203,22 +203,22 @@ def make_estimator(method: str | None, camera: Any, max_people: int,
     :class:`~withme.pose.mesh.MeshEstimator`), which names ``mesh`` when no method is."""
     from withme.pose import create_estimator
 
-    options: dict[str, Any] = {"max_faces": max_people, "smoothing": smoothing}
-    if not mesh_mirror:
+    # what only mesh has: the iris points, and a mirror image to go without
+    mesh_only = [why for wanted, why in (
+        (iris, "The eyes (--eyes) need the iris points of"),
+        (not mesh_mirror, "--no-mesh-mirror is an option of"),
+    ) if wanted]
+    if mesh_only:
         if method not in (None, "mesh"):
             raise ConfigurationError(
-                f"--no-mesh-mirror is an option of the head-pose method 'mesh', not "
-                f"{method!r}."
+                f"{mesh_only[0]} the head-pose method 'mesh', not {method!r} (--method mesh)."
             )
         method = "mesh"
-        options["mirror"] = False
+    options: dict[str, Any] = {"max_faces": max_people, "smoothing": smoothing}
     if iris:
-        if method not in (None, "mesh"):
-            raise ConfigurationError(
-                f"The eyes (--eyes) need the iris points of the head-pose "
-                f"method 'mesh', not {method!r} (--method mesh)."
-            )
-        return create_estimator("mesh", camera, iris=True, **options)
+        options["iris"] = True
+    if not mesh_mirror:
+        options["mirror"] = False
     # None: the best method that can run here (mesh, else paper with a warning)
     return create_estimator(method, camera, **options)
 
