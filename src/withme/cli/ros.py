@@ -268,8 +268,7 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
         if not isinstance(s[flag], bool):
             raise ConfigurationError(f"Expected ~{flag} true or false, got {s[flag]!r}.")
     max_people = int(s["max_people"])
-    estimator = make_estimator(s["method"], camera, max_people,
-                               mesh_mirror=bool(s["mesh_mirror"]))
+    estimator = make_estimator(s["method"], camera, max_people, mesh_mirror=s["mesh_mirror"])
     from withme.attention.registry import model_names, model_spec
     from withme.defaults import DEFAULT_ATTENTION, DESCRIBE_BUDGET
 
@@ -281,6 +280,6 @@ def build_core(settings: dict[str, Any]) -> tuple[Any, dict[str, str]]:
     core = OnlineCore(scene, config, estimator=estimator, max_people=max_people,
                       appearance=default_appearance(), describe_budget=DESCRIBE_BUDGET,
                       cuts=ShotCutDetector(), fov=fov,
-                      use_size=not s["points"], occlusion=bool(s["occlusion"]),
+                      use_size=not s["points"], occlusion=s["occlusion"],
                       phases=PhaseFeed(), attention=attention)
     return core, tf_frames

@@ -78,8 +78,7 @@ def _stored_bytes(root: Path) -> int:
 
 def _count(n: int) -> str:
     """A declared count for a message: as it is, or its number of digits when huge."""
-    text = str(n) if n < 10**30 else None
-    return text if text is not None else f"a {len(str(n))}-digit number of"
+    return str(n) if n < 10**30 else f"a {len(str(n))}-digit number of"
 
 
 def _typestore(ros2: bool) -> Any:
