@@ -39,10 +39,8 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "TFLI
 
 import numpy as np  # noqa: E402
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
-#: As ``mirror_symmetry.py``: an asymmetry beyond this (degrees) is a failed fit on one side.
-GROSS_DEG = 20.0
-KEYS = ("yaw", "roll", "pitch")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from mirror_symmetry import GROSS_DEG, SHARED, centre  # noqa: E402
 
 
 def clips(limit: int) -> list[tuple[str, list[np.ndarray], float]]:
@@ -78,10 +76,6 @@ def track(est: Any, frames: list[np.ndarray], fps: float) -> tuple[list[list[Any
     for i, img in enumerate(frames):
         poses.append(est.estimate(img, i / fps))
     return poses, (time.process_time() - t0) * 1e3 / max(len(frames), 1)
-
-
-def centre(box: tuple[float, float, float, float]) -> tuple[float, float]:
-    return box[0] + box[2] / 2, box[1] + box[3] / 2
 
 
 def asymmetries(a: list[list[Any]], b: list[list[Any]], w: int) -> list[tuple[float, ...]]:
