@@ -50,6 +50,7 @@ from numpy.typing import NDArray  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from headpose_aflw import LIMIT_DEG, held_out, load_labels  # noqa: E402
+from withme.pose.base import box_of  # noqa: E402
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 SEED = 20
@@ -67,12 +68,6 @@ class Sample:
     name: str
     image: Image
     faces: Boxes
-
-
-def box(points: NDArray[np.float64]) -> tuple[float, float, float, float]:
-    x0, y0 = points.min(axis=0)
-    x1, y1 = points.max(axis=0)
-    return float(x0), float(y0), float(x1 - x0), float(y1 - y0)
 
 
 def corners(b: tuple[float, float, float, float]) -> NDArray[np.float64]:
@@ -117,7 +112,7 @@ def warp(img: Image, faces: Boxes, m: NDArray[np.float64], size: tuple[int, int]
 
 
 def face_size(faces: Boxes) -> float:
-    return float(np.median([max(box(p)[2:]) for p in faces]))
+    return float(np.median([max(box_of(p)[2:]) for p in faces]))
 
 
 def v_small(img: Image, faces: Boxes, rng: np.random.Generator, src: str) -> tuple[Image, Boxes]:
@@ -174,7 +169,7 @@ def v_rotate(img: Image, faces: Boxes, rng: np.random.Generator,
 
 def v_edge(img: Image, faces: Boxes, rng: np.random.Generator, src: str) -> tuple[Image, Boxes]:
     h, w = img.shape[:2]
-    target = box(faces[int(rng.integers(len(faces)))])
+    target = box_of(faces[int(rng.integers(len(faces)))])
     cut = rng.uniform(0.3, 0.5)
     side = int(rng.integers(4))
     x0, y0, x1, y1 = 0, 0, w, h
@@ -190,7 +185,7 @@ def v_edge(img: Image, faces: Boxes, rng: np.random.Generator, src: str) -> tupl
     kept = []
     for p in faces:
         q = p - (x0, y0)
-        bx, by, bw, bh = box(q)
+        bx, by, bw, bh = box_of(q)
         vis = max(0.0, min(bx + bw, x1 - x0) - max(bx, 0.0)) * max(
             0.0, min(by + bh, y1 - y0) - max(by, 0.0))
         if vis >= 0.5 * bw * bh:
@@ -268,7 +263,7 @@ def blank(img: Image, faces: Boxes, rng: np.random.Generator) -> Image:
     h, w = img.shape[:2]
     mean, std = img.reshape(-1, 3).mean(axis=0), img.reshape(-1, 3).std(axis=0)
     for p in faces:
-        x, y, bw, bh = box(p)
+        x, y, bw, bh = box_of(p)
         cx, cy, s = x + bw / 2, y + bh / 2, 0.8 * max(bw, bh)
         x0, x1 = int(max(0, cx - s)), int(min(w, cx + s + 1))
         y0, y1 = int(max(0, cy - s * 1.1)), int(min(h, cy + s * 1.2 + 1))
@@ -478,9 +473,9 @@ def run(est: Any, samples: list[Sample]) -> tuple[list[int], list[int], float]:
         t0 = time.perf_counter()
         poses = est.estimate(s.image)
         t += time.perf_counter() - t0
-        hit = [any(matches(p.box, box(f)) for p in poses) for f in s.faces]
+        hit = [any(matches(p.box, box_of(f)) for p in poses) for f in s.faces]
         found.append(sum(hit))
-        other.append(sum(not any(matches(p.box, box(f)) for f in s.faces) for p in poses))
+        other.append(sum(not any(matches(p.box, box_of(f)) for f in s.faces) for p in poses))
     return found, other, t
 
 
@@ -489,7 +484,7 @@ def why_missed(est: Any, s: Sample, face: NDArray[np.float64]) -> str:
     from withme.pose.base import to_rgb
 
     rgb = to_rgb(s.image)
-    target = box(face)
+    target = box_of(face)
     dets = [d for d in est._detect(rgb, True) if matches(d.box, target)]
     if not dets:
         return "no detection"
@@ -549,7 +544,7 @@ def main(argv: list[str] | None = None) -> int:
             for s, f in zip(recall, found, strict=True):
                 for face in s.faces:
                     if f < len(s.faces) and not any(
-                        matches(p.box, box(face)) for p in est.estimate(s.image)
+                        matches(p.box, box_of(face)) for p in est.estimate(s.image)
                     ):
                         print(f"  missed: {s.source} {s.name}: {why_missed(est, s, face)}")
         if args.sheet:
